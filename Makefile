@@ -1,0 +1,38 @@
+# Two commands on a fresh machine: `make study` and `make test`.
+# Each creates .venv and installs the pinned dependencies (requirements.lock) and the package when
+# needed; the stamp file makes the second call a no-op.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+CORES  ?= 2
+CONFIG ?= config/config.yaml
+
+# One numba cache shared by every job, test and benchmark of this checkout.
+export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
+# One thread per run: parallelism comes from running sweep points side by side.
+export NUMBA_NUM_THREADS := 1
+export OMP_NUM_THREADS := 1
+
+.PHONY: study test bench install clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml requirements.lock
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q -r requirements.lock
+	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+study: $(STAMP)
+	$(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES) --printshellcmds
+	$(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES) --report reports/report.html
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python -m benchmarks
+
+clean:
+	rm -rf results/* reports/* .snakemake

@@ -1,0 +1,294 @@
+"""numba kernels of the particle-in-cell (PIC) method.
+
+Mesh: ``n`` cells of width ``h`` on [0, L]; cell i spans [e_i, e_{i+1}] (edges e_k = k h) and holds
+density, velocity and specific internal energy at its centre. Particles carry a fixed mass and a
+position; momentum and energy are picked up from the grid at every step and carried (Harlow's PIC,
+not FLIP: only mass is a Lagrangian invariant of a particle).
+
+Geometry flag ``sph``: 1 for spherical (volumes 4 pi r^2 dr), 0 for planar.
+
+Every kernel works on preallocated arrays and allocates nothing, so the time loop in
+:func:`advance` allocates nothing per step.
+"""
+import numpy as np
+from numba import njit
+
+# Return codes of :func:`advance` (decoded by pictune.status).
+OK = 0
+NONFINITE = 1
+ENERGY_GROWTH = 2
+NEGATIVE_ENERGY = 3
+ESCAPED = 4
+
+FOUR_PI_3 = 4.0 * np.pi / 3.0
+
+
+@njit(cache=True, inline="always")
+def _vol(a, b, sph):
+    """Volume between radii a <= b: (4 pi / 3)(b^3 - a^3) spherical, b - a planar.
+
+    Written as (b - a)(b^2 + a b + a^2) so that thin shells far from the centre do not lose digits.
+    """
+    if sph:
+        return FOUR_PI_3 * (b - a) * (b * b + a * b + a * a)
+    return b - a
+
+
+@njit(cache=True, inline="always")
+def _weights(x, h, length, n, sph):
+    """Top-hat kernel (paper eq. 10) of width h centred on x, as volume fractions of two cells.
+
+    The support [x - h/2, x + h/2] is clipped to the domain [0, L] and renormalised, so the two
+    fractions always sum to one (mass is conserved to round-off) and nothing leaks through the
+    centre or the wall. In spherical geometry the fractions are shell-volume fractions (the spherical
+    volume weighting): a particle is a shell of uniform density.
+
+    Returns
+    -------
+    left : int
+        Index of the left cell; the right cell is left + 1.
+    wl, wr : float
+        Fractions of the particle in the left and right cells (wr = 0 when left + 1 == n).
+    """
+    a = x - 0.5 * h
+    b = x + 0.5 * h
+    if a < 0.0:
+        a = 0.0
+    if b > length:
+        b = length
+    left = int(a / h)
+    if left > n - 1:
+        left = n - 1
+    if left == n - 1:
+        return left, 1.0, 0.0
+    face = (left + 1) * h
+    if b <= face:
+        return left, 1.0, 0.0
+    wl = _vol(a, face, sph) / _vol(a, b, sph)
+    return left, wl, 1.0 - wl
+
+
+@njit(cache=True)
+def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new):
+    """Stage one: the explicit Eulerian scheme (paper eq. 9) for pressure forces and their work.
+
+    v^{n+1} = v^n - tau * grad(P) / rho and eps^{n+1} = eps^n - tau * P * div(theta) / rho, with
+    theta = (v^n + v^{n+1}) / 2 and the consistent finite-volume divergence
+
+        div_i = (A_{i+1} w_{i+1} - A_i w_i) / V_i,   w_k = (theta_{k-1} + theta_k) / 2,
+
+    where A are face areas and V exact cell volumes. The printed eq. 9 differs in two ways: its face
+    velocities (theta_i + theta_{i+1}) lack the factor 1/2 of an average (so it doubles the pressure
+    work), and it divides by h r_{i-1/2}^2 instead of the exact volume h (r_{i-1/2}^2 + h^2/12)
+    (an O(h^2/r^2) difference that matters only in the first few cells).
+
+    Gradient: ``paper_gradient`` true uses the printed (P_{i+1} - P_{i-1}) / 2h; false uses the
+    form compatible with the divergence, (A_{i+1}(P_{i+1} - P_i) + A_i(P_i - P_{i-1})) / 2V_i, with
+    which the stage conserves total energy to round-off. Both vanish for uniform pressure.
+
+    Boundaries: mirror ghosts (P_{-1} = P_0, P_n = P_{n-1}) and zero face velocity at r = 0 and at
+    the wall. Empty (vacuum) cells keep v = 0 and eps = 0.
+
+    Parameters
+    ----------
+    rho, v, eps : (n,) arrays, the state at t^n.
+    area : (n+1,) face areas; vol : (n,) cell volumes.
+    h, tau, gamma : float.
+    paper_gradient : bool.
+    v_new, theta, eps_new : (n,) output arrays.
+
+    Returns
+    -------
+    int
+        OK, or NEGATIVE_ENERGY if some eps^{n+1} < 0, or NONFINITE.
+    """
+    n = rho.shape[0]
+    g1 = gamma - 1.0
+    for i in range(n):
+        if rho[i] <= 0.0:
+            v_new[i] = 0.0
+            theta[i] = 0.0
+            continue
+        pl = g1 * rho[i - 1] * eps[i - 1] if i > 0 else g1 * rho[i] * eps[i]
+        pr = g1 * rho[i + 1] * eps[i + 1] if i < n - 1 else g1 * rho[i] * eps[i]
+        if paper_gradient:
+            grad = (pr - pl) / (2.0 * h)
+        else:
+            pc = g1 * rho[i] * eps[i]
+            grad = (area[i + 1] * (pr - pc) + area[i] * (pc - pl)) / (2.0 * vol[i])
+        v_new[i] = v[i] - tau * grad / rho[i]
+        theta[i] = 0.5 * (v[i] + v_new[i])
+    code = OK
+    for i in range(n):
+        if rho[i] <= 0.0:
+            eps_new[i] = 0.0
+            continue
+        wl = 0.5 * (theta[i - 1] + theta[i]) if i > 0 else 0.0
+        wr = 0.5 * (theta[i] + theta[i + 1]) if i < n - 1 else 0.0
+        div = (area[i + 1] * wr - area[i] * wl) / vol[i]
+        # P / rho = (gamma - 1) eps
+        eps_new[i] = eps[i] * (1.0 - tau * g1 * div)
+        if not np.isfinite(eps_new[i]) or not np.isfinite(v_new[i]):
+            code = NONFINITE
+        elif eps_new[i] < 0.0 and code == OK:
+            code = NEGATIVE_ENERGY
+    return code
+
+
+@njit(cache=True)
+def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot):
+    """Stage two: particles pick up velocity and total energy from the grid with the top-hat kernel,
+    move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
+    x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
+    kernel, carrying mass, momentum and total energy.
+
+    Carrying total energy makes the transport conserve it exactly; the kinetic energy that the
+    smoothing removes reappears as heat (the scheme viscosity). By Jensen's inequality the projected
+    eps is then never below the smallest eps of the cells a particle came from.
+
+    Parameters
+    ----------
+    x, m : (np,) particle positions (updated in place) and masses.
+    v_new, theta, eps_new : (n,) grid velocity at t^{n+1}, time-centred velocity, and eps^{n+1}.
+    mass, mom, etot : (n,) output: cell mass, momentum and total energy after projection.
+
+    Returns
+    -------
+    int
+        OK, or ESCAPED if a particle moved more than the domain length in one step.
+    """
+    n = v_new.shape[0]
+    mass[:] = 0.0
+    mom[:] = 0.0
+    etot[:] = 0.0
+    code = OK
+    for p in range(x.shape[0]):
+        k, wl, wr = _weights(x[p], h, length, n, sph)
+        if wr > 0.0:
+            u = wl * theta[k] + wr * theta[k + 1]
+            vp = wl * v_new[k] + wr * v_new[k + 1]
+            ep = wl * (eps_new[k] + 0.5 * v_new[k] * v_new[k]) + wr * (eps_new[k + 1] + 0.5 * v_new[k + 1] * v_new[k + 1])
+        else:
+            u = theta[k]
+            vp = v_new[k]
+            ep = eps_new[k] + 0.5 * v_new[k] * v_new[k]
+        xn = x[p] + tau * u
+        if xn < 0.0:
+            xn = -xn
+        if xn > length:
+            xn = 2.0 * length - xn
+        if xn < 0.0 or xn > length or not np.isfinite(xn):
+            code = ESCAPED
+            xn = min(max(xn, 0.0), length) if np.isfinite(xn) else x[p]
+        x[p] = xn
+        k, wl, wr = _weights(xn, h, length, n, sph)
+        mp = m[p]
+        mass[k] += mp * wl
+        mom[k] += mp * vp * wl
+        etot[k] += mp * ep * wl
+        if wr > 0.0:
+            mass[k + 1] += mp * wr
+            mom[k + 1] += mp * vp * wr
+            etot[k + 1] += mp * ep * wr
+    return code
+
+
+@njit(cache=True)
+def grid_from_totals(mass, mom, etot, vol, rho, v, eps):
+    """Cell density, velocity and specific internal energy from projected totals.
+
+    Empty cells are vacuum (rho = v = eps = 0). A negative eps of round-off size relative to the
+    specific total energy (|eps| < 1e-12 E/m: cancellation when kinetic energy dominates) is set to
+    zero; a larger one is reported.
+
+    Returns
+    -------
+    int
+        OK or NEGATIVE_ENERGY.
+    """
+    code = OK
+    for i in range(mass.shape[0]):
+        mi = mass[i]
+        if mi <= 0.0:
+            rho[i] = 0.0
+            v[i] = 0.0
+            eps[i] = 0.0
+            continue
+        rho[i] = mi / vol[i]
+        v[i] = mom[i] / mi
+        e = etot[i] / mi - 0.5 * v[i] * v[i]
+        if e < 0.0:
+            if e > -1e-12 * abs(etot[i] / mi):
+                e = 0.0
+            else:
+                code = NEGATIVE_ENERGY
+        eps[i] = e
+    return code
+
+
+@njit(cache=True)
+def deposit(x, m, q, h, length, n, sph, mass, total):
+    """Project particles to the grid: cell mass and cell total of a per-particle specific quantity q.
+
+    Used at start-up (particles carry the scene's initial values) and by tests.
+    """
+    mass[:] = 0.0
+    total[:] = 0.0
+    for p in range(x.shape[0]):
+        k, wl, wr = _weights(x[p], h, length, n, sph)
+        mass[k] += m[p] * wl
+        total[k] += m[p] * q[p] * wl
+        if wr > 0.0:
+            mass[k + 1] += m[p] * wr
+            total[k + 1] += m[p] * q[p] * wr
+
+
+@njit(cache=True)
+def total_energy(rho, v, eps, vol):
+    """Total (kinetic + internal) energy on the grid."""
+    s = 0.0
+    for i in range(rho.shape[0]):
+        s += rho[i] * vol[i] * (0.5 * v[i] * v[i] + eps[i])
+    return s
+
+
+@njit(cache=True)
+def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+            nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot):
+    """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
+
+    Stops at the first step that produces a non-finite value, a negative internal energy, a particle
+    escaping the domain, or a total energy that differs from ``e_ref`` by more than
+    ``energy_tol * e_ref`` (the instability criterion: a stable run conserves energy to a few
+    per cent at most).
+
+    Parameters
+    ----------
+    x, m : particle positions (in place) and masses.
+    rho, v, eps : (n,) grid state, updated in place.
+    area, vol : face areas (n+1,) and cell volumes (n,).
+    nsteps : int
+    e_ref, energy_tol : initial total energy and the relative bound on its change.
+    v_new, theta, eps_new, mass, mom, etot : (n,) work arrays.
+
+    Returns
+    -------
+    (code, steps)
+        The return code and the number of completed steps.
+    """
+    for step in range(nsteps):
+        code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
+        if code != OK:
+            return code, step
+        code = lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
+        if code != OK:
+            return code, step
+        code = grid_from_totals(mass, mom, etot, vol, rho, v, eps)
+        if code != OK:
+            return code, step
+        e = total_energy(rho, v, eps, vol)
+        if not np.isfinite(e):
+            return NONFINITE, step
+        if abs(e - e_ref) > energy_tol * abs(e_ref):
+            return ENERGY_GROWTH, step + 1
+    return OK, nsteps

@@ -1,0 +1,151 @@
+"""Solver parameters: one documented home for each, with its default and what is valid.
+
+:func:`resolve` turns user values (from Python, the CLI or a config) into a complete, checked
+parameter dict, or raises :class:`ParameterError` naming the key, the value and what is valid.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+class ParameterError(ValueError):
+    """An unknown, missing or invalid solver parameter; ``key`` names it."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key = key
+
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: object
+    kind: type
+    description: str
+    minimum: float | None = None
+    exclusive_minimum: bool = False
+    maximum: float | None = None
+    choices: tuple | None = None
+
+    def valid(self) -> str:
+        """What a valid value looks like, for error messages."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        word = "an integer" if self.kind is int else "a number"
+        parts = []
+        if self.minimum is not None:
+            parts.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
+        if self.maximum is not None:
+            parts.append(f"<= {self.maximum:g}")
+        return word + (" " + " and ".join(parts) if parts else "")
+
+    def check(self, value):
+        bad = ParameterError(self.name, f"{self.name} = {value!r} is invalid; valid: {self.valid()}")
+        if self.choices:
+            if value not in self.choices:
+                raise bad
+            return value
+        if isinstance(value, bool):
+            raise bad
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise bad from None
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise bad
+        if self.kind is int:
+            if int(value) != value:
+                raise bad
+            value = int(value)
+        else:
+            value = float(value)
+        if self.minimum is not None and (value < self.minimum or (self.exclusive_minimum and value == self.minimum)):
+            raise bad
+        if self.maximum is not None and value > self.maximum:
+            raise bad
+        return value
+
+
+def _pos(name, description, kind=float, default=REQUIRED):
+    return Param(name, default, kind, description, minimum=0, exclusive_minimum=True)
+
+
+LIMITS = {
+    p.name: p
+    for p in (
+        Param("energy_tol", 0.05, float,
+              "relative change of total energy beyond which a run is declared unstable. Both schemes "
+              "conserve energy up to discretisation error (measured below 1% on stable runs of the "
+              "paper scene), while a blow-up grows it exponentially, so 5% separates the two",
+              minimum=0, exclusive_minimum=True),
+        Param("max_steps", 5_000_000, int, "step limit of one run (an exceeded limit is 'unstable')", minimum=1),
+        Param("max_wall_seconds", 900.0, float,
+              "wall-time limit of one run in seconds (an exceeded limit is 'unstable')",
+              minimum=0, exclusive_minimum=True),
+    )
+}
+
+PIC = {
+    p.name: p
+    for p in (
+        _pos("h", "cell size; must divide the domain length"),
+        _pos("tau", "time step, fixed for the whole run (a study parameter: never adapted)"),
+        Param("ppc", REQUIRED, int, "particles per cell at t = 0", minimum=1),
+        Param("jitter", 0.0, float,
+              "random displacement of the initial particles, as a fraction of their spacing "
+              "(0: the deterministic, evenly spaced layout)", minimum=0, maximum=1),
+        Param("seed", 0, int, "seed of the jitter", minimum=0),
+        Param("gradient", "paper", str,
+              "pressure gradient of stage one: 'paper' (the printed central difference, eq. 9) or "
+              "'compatible' (the adjoint of the divergence: stage one conserves energy to round-off)",
+              choices=("paper", "compatible")),
+    )
+}
+PIC.update(LIMITS)
+
+LAGRANGIAN = {
+    p.name: p
+    for p in (
+        Param("cells", REQUIRED, int, "number of zones of the Lagrangian mesh", minimum=2),
+        Param("viscosity", "vnr", str,
+              "'vnr': von Neumann-Richtmyer artificial viscosity (the reference default); "
+              "'none': the paper's dissipationless scheme", choices=("vnr", "none")),
+        Param("c_quad", 1.0, float,
+              "quadratic viscosity coefficient (spreads a shock over about 3 zones)", minimum=0),
+        Param("c_lin", 0.1, float,
+              "linear viscosity coefficient (damps the post-shock ringing the quadratic term leaves)",
+              minimum=0),
+        Param("cfl", 0.4, float, "Courant number of the adaptive step", minimum=0,
+              exclusive_minimum=True, maximum=1),
+    )
+}
+LAGRANGIAN.update(LIMITS)
+
+METHODS = {"pic": PIC, "lagrangian": LAGRANGIAN}
+
+
+def resolve(method: str, params: dict) -> dict:
+    """Complete and check the parameters of ``method``; unknown and missing keys are refused by name."""
+    if method not in METHODS:
+        raise ParameterError("method", f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    table = METHODS[method]
+    unknown = sorted(set(params) - set(table))
+    if unknown:
+        raise ParameterError(
+            unknown[0], f"unknown parameter {unknown[0]!r} for method {method!r}; valid: {', '.join(table)}")
+    out = {}
+    for name, p in table.items():
+        if name in params and params[name] is not None:
+            out[name] = p.check(params[name])
+        elif p.default is REQUIRED:
+            raise ParameterError(name, f"missing parameter {name!r} for method {method!r} ({p.description})")
+        else:
+            out[name] = p.default
+    if method == "lagrangian" and out["viscosity"] == "none":
+        out["c_quad"] = out["c_lin"] = 0.0
+    return out

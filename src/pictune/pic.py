@@ -1,0 +1,109 @@
+"""Driver of the particle-in-cell solver: set-up, the loop over snapshots, the verdict.
+
+The two-stage step itself is in :mod:`pictune.kernels.pic`. This module allocates every array once
+and calls :func:`pictune.kernels.pic.advance` in chunks between snapshots, so that a wall-time limit
+can stop a run that would take too long.
+"""
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from . import status as st
+from .gas import pressure, temperature_of
+from .kernels import pic as k
+from .scenes import Scene, cell_volumes
+
+# Particle-steps per call of the kernel: about 0.1 s, so the wall-time limit is checked often
+# while the call overhead stays negligible.
+_CHUNK_PARTICLE_STEPS = 20_000_000
+
+
+def mesh(scene: Scene, h: float):
+    """Cell edges, centres, face areas and volumes of the fixed grid of spacing h.
+
+    Raises ValueError when h does not divide the domain length (h is a study parameter and is never
+    rounded behind the user's back).
+    """
+    n = scene.length / h
+    if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
+        raise ValueError(f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g})")
+    n = int(round(n))
+    edges = np.linspace(0.0, scene.length, n + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    area = 4.0 * np.pi * edges**2 if scene.geometry == "spherical" else np.ones(n + 1)
+    return edges, centres, area, cell_volumes(edges, scene.geometry)
+
+
+def particles(scene: Scene, edges, ppc: int, jitter: float = 0.0, seed: int = 0):
+    """Initial particles: ``ppc`` per cell, each at the centre of its 1/ppc sub-interval (moved by at
+    most ``jitter`` of the spacing with a seeded generator), with the mass of its sub-interval.
+
+    Returns
+    -------
+    x, m : (cells * ppc,) positions and masses; and the (cells,) initial state of the scene.
+    """
+    n = len(edges) - 1
+    init = scene.initial_state(edges)
+    h = edges[1] - edges[0]
+    sub = edges[0] + (np.arange(n * ppc + 1) * (h / ppc))
+    sub[-1] = edges[-1]
+    x = 0.5 * (sub[1:] + sub[:-1])
+    if jitter > 0:
+        rng = np.random.default_rng(seed)
+        x = x + jitter * (h / ppc) * (rng.random(x.size) - 0.5)
+    cell = np.repeat(np.arange(n), ppc)
+    m = init.density[cell] * cell_volumes(sub, scene.geometry)
+    return x, m, init, cell
+
+
+def solve(scene: Scene, p: dict) -> dict:
+    """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
+    result (see :func:`pictune.results.make_dataset`) and its verdict."""
+    t_start = _time.perf_counter()
+    h, tau, sph = p["h"], p["tau"], scene.geometry == "spherical"
+    edges, centres, area, vol = mesh(scene, h)
+    n = centres.size
+    x, m, init, cell = particles(scene, edges, p["ppc"], p["jitter"], p["seed"])
+    # The grid starts as the projection of the particles, so grid and particles agree from t = 0.
+    rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
+    mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
+    k.deposit(x, m, init.velocity[cell], h, scene.length, n, sph, mass, mom)
+    k.deposit(x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h,
+              scene.length, n, sph, mass, etot)
+    k.grid_from_totals(mass, mom, etot, vol, rho, v, eps)
+    work = [np.empty(n) for _ in range(6)]
+
+    snaps = np.asarray(scene.snapshots)
+    # tau is fixed: a snapshot is taken at the step nearest to its time (recorded in time_actual).
+    snap_steps = np.rint(snaps / tau).astype(np.int64)
+    out = {name: np.full((snaps.size, n), np.nan) for name in ("density", "velocity", "specific_internal_energy")}
+    total_mass = np.full(snaps.size, np.nan)
+    total_energy = np.full(snaps.size, np.nan)
+    e0 = k.total_energy(rho, v, eps, vol)
+    chunk = max(1, _CHUNK_PARTICLE_STEPS // x.size)
+    steps, code = 0, k.OK
+    for j, target in enumerate(snap_steps):
+        while steps < target and code == k.OK:
+            if steps >= p["max_steps"]:
+                code = st.STEP_LIMIT
+                break
+            if _time.perf_counter() - t_start > p["max_wall_seconds"]:
+                code = st.WALL_LIMIT
+                break
+            nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
+            code, done = k.advance(x, m, rho, v, eps, area, vol, h, scene.length, tau, scene.gamma, sph,
+                                   p["gradient"] == "paper", nstep, e0, p["energy_tol"], *work)
+            steps += done
+        if code != k.OK:
+            break
+        out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
+        total_mass[j] = float(np.dot(rho, vol))
+        total_energy[j] = e0 if target == 0 else k.total_energy(rho, v, eps, vol)
+    verdict = st.verdict(code, steps * tau)
+    out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
+    out["temperature"] = temperature_of(out["density"], out["pressure"])
+    return dict(r=centres, fields=out, total_mass=total_mass, total_energy=total_energy,
+                time_actual=snap_steps * tau, verdict=verdict, steps=steps, particles=int(x.size),
+                wall_seconds=_time.perf_counter() - t_start)

@@ -1,0 +1,134 @@
+"""One result format for both solvers, written atomically to netCDF4.
+
+A run is an ``xarray.Dataset`` with dims ``time`` (the scene's snapshot times) and ``r``:
+
+- PIC: ``r`` is the fixed cell centre.
+- Lagrangian: ``r`` is the zone's Lagrangian label, its centre at t = 0; the variable
+  ``position(time, r)`` holds the zone centre at each snapshot. Data stay on the moving mesh (no
+  interpolation, so shocks keep their sharpness); :func:`profile` returns (x, fields) for either.
+
+Variables: ``density``, ``velocity``, ``pressure``, ``specific_internal_energy``, ``temperature``
+(time, r); ``total_mass``, ``total_energy`` and ``time_actual`` (time); every variable has
+``units`` and ``long_name``. Snapshots after a failure are NaN. Attributes hold the scene, the
+method, every resolved parameter, the package version and git commit, ``wall_seconds``, ``steps``,
+``particles``, ``status``, ``failure_time`` and ``failure_reason``.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+
+FIELDS = {
+    "density": ("mass / length^3", "density"),
+    "velocity": ("length / time", "radial velocity"),
+    "pressure": ("mass / (length time^2)", "pressure"),
+    "specific_internal_energy": ("length^2 / time^2", "specific internal energy"),
+    "temperature": ("length^2 / time^2", "temperature T = P / rho"),
+}
+
+
+class ResultError(OSError):
+    """A result file that cannot be read or is not a complete pictune result."""
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """The commit of the source tree the package runs from, or '' when it is not a git checkout."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+def _attr(value):
+    """netCDF attributes hold numbers and strings only."""
+    if isinstance(value, bool):
+        return int(value)
+    if value is None:
+        return ""
+    return value
+
+
+def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, position=None,
+                 attrs) -> xr.Dataset:
+    """Assemble a run's Dataset. ``fields`` maps each name of :data:`FIELDS` to a (time, r) array."""
+    data = {}
+    for name, (units, long_name) in FIELDS.items():
+        data[name] = (("time", "r"), fields[name], {"units": units, "long_name": long_name})
+    data["total_mass"] = ("time", total_mass, {"units": "mass", "long_name": "total mass"})
+    data["total_energy"] = ("time", total_energy,
+                            {"units": "mass length^2 / time^2", "long_name": "total energy (kinetic + internal)"})
+    data["time_actual"] = ("time", time_actual,
+                           {"units": "time", "long_name": "time the snapshot was taken (nearest step)"})
+    if position is not None:
+        data["position"] = (("time", "r"), position, {"units": "length", "long_name": "zone centre position"})
+    coords = {
+        "time": ("time", np.asarray(times, float), {"units": "time", "long_name": "snapshot time"}),
+        "r": ("r", np.asarray(r, float),
+              {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"}),
+    }
+    full = {"package_version": __version__, "git_commit": git_commit()}
+    full.update(attrs)
+    return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
+
+
+def write(ds: xr.Dataset, path) -> Path:
+    """Write ``ds`` to ``path`` atomically: a temporary file in the same folder, then a rename.
+
+    A crash at any point leaves either the old file or the new one, never a half-written file.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ResultError(f"cannot write {path}: folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars}
+        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read(path) -> xr.Dataset:
+    """Read a result file fully into memory; a missing, truncated or foreign file raises ResultError
+    naming the file."""
+    path = Path(path)
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except FileNotFoundError:
+        raise ResultError(f"result file {path} does not exist") from None
+    except Exception as exc:  # netCDF4 raises OSError/RuntimeError/ValueError for damaged files
+        raise ResultError(f"result file {path} is unreadable or truncated ({exc})") from None
+    missing = [v for v in (*FIELDS, "total_mass", "total_energy") if v not in ds]
+    if missing or "status" not in ds.attrs:
+        raise ResultError(f"result file {path} is not a complete pictune result (missing {missing or 'status'})")
+    return ds
+
+
+def profile(ds: xr.Dataset, time: float) -> tuple[np.ndarray, dict]:
+    """Positions and fields of the snapshot nearest to ``time``.
+
+    Returns
+    -------
+    x : (n,) array
+        Cell centres (PIC) or the zones' current centres (Lagrangian), ascending.
+    fields : dict of (n,) arrays, keyed by the names of :data:`FIELDS`.
+    """
+    snap = ds.sel(time=time, method="nearest")
+    x = snap["position"].values if "position" in snap else snap["r"].values
+    return x, {name: snap[name].values for name in FIELDS}

@@ -1,0 +1,52 @@
+"""``run(scene, method, **params)``: the one entry point used by the CLI, the workflow and the tests."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import xarray as xr
+
+from . import lagrangian, pic
+from .params import resolve
+from .results import make_dataset, write
+from .scenes import Scene, get_scene
+
+SOLVERS = {"pic": pic.solve, "lagrangian": lagrangian.solve}
+
+
+def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **params) -> xr.Dataset:
+    """Solve ``scene`` (a :class:`~pictune.scenes.Scene` or a scene name) with ``method``.
+
+    Parameters
+    ----------
+    scene : Scene or str
+    method : {"pic", "lagrangian"}
+    out : path, optional
+        Write the result there (netCDF4, zlib, atomically).
+    **params
+        Solver parameters (:mod:`pictune.params`: ``h``, ``tau``, ``ppc`` for PIC; ``cells`` for the
+        Lagrangian scheme; limits for both).
+
+    Returns
+    -------
+    xarray.Dataset
+        The result (see :mod:`pictune.results`). A run that blows up is stopped and recorded in the
+        ``status``, ``failure_time`` and ``failure_reason`` attributes; it never raises.
+    """
+    if isinstance(scene, str):
+        scene = get_scene(scene)
+    resolved = resolve(method, params)
+    if method == "pic":
+        pic.mesh(scene, resolved["h"])  # refuse an h that does not divide the domain before any work
+    raw = SOLVERS[method](scene, resolved)
+    verdict = raw["verdict"]
+    attrs = {"method": method, **scene.resolved(), **resolved,
+             "wall_seconds": raw["wall_seconds"], "steps": raw["steps"], "particles": raw["particles"],
+             "status": verdict.status, "failure_time": verdict.failure_time, "failure_reason": verdict.reason}
+    if method == "pic":
+        attrs["cells"] = raw["r"].size
+    ds = make_dataset(times=scene.snapshots, time_actual=raw["time_actual"], r=raw["r"], fields=raw["fields"],
+                      total_mass=raw["total_mass"], total_energy=raw["total_energy"],
+                      position=raw.get("position"), attrs=attrs)
+    if out is not None:
+        write(ds, out)
+    return ds
