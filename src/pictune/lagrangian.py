@@ -26,7 +26,8 @@ def solve(scene: Scene, p: dict) -> dict:
     R = np.linspace(0.0, scene.length, n + 1)
     init = scene.initial_state(R)
     r0 = 0.5 * (R[1:] + R[:-1])
-    area, vol, vol_old = np.empty(n + 1), np.empty(n), np.empty(n)
+    area, vol = np.empty(n + 1), np.empty(n)
+    r_half, area_half, vol_half, pi_half, acc = (np.empty(s) for s in (n + 1, n + 1, n, n, n + 1))
     k.geometry(R, sph, area, vol)
     m = init.density * vol
     node_mass = np.empty(n + 1)
@@ -37,8 +38,6 @@ def solve(scene: Scene, p: dict) -> dict:
     u = np.zeros(n + 1)
     u[1:-1] = 0.5 * (init.velocity[1:] + init.velocity[:-1])
     rho, eps = init.density.copy(), init.specific_internal_energy.copy()
-    q, acc = np.zeros(n), np.empty(n + 1)
-    k.acceleration(rho, eps, q, area, node_mass, gamma, acc)
     e0 = k.total_energy(u, m, node_mass, eps)
 
     snaps = np.asarray(scene.snapshots)
@@ -57,7 +56,7 @@ def solve(scene: Scene, p: dict) -> dict:
                 code = st.WALL_LIMIT
                 break
             code, zone, t, done = k.advance_to(
-                t, target, R, u, m, node_mass, rho, eps, q, acc, area, vol, vol_old, gamma, sph,
+                t, target, R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half, acc, gamma, sph,
                 p["c_quad"], p["c_lin"], p["cfl"], min(chunk, p["max_steps"] - steps), e0, p["energy_tol"])
             steps += done
         if code != k.OK:

@@ -58,6 +58,27 @@ def particles(scene: Scene, edges, ppc: int, jitter: float = 0.0, seed: int = 0)
     return x, m, init, cell
 
 
+def effective_volumes(scene: Scene, edges, ppc: int):
+    """Volumes that turn deposited mass into density on this grid (Verboncoeur's correction).
+
+    With spherical volume weighting, the top-hat kernel of a shell near the centre spreads its mass
+    over a volume that differs from the cells' by O(h^2 / r^2): uniform particles would deposit a
+    density 20% low in the first cell and 4% low in the second. Dividing the deposited mass by the
+    mass that a uniform unit density of evenly laid-out particles deposits (instead of the geometric
+    volume) makes the density estimate exact for uniform density, at every r, and leaves the mass
+    untouched. Stage one uses the same volumes, so that with the compatible gradient it still
+    conserves energy to round-off; the sum of the effective volumes is the domain's volume. (J. P. Verboncoeur, J. Comput. Phys. 174 (2001) 421.)
+    """
+    n, h = len(edges) - 1, edges[1] - edges[0]
+    sub = edges[0] + np.arange(n * ppc + 1) * (h / ppc)
+    sub[-1] = edges[-1]
+    x = 0.5 * (sub[1:] + sub[:-1])
+    vol_eff, dummy = np.empty(n), np.empty(n)
+    k.deposit(x, cell_volumes(sub, scene.geometry), np.zeros(x.size), h, scene.length, n,
+              scene.geometry == "spherical", vol_eff, dummy)
+    return vol_eff
+
+
 def solve(scene: Scene, p: dict) -> dict:
     """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
     result (see :func:`pictune.results.make_dataset`) and its verdict."""
@@ -66,13 +87,14 @@ def solve(scene: Scene, p: dict) -> dict:
     edges, centres, area, vol = mesh(scene, h)
     n = centres.size
     x, m, init, cell = particles(scene, edges, p["ppc"], p["jitter"], p["seed"])
+    vol_eff = effective_volumes(scene, edges, p["ppc"])
     # The grid starts as the projection of the particles, so grid and particles agree from t = 0.
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
     k.deposit(x, m, init.velocity[cell], h, scene.length, n, sph, mass, mom)
     k.deposit(x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h,
               scene.length, n, sph, mass, etot)
-    k.grid_from_totals(mass, mom, etot, vol, rho, v, eps)
+    k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps)
     work = [np.empty(n) for _ in range(6)]
 
     snaps = np.asarray(scene.snapshots)
@@ -81,7 +103,7 @@ def solve(scene: Scene, p: dict) -> dict:
     out = {name: np.full((snaps.size, n), np.nan) for name in ("density", "velocity", "specific_internal_energy")}
     total_mass = np.full(snaps.size, np.nan)
     total_energy = np.full(snaps.size, np.nan)
-    e0 = k.total_energy(rho, v, eps, vol)
+    e0 = k.total_energy(rho, v, eps, vol_eff)
     chunk = max(1, _CHUNK_PARTICLE_STEPS // x.size)
     steps, code = 0, k.OK
     for j, target in enumerate(snap_steps):
@@ -93,14 +115,14 @@ def solve(scene: Scene, p: dict) -> dict:
                 code = st.WALL_LIMIT
                 break
             nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
-            code, done = k.advance(x, m, rho, v, eps, area, vol, h, scene.length, tau, scene.gamma, sph,
+            code, done = k.advance(x, m, rho, v, eps, area, vol_eff, h, scene.length, tau, scene.gamma, sph,
                                    p["gradient"] == "paper", nstep, e0, p["energy_tol"], *work)
             steps += done
         if code != k.OK:
             break
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
-        total_mass[j] = float(np.dot(rho, vol))
-        total_energy[j] = e0 if target == 0 else k.total_energy(rho, v, eps, vol)
+        total_mass[j] = float(np.dot(rho, vol_eff))
+        total_energy[j] = e0 if target == 0 else k.total_energy(rho, v, eps, vol_eff)
     verdict = st.verdict(code, steps * tau)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature_of(out["density"], out["pressure"])

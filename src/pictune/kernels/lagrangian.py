@@ -13,15 +13,15 @@ unit area of the node's control volume. Here the same equations are written in m
 
 with A_k the face area. The pressure equation of eq. 11, dP/dt = -gamma P div v, is this energy
 equation with q = 0. Force and work use the same areas, so with q the scheme conserves total energy
-up to the time-discretisation error, and with q = 0 it is the paper's dissipationless scheme.
+exactly (see :func:`step`), and with q = 0 it is the paper's dissipationless scheme.
 
 Artificial viscosity (von Neumann-Richtmyer, in compressing zones only):
 q_i = rho_i (c_quad du^2 + c_lin c_i |du|), du = u_{i+1} - u_i < 0.
 
-Time integrator: kick-drift-kick (velocity Verlet) with a variable step, second order; the energy
-equation is solved implicitly in the time-centred pressure (P^n + P^{n+1}) / 2, which keeps the
-dissipationless mode adiabatic to second order. Velocities are synchronous with positions at
-every step, so a snapshot needs no averaging.
+Time integrator: the compatible predictor-corrector of Caramana et al. (1998), second order, with a
+variable CFL step (see :func:`step`): total energy is conserved to round-off, and the dissipationless
+mode keeps each zone's entropy to second order. Velocities are synchronous with positions at every
+step, so a snapshot needs no averaging.
 """
 import numpy as np
 from numba import njit
@@ -47,29 +47,13 @@ def geometry(R, sph, area, vol):
         vol[i] = (FOUR_PI / 3.0) * (b - a) * (b * b + a * b + a * a) if sph else b - a
 
 
-@njit(cache=True)
-def viscosity(u, rho, eps, gamma, c_quad, c_lin, q):
-    """von Neumann-Richtmyer viscosity of every zone (zero where the zone expands)."""
-    for i in range(q.shape[0]):
-        du = u[i + 1] - u[i]
-        if du < 0.0:
-            c = np.sqrt(gamma * (gamma - 1.0) * max(eps[i], 0.0))
-            q[i] = rho[i] * (c_quad * du * du - c_lin * c * du)
-        else:
-            q[i] = 0.0
-
-
-@njit(cache=True)
-def acceleration(rho, eps, q, area, node_mass, gamma, acc):
-    """Node accelerations from zone pressure plus viscosity; the end nodes are fixed."""
-    n = rho.shape[0]
-    g1 = gamma - 1.0
-    acc[0] = 0.0
-    acc[n] = 0.0
-    for k in range(1, n):
-        pr = g1 * rho[k] * eps[k] + q[k]
-        pl = g1 * rho[k - 1] * eps[k - 1] + q[k - 1]
-        acc[k] = -area[k] * (pr - pl) / node_mass[k]
+@njit(cache=True, inline="always")
+def _viscosity(du, rho, eps, gamma, c_quad, c_lin):
+    """von Neumann-Richtmyer viscosity of a zone whose nodes separate at rate du (zero if du >= 0)."""
+    if du >= 0.0:
+        return 0.0
+    c = np.sqrt(gamma * (gamma - 1.0) * max(eps, 0.0))
+    return rho * (c_quad * du * du - c_lin * c * du)
 
 
 @njit(cache=True)
@@ -101,9 +85,19 @@ def total_energy(u, m, node_mass, eps):
 
 
 @njit(cache=True)
-def step(R, u, m, node_mass, rho, eps, q, acc, area, vol, vol_old, dt, gamma, sph, c_quad, c_lin):
-    """One kick-drift-kick step of size dt; ``acc`` holds the acceleration at the start of the step
-    on entry and at its end on exit.
+def step(R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half, acc, dt, gamma,
+         sph, c_quad, c_lin):
+    """One predictor-corrector step of size dt (Caramana et al., J. Comput. Phys. 146 (1998) 227).
+
+    Predictor: the mesh at t^{n+1/2} (nodes moved by dt/2 u^n), the zones' eps there from the work
+    (P^n + q) dV, and from them the half-step pressure pi_half = P^{n+1/2} + q and node forces.
+    Corrector: u^{n+1} = u^n + dt F / M; nodes move with the mean velocity (u^n + u^{n+1}) / 2; each
+    zone's internal energy changes by exactly the work of the same forces on that mean velocity, so
+    total energy is conserved to round-off (a compatible discretisation), with or without
+    viscosity. Second order in time.
+
+    ``R``, ``u``, ``rho``, ``eps``, ``area``, ``vol`` hold t^n on entry and t^{n+1} on exit; the other
+    arrays are work space.
 
     Returns
     -------
@@ -113,42 +107,46 @@ def step(R, u, m, node_mass, rho, eps, q, acc, area, vol, vol_old, dt, gamma, sp
     """
     n = rho.shape[0]
     g1 = gamma - 1.0
+    for k in range(n + 1):
+        r_half[k] = R[k] + 0.5 * dt * u[k]
+    for i in range(n):
+        if not r_half[i + 1] > r_half[i]:
+            return TANGLED, i
+    geometry(r_half, sph, area_half, vol_half)
+    for i in range(n):
+        rho_half = m[i] / vol_half[i]
+        q = _viscosity(u[i + 1] - u[i], rho_half, eps[i], gamma, c_quad, c_lin)
+        eps_half = eps[i] - (g1 * rho[i] * eps[i] + q) * (vol_half[i] - vol[i]) / m[i]
+        if eps_half < 0.0:
+            return NEGATIVE_ENERGY, i
+        pi_half[i] = g1 * rho_half * eps_half + q
+    acc[0] = 0.0
+    acc[n] = 0.0
     for k in range(1, n):
-        u[k] += 0.5 * dt * acc[k]
-    for k in range(1, n):
-        R[k] += dt * u[k]
+        acc[k] = -area_half[k] * (pi_half[k] - pi_half[k - 1]) / node_mass[k]
+    # r_half now holds the mean velocity of the step.
+    for k in range(n + 1):
+        r_half[k] = u[k] + 0.5 * dt * acc[k]
+        R[k] += dt * r_half[k]
+        u[k] += dt * acc[k]
     for i in range(n):
         if not R[i + 1] > R[i]:
             return TANGLED, i
     for i in range(n):
-        vol_old[i] = vol[i]
+        eps[i] -= dt * pi_half[i] * (area_half[i + 1] * r_half[i + 1] - area_half[i] * r_half[i]) / m[i]
     geometry(R, sph, area, vol)
-    # Viscosity from the half-step velocities and the mid-step density.
     for i in range(n):
-        rho[i] = 0.5 * m[i] * (1.0 / vol_old[i] + 1.0 / vol[i])
-    viscosity(u, rho, eps, gamma, c_quad, c_lin, q)
-    for i in range(n):
-        rho_new = m[i] / vol[i]
-        dv = vol[i] - vol_old[i]
-        p_old = g1 * (m[i] / vol_old[i]) * eps[i]
-        # eps1 = eps0 - ((p_old + p_new) / 2 + q) dv / m with p_new = g1 rho_new eps1: linear in eps1.
-        eps[i] = (eps[i] - (0.5 * p_old + q[i]) * dv / m[i]) / (1.0 + 0.5 * g1 * rho_new * dv / m[i])
-        rho[i] = rho_new
+        rho[i] = m[i] / vol[i]
         if not np.isfinite(eps[i]):
             return NONFINITE, i
         if eps[i] < 0.0:
             return NEGATIVE_ENERGY, i
-    acceleration(rho, eps, q, area, node_mass, gamma, acc)
-    for k in range(1, n):
-        u[k] += 0.5 * dt * acc[k]
-        if not np.isfinite(u[k]):
-            return NONFINITE, k
     return OK, -1
 
 
 @njit(cache=True)
-def advance_to(t, t_target, R, u, m, node_mass, rho, eps, q, acc, area, vol, vol_old, gamma, sph,
-               c_quad, c_lin, cfl, max_steps, e_ref, energy_tol):
+def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half,
+               acc, gamma, sph, c_quad, c_lin, cfl, max_steps, e_ref, energy_tol):
     """Step from t to exactly t_target (the last step is shortened to land on it), at most
     ``max_steps`` steps.
 
@@ -164,8 +162,8 @@ def advance_to(t, t_target, R, u, m, node_mass, rho, eps, q, acc, area, vol, vol
         if t + dt >= t_target or t + 1.5 * dt > t_target:
             # Land on the target, halving the remainder when it is only a little above one step.
             dt = t_target - t if t + dt >= t_target else 0.5 * (t_target - t)
-        code, zone = step(R, u, m, node_mass, rho, eps, q, acc, area, vol, vol_old, dt, gamma, sph,
-                          c_quad, c_lin)
+        code, zone = step(R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half,
+                          acc, dt, gamma, sph, c_quad, c_lin)
         steps += 1
         if code != OK:
             return code, zone, t, steps

@@ -266,7 +266,8 @@ def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_grad
     ----------
     x, m : particle positions (in place) and masses.
     rho, v, eps : (n,) grid state, updated in place.
-    area, vol : face areas (n+1,) and cell volumes (n,).
+    area, vol : face areas (n+1,) and cell volumes (n,): the effective volumes that turn
+        projected mass into density (see pictune.pic.effective_volumes), used by both stages.
     nsteps : int
     e_ref, energy_tol : initial total energy and the relative bound on its change.
     v_new, theta, eps_new, mass, mom, etot : (n,) work arrays.

@@ -1,0 +1,157 @@
+"""Error metrics: detectors on one profile, and their time series on a run.
+
+Every detector works on a profile ``(x, fields)`` as returned by :func:`pictune.results.profile`,
+so PIC cells, Lagrangian zones and exact solutions are measured by the same code.
+
+Definitions (and why each threshold is what it is)
+--------------------------------------------------
+front radius
+    The outermost x where the disturbance D = r^k |P - P_amb| (k = 1 in spherical geometry, 0 in
+    planar) reaches ``front_fraction`` (default 0.1) of its maximum over the profile, located to
+    sub-cell accuracy by linear interpolation. Linear spherical waves keep r (P - P_amb) = F(r - c t)
+    unchanged in shape, so a fixed fraction of the peak of D travels exactly at the sound speed; a
+    fixed level of |P - P_amb| would lag behind as the amplitude decays like 1/r. 10% sits well above
+    PIC's noise ahead of the front (zero for the even layout, below 1% of the peak with jitter) and
+    well below the peak, where the crossing would be sensitive to the pulse's shape.
+front speed
+    Least-squares slope of the front radius against time over the snapshots whose front lies inside
+    [``fit_min_radius``, ``fit_max_radius``] (defaults 0.3 L and 0.85 L): after the pulse has left the
+    initial hot spot and before it feels the wall.
+shock radius
+    The outermost x where P - P_amb reaches half of its maximum (the middle of the jump). The
+    half-height crossing is the centre of a shock however many cells smear it, so a sharp Lagrangian
+    shock and a diffused PIC shock are located alike, and noise much smaller than the jump cannot
+    move it by more than a cell.
+cavity radius, central density and temperature
+    The central region is hot and rarefied. Central density is the mean density (mass / volume) of
+    the core r < ``core_radius`` (default 0.05 L: a few cells even on coarse grids, so PIC's noise
+    averages out); central temperature is the mass-weighted mean T there. The cavity radius is the
+    first x outward from the core where the density rises to halfway between the central density
+    and the ambient density.
+profile L1
+    sum |f - f_ref| / sum |f_ref| on a common uniform grid of ``grid_points`` points (default 400)
+    over the domain, both profiles interpolated linearly, for density, velocity and pressure at the
+    final time.
+conservation
+    (total(t_end) - total(0)) / total(0) for mass and energy.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .results import profile
+
+DEFAULTS = {
+    "front_fraction": 0.1,
+    "fit_min_radius": 0.3,
+    "fit_max_radius": 0.85,
+    "core_radius": 0.05,
+    "grid_points": 400,
+}
+
+
+def _outermost_crossing(x, y, level):
+    """Outermost x where y >= level, interpolated linearly between the last point above the level
+    and the next point outward. NaN if y never reaches the level."""
+    above = np.nonzero(y >= level)[0]
+    if above.size == 0:
+        return np.nan
+    i = above[-1]
+    if i == x.size - 1:
+        return float(x[i])
+    y0, y1 = y[i], y[i + 1]
+    return float(x[i] + (x[i + 1] - x[i]) * (y0 - level) / (y0 - y1))
+
+
+def front_radius(x, pressure, p_amb, geometry, fraction=DEFAULTS["front_fraction"]):
+    """Radius of the leading disturbance front (see module docstring)."""
+    x = np.asarray(x, float)
+    d = np.abs(np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
+    peak = np.nanmax(d) if d.size else 0.0
+    if not np.isfinite(peak) or peak <= 0:
+        return np.nan
+    return _outermost_crossing(x, d, fraction * peak)
+
+
+def shock_radius(x, pressure, p_amb):
+    """Radius of the leading shock: the outermost half-height crossing of the overpressure."""
+    d = np.asarray(pressure) - p_amb
+    peak = np.nanmax(d) if d.size else 0.0
+    if not np.isfinite(peak) or peak <= 0:
+        return np.nan
+    return _outermost_crossing(np.asarray(x), d, 0.5 * peak)
+
+
+def _core(x, geometry, core_radius):
+    """Cell edges around positions x (midpoints) and the volume weights of the part inside the core."""
+    x = np.asarray(x, float)
+    edges = np.concatenate([[0.0], 0.5 * (x[1:] + x[:-1]), [x[-1] + 0.5 * (x[-1] - x[-2])]])
+    lo, hi = edges[:-1], np.minimum(edges[1:], core_radius)
+    if geometry == "spherical":
+        w = np.clip(hi**3 - lo**3, 0.0, None)
+    else:
+        w = np.clip(hi - lo, 0.0, None)
+    return w
+
+
+def cavity(x, density, temperature, rho_amb, geometry, core_radius=DEFAULTS["core_radius"]):
+    """Cavity radius, central density and central temperature (see module docstring).
+
+    Returns
+    -------
+    dict with ``cavity_radius``, ``central_density``, ``central_temperature`` (NaN if undefined).
+    """
+    x, rho, temp = (np.asarray(a, float) for a in (x, density, temperature))
+    w = _core(x, geometry, core_radius)
+    mass = w * rho
+    if w.sum() <= 0 or mass.sum() <= 0:
+        return {"cavity_radius": np.nan, "central_density": np.nan, "central_temperature": np.nan}
+    rho_c = float(mass.sum() / w.sum())
+    t_c = float((mass * temp).sum() / mass.sum())
+    level = 0.5 * (rho_c + rho_amb)
+    outside = np.nonzero((x > core_radius) & (rho >= level))[0]
+    if rho_c >= rho_amb or outside.size == 0:
+        r_c = np.nan
+    else:
+        i = outside[0]
+        r_c = float(x[i - 1] + (x[i] - x[i - 1]) * (level - rho[i - 1]) / (rho[i] - rho[i - 1])) if i > 0 else float(x[i])
+    return {"cavity_radius": r_c, "central_density": rho_c, "central_temperature": t_c}
+
+
+def front_speed(times, radii, length, fit_min=DEFAULTS["fit_min_radius"], fit_max=DEFAULTS["fit_max_radius"]):
+    """Least-squares speed of the front over the snapshots whose front lies in [fit_min, fit_max] L."""
+    t, r = np.asarray(times, float), np.asarray(radii, float)
+    ok = np.isfinite(r) & (r >= fit_min * length) & (r <= fit_max * length)
+    if ok.sum() < 3:
+        return np.nan
+    return float(np.polyfit(t[ok], r[ok], 1)[0])
+
+
+def l1_error(x, f, x_ref, f_ref, length, points=DEFAULTS["grid_points"]):
+    """Relative L1 distance sum|f - f_ref| / sum|f_ref| on a uniform grid of the domain."""
+    grid = (np.arange(points) + 0.5) * (length / points)
+    a = np.interp(grid, x, f)
+    b = np.interp(grid, x_ref, f_ref)
+    norm = np.abs(b).sum()
+    return float(np.abs(a - b).sum() / norm) if norm > 0 else np.nan
+
+
+def time_series(ds, scene, options=None) -> dict:
+    """Front, shock and cavity radii (and central values) at every snapshot of a run.
+
+    Returns a dict of arrays over ``ds.time``; snapshots after a failure give NaN.
+    """
+    opt = {**DEFAULTS, **(options or {})}
+    p_amb, rho_amb = scene.ambient["pressure"], scene.ambient["density"]
+    keys = ("front_radius", "shock_radius", "cavity_radius", "central_density", "central_temperature")
+    out = {k: np.full(ds.sizes["time"], np.nan) for k in keys}
+    for j, t in enumerate(ds["time"].values):
+        x, f = profile(ds, float(t))
+        if not np.all(np.isfinite(f["pressure"])):
+            continue
+        out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"])
+        out["shock_radius"][j] = shock_radius(x, f["pressure"], p_amb)
+        cav = cavity(x, f["density"], f["temperature"], rho_amb, scene.geometry, opt["core_radius"] * scene.length)
+        for k, v in cav.items():
+            out[k][j] = v
+    return out
