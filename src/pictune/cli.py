@@ -83,7 +83,7 @@ def _run(args) -> int:
              if name not in METHODS[args.method] and getattr(args, name, None) is not None]
     if stray:
         raise CLIError(f"--{stray[0].replace('_', '-')} does not apply to --method {args.method}; "
-                       f"its options: {', '.join('--' + n.replace('_', '-') for n in METHODS[args.method])}")
+                       f"valid options: {', '.join('--' + n.replace('_', '-') for n in METHODS[args.method])}")
     try:
         params = resolve(args.method, given)
     except ParameterError as exc:

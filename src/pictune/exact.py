@@ -124,9 +124,10 @@ def _solve_star(left, right, gamma):
         f_r, df_r = _wave_curve(p, rho_r, p_r, c_r, gamma)
         p_new = p - (f_l + f_r + du) / (df_l + df_r)
         if p_new <= 0.0:
-            # f is increasing and concave, so a step from below the root stays below it and a
-            # step from above lands below it: only the latter can leave p > 0. Halving keeps p
-            # positive, and Newton converges monotonically from any positive point below p*.
+            # f is increasing and concave, so a step from below the root stays between that point
+            # and the root, while a step from above lands below the root and may overshoot past
+            # zero. Halving keeps p positive, and from any positive p below p* Newton converges
+            # monotonically.
             p_new = 0.5 * p
         if abs(p_new - p) <= _NEWTON_RTOL * 0.5 * (p_new + p):
             p = p_new
@@ -266,7 +267,7 @@ def riemann(x, t: float, left: Mapping[str, float], right: Mapping[str, float], 
         "density": rho,
         "velocity": u,
         "pressure": p,
-        "specific_internal_energy": p / ((gamma - 1.0) * rho),
+        "specific_internal_energy": np.asarray(p / ((gamma - 1.0) * rho)),
     }
 
 

@@ -143,7 +143,8 @@ def resolve(method: str, params: dict) -> dict:
         if name in params and params[name] is not None:
             out[name] = p.check(params[name])
         elif p.default is REQUIRED:
-            raise ParameterError(name, f"missing parameter {name!r} for method {method!r} ({p.description})")
+            raise ParameterError(name, f"missing parameter {name!r} for method {method!r} ({p.description}); "
+                                       f"valid: {p.valid()}")
         else:
             out[name] = p.default
     if method == "lagrangian" and out["viscosity"] == "none":

@@ -28,7 +28,8 @@ def mesh(scene: Scene, h: float):
     """
     n = scene.length / h
     if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
-        raise ValueError(f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g})")
+        raise ValueError(f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g}); "
+                         f"valid: L / n for a whole number n of cells")
     n = int(round(n))
     edges = np.linspace(0.0, scene.length, n + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])

@@ -1,0 +1,124 @@
+"""The PIC solver: conservation, symmetry, verdicts, and physics against exact solutions."""
+import numpy as np
+import pytest
+
+from pictune import exact, metrics
+from pictune.pic import effective_volumes, mesh, particles
+from pictune.results import profile
+from pictune.run import run
+from pictune.scenes import get_scene
+
+
+def test_mass_is_conserved_to_round_off(paper_pic):
+    """Particles carry fixed masses and the kernel fractions sum to one."""
+    m = paper_pic["total_mass"].values
+    assert paper_pic.attrs["status"] == "ok"
+    assert np.max(np.abs(m / m[0] - 1)) < 1e-12
+
+
+def test_energy_drift_is_bounded_and_reported(paper_pic):
+    """The printed central-difference gradient is not the adjoint of the divergence, so stage one
+    does not conserve energy exactly; the drift is what the energy_tol verdict guards. Measured:
+    -1.1e-5 relative at t = 0.35; 1e-4 leaves a factor ~10 of margin for other platforms' round-off
+    and still fails loudly if the transport stopped carrying total energy (that alone would lose
+    the kinetic energy the smoothing removes, percents)."""
+    e = paper_pic["total_energy"].values
+    drift = e[-1] / e[0] - 1
+    assert abs(drift) < 1e-4
+
+
+def test_compatible_gradient_conserves_energy_to_round_off():
+    """With the gradient adjoint to the divergence, both stages conserve total energy exactly."""
+    ds = run("paper", "pic", h=0.01, tau=0.001, ppc=4, gradient="compatible")
+    e = ds["total_energy"].values
+    assert ds.attrs["status"] == "ok"
+    # 350 steps, each summing O(100) terms: round-off of order 1e-13.
+    assert np.max(np.abs(e / e[0] - 1)) < 1e-12
+
+
+def test_uniform_gas_stays_uniform():
+    """No spurious force or heat: a uniform gas at rest (A -> 0) stays exactly at rest, including
+    at the centre, thanks to the volume correction of the kernel."""
+    scene = get_scene("paper", A=1e-300)
+    ds = run(scene, "pic", h=0.02, tau=0.002, ppc=3)
+    x, f = profile(ds, 0.35)
+    assert np.max(np.abs(f["density"] - 1)) < 1e-13
+    assert np.max(np.abs(f["velocity"])) < 1e-13
+
+
+def test_effective_volumes_partition_the_domain():
+    """The corrected volumes differ from the cells' only near the centre and sum to the sphere."""
+    scene = get_scene("paper")
+    edges, _, _, vol = mesh(scene, 0.01)
+    veff = effective_volumes(scene, edges, 8)
+    assert veff.sum() == pytest.approx(4 * np.pi / 3, rel=1e-13)
+    assert abs(veff[0] / vol[0] - 1) > 0.05  # the correction matters at the centre ...
+    assert np.max(np.abs(veff[20:-1] / vol[20:-1] - 1)) < 1e-3  # ... and is O(h^2/r^2) beyond
+
+
+def test_symmetry_at_the_centre(paper_pic):
+    """v -> 0 at r = 0: the first cell moves slowly compared with the flow. Measured: |v_0| is at
+    most 2.6% of max |v| after t = 0.1 (PIC noise of the centre cell, whose volume is tiny); a
+    broken centre condition (velocity ghost not mirrored) gives a first cell as fast as the flow."""
+    v = paper_pic["velocity"].sel(time=slice(0.1, None)).values
+    assert np.all(np.abs(v[:, 0]) < 0.05 * np.abs(v).max(axis=1))
+
+
+def test_particles_never_cross_the_centre_or_the_wall():
+    scene = get_scene("paper")
+    edges = mesh(scene, 0.05)[0]
+    x, m, init, cell = particles(scene, edges, 4, jitter=1.0, seed=3)
+    assert np.all((x >= 0) & (x <= 1))
+    x2, *_ = particles(scene, edges, 4, jitter=1.0, seed=3)
+    assert np.array_equal(x, x2)  # seeded jitter is deterministic
+
+
+def test_a_blow_up_is_recorded_not_raised():
+    """tau four times the CFL step of the hot spot: the run stops with a verdict and NaN afterwards."""
+    ds = run("paper", "pic", h=0.01, tau=0.008, ppc=4)
+    assert ds.attrs["status"] in ("unstable", "nonphysical")
+    assert ds.attrs["failure_reason"]
+    assert 0 < ds.attrs["failure_time"] < 0.35
+    assert np.isnan(ds["density"].values[-1]).all()
+    assert np.isfinite(ds["density"].values[0]).all()
+
+
+def test_acoustic_front_speed():
+    """Front speed within 1% of c0 = 5/3 at the stability boundary (sigma = c0 tau / h = 0.67).
+
+    Front: outermost point where r |P - P_amb| reaches 10% of its maximum, fitted over the
+    snapshots with the front in [0.3, 0.85] (pictune.metrics). Measured error: 0.03%.
+    """
+    scene = get_scene("acoustic")
+    ds = run(scene, "pic", h=0.002, tau=0.0008, ppc=8)
+    ts = metrics.time_series(ds, scene)
+    speed = metrics.front_speed(ds["time"].values, ts["front_radius"], scene.length)
+    assert speed == pytest.approx(5 / 3, rel=0.01)
+
+
+def test_scheme_viscosity_speeds_up_the_front_at_small_tau():
+    """The paper's point: with u tau << h the smoothing acts as viscosity. At sigma = 0.17 the
+    front runs ahead of c0 by far more than at the stability boundary (measured 10.6% vs 0.03%)."""
+    scene = get_scene("acoustic")
+    errs = []
+    for h, tau in ((0.005, 0.0005), (0.005, 0.002)):
+        ds = run(scene, "pic", h=h, tau=tau, ppc=8)
+        ts = metrics.time_series(ds, scene)
+        errs.append(abs(metrics.front_speed(ds["time"].values, ts["front_radius"], 1.0) / (5 / 3) - 1))
+    assert errs[0] > 0.05 > 0.02 > errs[1]
+
+
+def _sod_l1(ds):
+    x, f = profile(ds, 0.2)
+    grid = np.linspace(0, 1, 2001)
+    ex = exact.riemann(grid, 0.2, exact.SOD_LEFT, exact.SOD_RIGHT, 1.4)
+    return metrics.l1_error(x, f["density"], grid, ex["density"], 1.0)
+
+
+def test_sod_converges_to_the_exact_solution():
+    """L1 density error against the exact Riemann solution falls under refinement at fixed
+    Courant number (tau / h = 0.2, sigma = 0.24 on the left state). Measured: 0.040, 0.026, 0.017
+    for h = 0.01, 0.005, 0.0025: about h^0.6, typical of a smeared contact."""
+    errs = [_sod_l1(run("sod", "pic", h=h, tau=0.2 * h, ppc=8)) for h in (0.01, 0.005, 0.0025)]
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.025  # 1.5x the measured value: a regression in the scheme shows well above it
