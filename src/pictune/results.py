@@ -10,12 +10,14 @@ A run is an ``xarray.Dataset`` with dims ``time`` (the scene's snapshot times) a
 Variables: ``density``, ``velocity``, ``pressure``, ``specific_internal_energy``, ``temperature``
 (time, r); ``total_mass``, ``total_energy`` and ``time_actual`` (time); every variable has
 ``units`` and ``long_name``. Snapshots after a failure are NaN. Attributes hold the scene, the
-method, every resolved parameter, the package version and git commit, ``wall_seconds``, ``steps``,
+method, every resolved parameter, the package version, git commit and ``code_hash`` (of the
+solver sources), ``wall_seconds``, ``steps``,
 ``particles``, ``status``, ``failure_time`` and ``failure_reason``.
 """
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import subprocess
 import tempfile
@@ -50,6 +52,23 @@ def git_commit() -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
+# The modules whose code determines a run's numbers: a change in any of them changes code_hash,
+# which the workflow compares before reusing a stored run.
+SOLVER_MODULES = ("gas.py", "scenes.py", "params.py", "pic.py", "lagrangian.py", "run.py",
+                  "kernels/pic.py", "kernels/lagrangian.py")
+
+
+@functools.lru_cache(maxsize=1)
+def code_hash() -> str:
+    """sha256 (first 16 hex digits) of the package version and the solver sources."""
+    here = Path(__file__).resolve().parent
+    h = hashlib.sha256(__version__.encode())
+    for name in SOLVER_MODULES:
+        h.update(name.encode())
+        h.update((here / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _attr(value):
     """netCDF attributes hold numbers and strings only."""
     if isinstance(value, bool):
@@ -77,7 +96,7 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
         "r": ("r", np.asarray(r, float),
               {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"}),
     }
-    full = {"package_version": __version__, "git_commit": git_commit()}
+    full = {"package_version": __version__, "git_commit": git_commit(), "code_hash": code_hash()}
     full.update(attrs)
     return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
 

@@ -1,0 +1,38 @@
+# The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
+# the paper's explosion on a fine sweep around the stability boundary, the linear pulse, and the
+# verification scenes with exact solutions.
+batch_size: 24
+limits:
+  energy_tol: 0.05
+  max_steps: 5000000
+  max_wall_seconds: 600
+scenes:
+  paper:
+    problem: paper
+    reference: {method: lagrangian, cells: 4000}
+    metrics: [shock_radius, front_speed, cavity, profiles]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.01
+    sweep:
+      h: [0.02, 0.01, 0.005, 0.004, 0.0025, 0.002]
+      sigma: [0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]
+      ppc: [2, 4, 8, 16]
+  acoustic:
+    problem: acoustic
+    reference: {method: exact}
+    metrics: [front_speed, profiles]
+    snapshot_dt: 0.01
+    sweep:
+      h: [0.01, 0.005, 0.0025, 0.002]
+      sigma: [0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
+      ppc: [4, 8]
+  sod:
+    problem: sod
+    reference: {method: exact}
+    metrics: [shock_radius, profiles]
+    metric_options: {shock_from: 0.05}
+    snapshot_dt: 0.02
+    sweep:
+      h: [0.01, 0.005, 0.0025]
+      sigma: [0.1, 0.2, 0.4, 0.6, 0.8]
+      ppc: [4, 8]

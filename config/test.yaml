@@ -1,0 +1,25 @@
+# A tiny study for the tests: both kinds of reference, a scene without a shock, a stable and an
+# unstable corner of the sweep. Runs in seconds.
+batch_size: 4
+limits:
+  max_wall_seconds: 60
+scenes:
+  paper:
+    problem: paper
+    reference: {method: lagrangian, cells: 400}
+    metrics: [shock_radius, front_speed, cavity, profiles]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.05
+    sweep:
+      h: [0.02, 0.01]
+      sigma: [0.2, 0.6]
+      ppc: [4]
+  acoustic:
+    problem: acoustic
+    reference: {method: exact}
+    metrics: [front_speed, profiles]
+    snapshot_dt: 0.05
+    sweep:
+      h: [0.01]
+      sigma: [0.3, 0.7, 1.2]
+      ppc: [4]

@@ -1,0 +1,238 @@
+"""The study configuration: checks beyond the JSON schema, and the plan it implies.
+
+``workflow/schemas/config.schema.yaml`` documents every key with its default and checks types and
+ranges (``snakemake.utils.validate``). :func:`check` adds what a schema cannot express (h must
+divide the domain, a metric must make sense for the scene and its reference, snapshots inside the
+run) and :func:`plan` expands each enabled scene's sweep into points and batches.
+
+Batches: the points of one (h, ppc) pair, in chunks of at most ``batch_size``, sorted by tau.
+Changing an h or a ppc value touches only that pair's batches; changing a tau or sigma touches
+every pair's batch, but each batch reuses the stored runs it already has (see
+:mod:`pictune.study.sweep`), so only the new points are solved.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from ..params import PIC, ParameterError, resolve
+from ..scenes import SceneError, get_scene
+
+METRICS = {
+    "shock_radius": "radius of the leading shock (max relative error over the snapshots from shock_from)",
+    "front_speed": "speed of the leading disturbance front, fitted over the snapshots",
+    "cavity": "hot-cavity radius, central density and central temperature at the end time",
+    "profiles": "L1 errors of density, velocity and pressure at the end time",
+    "density_jump": "peak density over ambient density at the end time (strong-shock limit (g+1)/(g-1))",
+}
+# Metrics that read every snapshot; the others read only t = 0 and the end time.
+SERIES_METRICS = ("shock_radius", "front_speed")
+
+# What an exact solution provides, per problem (a Lagrangian reference provides everything).
+EXACT = {
+    "acoustic": {"front_speed", "profiles"},  # linear acoustics: c0, and the pressure profile
+    "sod": {"shock_radius", "front_speed", "profiles"},  # the exact Riemann solution
+    "sedov": {"shock_radius", "density_jump"},  # the similarity law and the strong-shock jump
+}
+# Problems without a shock: a shock metric there measures nothing.
+NO_SHOCK = {"acoustic"}
+
+NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+class ConfigError(ValueError):
+    """An invalid study configuration; the message names the key, the value and what is valid."""
+
+
+@dataclass(frozen=True)
+class Point:
+    """One PIC run of a sweep."""
+
+    h: float
+    tau: float
+    sigma: float
+    ppc: int
+    extra: tuple = ()  # other PIC parameters fixed for the sweep, as sorted (key, value) pairs
+
+    @property
+    def id(self) -> str:
+        tail = "".join(f"_{k}{v}" for k, v in self.extra)
+        return f"h{self.h:.6g}_tau{self.tau:.6g}_ppc{self.ppc}{tail}"
+
+    def params(self) -> dict:
+        return {"h": self.h, "tau": self.tau, "ppc": self.ppc, **dict(self.extra)}
+
+
+@dataclass
+class ScenePlan:
+    name: str
+    problem: str
+    overrides: dict
+    reference: dict
+    metrics: list
+    options: dict
+    snapshots: tuple
+    limits: dict
+    batches: dict = field(default_factory=dict)  # batch id -> list of Points
+
+    def scene(self):
+        """The package scene with the overrides and only the snapshots this plan needs."""
+        return get_scene(self.problem, **self.overrides, snapshots=list(self.snapshots))
+
+    @property
+    def points(self):
+        return [p for batch in self.batches.values() for p in batch]
+
+    @property
+    def error_columns(self) -> list:
+        """The metrics table's error columns of this scene (each gets an accuracy map)."""
+        cols = []
+        for m in self.metrics:
+            if m == "profiles":
+                fields = ["pressure"] if self.reference["method"] == "exact" and self.problem == "acoustic" else [
+                    "density", "velocity", "pressure"]
+                cols += [f"l1_{f}" for f in fields]
+            elif m == "cavity":
+                cols += ["cavity_radius_err", "central_density_err", "central_temperature_err"]
+            else:
+                cols.append(f"{m}_err")
+        return cols
+
+    def fingerprint(self) -> str:
+        """Hash of everything but the sweep that a batch's numbers depend on."""
+        blob = json.dumps([self.problem, self.overrides, self.reference, self.metrics, self.options,
+                           self.snapshots, self.limits], sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def load(path) -> dict:
+    """Read a YAML config with the safe loader (nothing in it is evaluated as code)."""
+    with open(path) as fh:
+        return yaml.safe_load(fh) or {}
+
+
+def _err(key, value, valid):
+    return ConfigError(f"config key '{key}': value {value!r} is invalid; valid: {valid}")
+
+
+def _snapshot_times(t_end, dt, series):
+    if not series:
+        return (0.0, t_end)
+    n = int(math.floor(t_end / dt + 1e-9))
+    times = {round(k * dt, 12) for k in range(n + 1)} | {t_end}
+    return tuple(sorted(times))
+
+
+def plan(config: dict, root: Path | None = None) -> dict:
+    """Check a (schema-validated, defaults filled) config and expand it into :class:`ScenePlan` s.
+
+    Raises :class:`ConfigError` naming the key, the value and what is valid.
+    """
+    batch_size = config["batch_size"]
+    limits = config["limits"]
+    plans = {}
+    for name, sc in config["scenes"].items():
+        key = f"scenes.{name}"
+        if not NAME.match(name):
+            raise _err(key, name, "a scene name of letters, digits, '_' and '-' (it becomes a folder name)")
+        if not sc.get("enabled", True):
+            continue
+        problem = sc["problem"]
+        try:
+            scene = get_scene(problem, **sc.get("overrides", {}))
+        except SceneError as exc:
+            raise ConfigError(f"config key '{key}.problem/overrides': {exc}") from None
+        ref = dict(sc["reference"])
+        if ref.get("method", "lagrangian") == "exact":
+            ref = {"method": "exact"}
+        else:
+            ref = {"method": "lagrangian", **{k: v for k, v in ref.items() if k != "method"}}
+        metrics = list(dict.fromkeys(sc["metrics"]))
+        for m in metrics:
+            if m not in METRICS:
+                raise _err(f"{key}.metrics", m, ", ".join(METRICS))
+            if m == "shock_radius" and problem in NO_SHOCK:
+                raise _err(f"{key}.metrics", m, f"a metric of a scene with a shock ({problem!r} has none)")
+        if ref["method"] == "exact":
+            if problem not in EXACT:
+                raise _err(f"{key}.reference", ref, f"a Lagrangian reference ({problem!r} has no exact solution; "
+                           f"exact solutions exist for {', '.join(EXACT)})")
+            missing = [m for m in metrics if m not in EXACT[problem]]
+            if missing:
+                raise _err(f"{key}.metrics", missing[0],
+                           f"with the exact reference of {problem!r}: {', '.join(sorted(EXACT[problem]))}")
+        else:
+            try:
+                resolve("lagrangian", {k: v for k, v in ref.items() if k != "method"})
+            except ParameterError as exc:
+                raise ConfigError(f"config key '{key}.reference.{exc.key}': {exc}") from None
+        t_end = scene.t_end
+        snapshots = _snapshot_times(t_end, sc.get("snapshot_dt", 0.01), any(m in SERIES_METRICS for m in metrics))
+        options = {**config.get("metric_options", {}), **sc.get("metric_options", {})}
+        if options.get("shock_from", 0.0) > t_end:
+            raise _err(f"{key}.metric_options.shock_from", options["shock_from"], f"a time in [0, t_end = {t_end}]")
+        sp = ScenePlan(name=name, problem=problem, overrides=dict(sc.get("overrides", {})), reference=dict(ref),
+                       metrics=metrics, options=options, snapshots=snapshots, limits=dict(limits))
+        sp.batches = _batches(key, scene, sc["sweep"], batch_size)
+        plans[name] = sp
+    if not plans:
+        raise ConfigError("config key 'scenes': no scene is enabled; enable at least one")
+    return plans
+
+
+def _batches(key, scene, sweep, batch_size):
+    c0 = scene.ambient_sound_speed
+    for k in ("h", "ppc"):
+        if not sweep.get(k):
+            raise _err(f"{key}.sweep.{k}", sweep.get(k), "a non-empty list")
+    has_tau, has_sigma = bool(sweep.get("tau")), bool(sweep.get("sigma"))
+    if has_tau == has_sigma:
+        raise _err(f"{key}.sweep", sorted(sweep), "exactly one of 'tau' or 'sigma' (a non-empty list)")
+    for h in sweep["h"]:
+        n = scene.length / h if h > 0 else float("nan")
+        if not h > 0 or abs(n - round(n)) > 1e-9 * n:
+            raise _err(f"{key}.sweep.h", h, f"a positive cell size that divides the domain length {scene.length}")
+    extra = []
+    for k, v in sorted(sweep.get("pic", {}).items()):
+        if k not in PIC or k in ("h", "tau", "ppc"):
+            raise _err(f"{key}.sweep.pic", k, ", ".join(n for n in PIC if n not in ("h", "tau", "ppc")))
+        try:
+            extra.append((k, PIC[k].check(v)))
+        except ParameterError as exc:
+            raise ConfigError(f"config key '{key}.sweep.pic.{k}': {exc}") from None
+    batches = {}
+    for h in sorted(set(sweep["h"]), reverse=True):
+        for ppc in sorted(set(sweep["ppc"])):
+            if has_tau:
+                pts = [Point(h, float(t), c0 * t / h, ppc, tuple(extra)) for t in sorted(set(sweep["tau"]))]
+            else:
+                pts = [Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra)) for s in sorted(set(sweep["sigma"]))]
+            for i in range(0, len(pts), batch_size):
+                batches[f"h{h:g}-ppc{ppc}-{i // batch_size}"] = pts[i:i + batch_size]
+    return batches
+
+
+def module_hash(*names) -> str:
+    """Hash of package source files (paths relative to the package), for rerun triggers: Snakemake's
+    own ``code`` trigger sees only a rule's script, not the modules it imports."""
+    here = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for name in names:
+        h.update((here / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def metrics_code_hash() -> str:
+    """Hash of the code that turns runs into metric rows (detectors, exact solutions, evaluation)."""
+    return module_hash("metrics.py", "exact.py", "results.py", "study/evaluate.py", "study/sweep.py", "study/config.py")
+
+
+def job_key(*parts) -> str:
+    """A short hash of a job's inputs that are not files (for Snakemake's params rerun trigger)."""
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]

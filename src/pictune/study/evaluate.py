@@ -1,0 +1,127 @@
+"""Metric values of a run and their relative errors against the scene's reference.
+
+The reference is either a Lagrangian run (every metric, measured by the same detectors as the PIC
+runs) or an exact solution (the metrics it provides, see :data:`pictune.study.config.EXACT`).
+Definitions of the detectors are in :mod:`pictune.metrics`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import exact, metrics
+from ..results import profile
+
+# Exact profiles are sampled on this many points: 10x the finest PIC grid of the studies, so the
+# sampling adds nothing visible to an L1 error.
+_EXACT_POINTS = 20000
+
+
+def _rel(value, ref):
+    if value is None or ref is None or not np.isfinite(value) or not np.isfinite(ref) or ref == 0:
+        return np.nan
+    return float(abs(value - ref) / abs(ref))
+
+
+def _series_values(ds, scene, options):
+    """Time series of the detectors and their times (actual snapshot times for PIC)."""
+    ts = metrics.time_series(ds, scene, options)
+    times = ds["time_actual"].values if "time_actual" in ds else ds["time"].values
+    return ts, np.asarray(times, float)
+
+
+def lagrangian_reference(ds, scene, options) -> dict:
+    """Reference values measured on a Lagrangian run."""
+    ts, times = _series_values(ds, scene, options)
+    opt = {**metrics.DEFAULTS, **options}
+    x, f = profile(ds, scene.t_end)
+    return {
+        "times": times,
+        "shock_radius": ts["shock_radius"],
+        "front_speed": metrics.front_speed(times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]),
+        "cavity_radius": ts["cavity_radius"][-1],
+        "central_density": ts["central_density"][-1],
+        "central_temperature": ts["central_temperature"][-1],
+        "profile": (x, {k: f[k] for k in ("density", "velocity", "pressure")}),
+        "density_jump": float(np.nanmax(f["density"]) / scene.ambient["density"]),
+        "wall_seconds": float(ds.attrs.get("wall_seconds", np.nan)),
+        "cells": int(ds.sizes["r"]),
+    }
+
+
+def exact_reference(scene, options) -> dict:
+    """Reference values from the scene's exact solution."""
+    times = np.asarray(scene.snapshots, float)
+    x = (np.arange(_EXACT_POINTS) + 0.5) * (scene.length / _EXACT_POINTS)
+    out = {"times": times, "wall_seconds": np.nan, "cells": 0}
+    p = scene.params
+    if scene.name == "acoustic":
+        c0 = scene.ambient_sound_speed
+        p1 = lambda r: p["rho0"] * p["T0"] * p["A"] * np.exp(-((r / p["r_h"]) ** 2))
+        pres = scene.ambient["pressure"] + exact.spherical_acoustic_pressure(x, scene.t_end, p1, c0)
+        out.update(front_speed=c0, profile=(x, {"pressure": pres}))
+    elif scene.name == "sod":
+        left = {"density": p["rho_left"], "velocity": p["v_left"], "pressure": p["p_left"]}
+        right = {"density": p["rho_right"], "velocity": p["v_right"], "pressure": p["p_right"]}
+        prof = lambda t: exact.riemann(x, t, left, right, scene.gamma, p["x0"])
+        shock = np.array([metrics.shock_radius(x, prof(t)["pressure"], scene.ambient["pressure"]) if t > 0 else np.nan
+                          for t in times])
+        front = np.array([metrics.front_radius(x, prof(t)["pressure"], scene.ambient["pressure"], scene.geometry,
+                                               options.get("front_fraction", metrics.DEFAULTS["front_fraction"]))
+                          if t > 0 else np.nan for t in times])
+        opt = {**metrics.DEFAULTS, **options}
+        final = prof(scene.t_end)
+        out.update(shock_radius=shock,
+                   front_speed=metrics.front_speed(times, front, scene.length, opt["fit_min_radius"], opt["fit_max_radius"]),
+                   profile=(x, {k: final[k] for k in ("density", "velocity", "pressure")}))
+    elif scene.name == "sedov":
+        radius = exact.sedov_shock_radius(times, p["energy"], p["rho0"], scene.gamma)
+        out.update(shock_radius=np.where(times > 0, radius, np.nan),
+                   density_jump=exact.sedov_density_jump(scene.gamma))
+    return out
+
+
+def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
+    """One metrics-table row (values and relative errors) for run ``ds``.
+
+    A run that did not finish gets NaN everywhere except conservation up to its failure; its
+    status stays in the row so that the aggregate never drops it.
+    """
+    opt = {**metrics.DEFAULTS, **options}
+    row = {}
+    m = ds["total_mass"].values
+    e = ds["total_energy"].values
+    ok = ds.attrs["status"] == "ok"
+    row["mass_err"] = float((m[-1] - m[0]) / m[0]) if ok else np.nan
+    row["energy_err"] = float((e[-1] - e[0]) / e[0]) if ok else np.nan
+    ts, times = _series_values(ds, scene, opt) if ok else ({}, None)
+    for name in wanted:
+        if name == "shock_radius":
+            val, err = np.nan, np.nan
+            if ok:
+                # PIC snapshots sit on the nearest step: compare with the reference at that time.
+                ref_r = np.interp(times, ref["times"], ref["shock_radius"], left=np.nan, right=np.nan)
+                use = (times >= opt.get("shock_from", 0.0)) & (times > 0) & np.isfinite(ref_r)
+                rel = np.abs(ts["shock_radius"][use] - ref_r[use]) / ref_r[use]
+                val = float(ts["shock_radius"][-1])
+                # A detector that finds no shock where the reference has one is an infinite error.
+                err = float(np.max(np.where(np.isfinite(rel), rel, np.inf))) if rel.size else np.nan
+            row["shock_radius"], row["shock_radius_err"] = val, err
+        elif name == "front_speed":
+            val = metrics.front_speed(times, ts["front_radius"], scene.length, opt["fit_min_radius"],
+                                      opt["fit_max_radius"]) if ok else np.nan
+            row["front_speed"], row["front_speed_err"] = val, _rel(val, ref["front_speed"])
+        elif name == "cavity":
+            for key in ("cavity_radius", "central_density", "central_temperature"):
+                val = float(ts[key][-1]) if ok else np.nan
+                row[key], row[f"{key}_err"] = val, _rel(val, ref[key])
+        elif name == "profiles":
+            x_ref, f_ref = ref["profile"]
+            x, f = profile(ds, scene.t_end) if ok else (None, None)
+            for field in ("density", "velocity", "pressure"):
+                if field in f_ref:
+                    row[f"l1_{field}"] = metrics.l1_error(x, f[field], x_ref, f_ref[field], scene.length,
+                                                          opt["grid_points"]) if ok else np.nan
+        elif name == "density_jump":
+            val = float(np.nanmax(profile(ds, scene.t_end)[1]["density"]) / scene.ambient["density"]) if ok else np.nan
+            row["density_jump"], row["density_jump_err"] = val, _rel(val, ref["density_jump"])
+    return row

@@ -1,0 +1,54 @@
+"""Entry points of the workflow's scripts: each takes Snakemake's ``snakemake`` object, sets up
+logging to the job's log file, rebuilds the plan from the config, and calls one function.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..results import read
+from ..run import warm_up
+from . import figures, sweep
+from .config import plan
+
+
+def _setup(smk):
+    sweep.configure_logging(smk.log[0] if smk.log else None)
+    return plan(dict(smk.config))[smk.wildcards.scene]
+
+
+def reference(smk):
+    p = _setup(smk)
+    warm_up()
+    sweep.run_reference(p, smk.output[0])
+
+
+def batch(smk):
+    p = _setup(smk)
+    warm_up()
+    ref = smk.input.reference if "reference" in smk.input.keys() else None
+    sweep.run_batch(p, smk.wildcards.batch, smk.output[0], Path(smk.output[0]).parents[1] / "runs", ref)
+
+
+def metrics(smk):
+    p = _setup(smk)
+    sweep.aggregate(p, list(smk.input), smk.output.csv)
+    sweep.metrics_html(smk.output.csv, p, smk.output.html)
+
+
+def stability_map(smk):
+    p = _setup(smk)
+    figures.stability_map(smk.input.metrics, p.scene(), smk.output.png, smk.output.pdf,
+                          boundary_csv=smk.input.get("boundary"))
+
+
+def accuracy_map(smk):
+    p = _setup(smk)
+    figures.accuracy_map(smk.input.metrics, p.scene(), smk.wildcards.metric, smk.output.png, smk.output.pdf,
+                         boundary_csv=smk.input.get("boundary"))
+
+
+def error_vs_runtime(smk):
+    p = _setup(smk)
+    ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
+    figures.error_vs_runtime(smk.input.metrics, p.scene(), p.error_columns, smk.output.png, smk.output.pdf,
+                             reference_seconds=ref_seconds)

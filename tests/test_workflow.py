@@ -1,0 +1,164 @@
+"""The Snakemake workflow: DAGs of the shipped configs, an end-to-end run of config/test.yaml in a
+temporary folder, and configs that must be refused before any job runs."""
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from pictune.study.config import load, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = Path(sys.executable).parent / "snakemake"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def snakemake(workdir, *args, config=None):
+    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "-c2", *args]
+    if config:
+        cmd += ["--configfile", str(config)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+
+def expected_jobs(config_path):
+    """Jobs a config implies: per scene its batches, a reference if Lagrangian, the metrics
+    table, a stability map, an error-vs-runtime figure, one accuracy map per error column; plus
+    the target rule."""
+    schema_defaults = {"batch_size": 16, "limits": {}, "metric_options": {}}
+    cfg = {**schema_defaults, **load(config_path)}
+    for sc in cfg["scenes"].values():
+        sc.setdefault("reference", {"method": "lagrangian", "cells": 2000})
+    total = 1
+    for p in plan(cfg).values():
+        total += len(p.batches) + (p.reference["method"] == "lagrangian") + 3 + len(p.error_columns)
+    return total
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml", "test.yaml"])
+def test_dry_run_builds_the_dag(tmp_path, name):
+    out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / name)
+    assert out.returncode == 0, out.stderr[-2000:]
+    total = [line for line in out.stdout.splitlines() if line.startswith("total")]
+    assert total and int(total[0].split()[1]) == expected_jobs(ROOT / "config" / name)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """config/test.yaml run end to end in a fresh folder."""
+    work = tmp_path_factory.mktemp("study")
+    shutil.copy(ROOT / "config" / "test.yaml", work / "test.yaml")
+    first = snakemake(work, config=work / "test.yaml")
+    assert first.returncode == 0, first.stderr[-3000:]
+    return work
+
+
+def test_metrics_table(study):
+    df = pd.read_csv(study / "results" / "paper" / "metrics.csv")
+    for col in ("scene", "method", "h", "tau", "sigma", "ppc", "status", "failure_time", "wall_seconds",
+                "shock_radius", "shock_radius_err", "front_speed_err", "cavity_radius_err",
+                "central_density_err", "central_temperature_err", "l1_density", "l1_velocity",
+                "l1_pressure", "mass_err", "energy_err"):
+        assert col in df, col
+    assert len(df) == 4  # every planned run has its row, failed ones included
+    ok = df[df["status"] == "ok"]
+    assert len(ok) >= 1 and (df["status"] != "ok").any()  # the sweep crosses the boundary
+    err_cols = [c for c in df if c.endswith("_err") or c.startswith("l1_")]
+    assert ok[err_cols].notna().all().all() and (ok[err_cols].abs() < float("inf")).all().all()
+    assert (ok["wall_seconds"] > 0).all()
+    assert df.loc[df["status"] != "ok", "failure_time"].notna().all()
+
+
+def test_every_map_is_a_nonempty_image(study):
+    for scene in ("paper", "acoustic"):
+        figs = list((study / "reports" / scene).glob("*.png"))
+        assert len(figs) >= 4
+        for f in figs:
+            assert f.read_bytes()[:8] == PNG and f.stat().st_size > 5000, f
+            assert f.with_suffix(".pdf").read_bytes()[:4] == b"%PDF"
+
+
+def test_a_scene_without_shock_has_no_shock_columns_or_maps(study):
+    df = pd.read_csv(study / "results" / "acoustic" / "metrics.csv")
+    assert not [c for c in df if "shock" in c]
+    assert not list((study / "reports" / "acoustic").glob("*shock*"))
+    assert not (study / "results" / "acoustic" / "reference.nc").exists()  # the exact solution serves
+
+
+def test_second_run_executes_nothing(study):
+    again = snakemake(study, "-n", config=study / "test.yaml")
+    assert again.returncode == 0
+    assert "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
+    cfg = yaml.safe_load((study / "test.yaml").read_text())
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one (h, ppc) batch
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(cfg))
+    out = snakemake(study, "-n", "--quiet", "rules", config=changed)
+    assert out.returncode == 0, out.stderr[-2000:]
+    jobs = {line.split()[0]: int(line.split()[1]) for line in out.stdout.splitlines()
+            if len(line.split()) == 2 and line.split()[1].isdigit()}
+    assert jobs["sweep_batch"] == 1 and "reference" not in jobs
+    assert "acoustic" not in out.stdout
+
+
+def test_report_renders(study):
+    out = snakemake(study, "--report", str(study / "reports" / "report.html"), config=study / "test.yaml")
+    assert out.returncode == 0, out.stderr[-2000:]
+    html = (study / "reports" / "report.html").read_text()
+    assert "stability map" in html and "metrics table" in html
+
+
+def _refused(tmp_path, cfg, *needles):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = snakemake(tmp_path, "-n", config=path)
+    assert out.returncode != 0
+    msg = out.stdout + out.stderr
+    for needle in needles:
+        assert needle in msg, msg[-1500:]
+    assert not (tmp_path / "results").exists()
+
+
+def _base():
+    return yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+
+
+def test_unknown_key_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["paper"]["sweeep"] = {}
+    _refused(tmp_path, cfg, "sweeep")
+
+
+def test_negative_h_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.01, -0.02]
+    _refused(tmp_path, cfg, "-0.02", "h")
+
+
+def test_h_that_does_not_divide_the_domain_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.03]
+    _refused(tmp_path, cfg, "scenes.paper.sweep.h", "0.03")
+
+
+def test_unknown_metric_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["paper"]["metrics"] = ["shock_radius", "vorticity"]
+    _refused(tmp_path, cfg, "vorticity")
+
+
+def test_shock_metric_on_the_acoustic_pulse_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["acoustic"]["metrics"] = ["shock_radius"]
+    _refused(tmp_path, cfg, "scenes.acoustic.metrics", "shock_radius")
+
+
+def test_scene_name_with_a_slash_is_refused(tmp_path):
+    cfg = _base()
+    cfg["scenes"]["pa/per"] = cfg["scenes"].pop("paper")
+    _refused(tmp_path, cfg, "pa/per")

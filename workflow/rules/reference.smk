@@ -1,0 +1,10 @@
+rule reference:
+    """The scene's Lagrangian reference run, at the snapshots its metrics read."""
+    output:
+        "results/{scene}/reference.nc",
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), SOLVER),
+    log:
+        "results/{scene}/logs/reference.log",
+    script:
+        "../scripts/reference.py"

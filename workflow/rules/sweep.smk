@@ -1,0 +1,30 @@
+rule sweep_batch:
+    """A batch of PIC sweep points in one process; each point's result is results/{scene}/runs/{id}.nc."""
+    input:
+        unpack(reference_input),
+    output:
+        "results/{scene}/batches/{batch}.csv",
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]],
+                              SOLVER, METRICS_CODE),
+    log:
+        "results/{scene}/logs/batch-{batch}.log",
+    threads: 1
+    script:
+        "../scripts/sweep_batch.py"
+
+
+rule metrics:
+    """One row per run: the scene's metrics table, and the same as an HTML table for the report."""
+    input:
+        batch_files,
+    output:
+        csv="results/{scene}/metrics.csv",
+        html=report("reports/{scene}/metrics.html", caption="../report/metrics.rst", category="{scene}",
+                    subcategory="table", labels={"scene": "{scene}", "figure": "metrics table"}),
+    params:
+        code=METRICS_CODE,
+    log:
+        "results/{scene}/logs/metrics.log",
+    script:
+        "../scripts/metrics.py"
