@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
 
 from ..gas import sound_speed  # noqa: E402
 
@@ -79,9 +80,25 @@ def _cfl_line(ax, df, cmax, boundary=None, ppc=None):
             ax.plot(b["h"], b["tau_max"], "-", color="tab:blue", lw=1.5, marker=".", label=r"measured $\tau_{max}$")
 
 
-def _axes_labels(ax, first, ppc):
+def _legend_below(fig, axes):
+    """One legend for all panels, below them, so that it hides no run."""
+    seen = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(label.split(" (")[0], (handle, label))
+    handles, labels = zip(*seen.values()) if seen else ((), ())
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.45, -0.1), ncol=min(len(labels), 4),
+               frameon=False)
+
+
+def _axes_labels(ax, first, ppc, hs):
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # Ticks at the swept cell sizes, plainly written (log minor labels overlap on narrow panels).
+    ax.xaxis.set_major_locator(FixedLocator(sorted(hs)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.tick_params(axis="x", labelrotation=45)
     ax.set_xlabel("cell size $h$")
     if first:
         ax.set_ylabel(r"time step $\tau$")
@@ -103,8 +120,8 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
                     ax.scatter(pts["h"], pts["tau"], s=28, marker=st["marker"], color=st["color"],
                                label=f"{st['label']} ({len(pts)})", zorder=3)
             _cfl_line(ax, df, cmax, boundary, ppc)
-            _axes_labels(ax, i == 0, ppc)
-            ax.legend(loc="upper left", frameon=True)
+            _axes_labels(ax, i == 0, ppc, df["h"].unique())
+        _legend_below(fig, axes)
         fig.suptitle(f"{scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)", y=1.03)
     save(fig, out_png, out_pdf)
 
@@ -132,8 +149,8 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
             if len(bad):
                 ax.scatter(bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2)
             _cfl_line(ax, df, cmax, boundary, ppc)
-            _axes_labels(ax, i == 0, ppc)
-            ax.legend(loc="upper left")
+            _axes_labels(ax, i == 0, ppc, df["h"].unique())
+        _legend_below(fig, axes)
         cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
         cb.set_label(LABELS.get(column, column))
         fig.suptitle(f"{scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
