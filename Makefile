@@ -14,7 +14,7 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: study test bench install clean
+.PHONY: study test bench install clean report
 
 install: $(STAMP)
 
@@ -24,9 +24,17 @@ $(STAMP): pyproject.toml requirements.lock
 	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES)
+
 study: $(STAMP)
-	$(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES) --printshellcmds
-	$(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES) --report reports/report.html
+	$(SNAKEMAKE)
+	$(MAKE) --no-print-directory report
+
+# The report is rebuilt only when a table or figure is newer than it.
+report: reports/report.html
+
+reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/*.md) $(CONFIG)
+	$(SNAKEMAKE) --report $@
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
