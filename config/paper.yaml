@@ -13,6 +13,13 @@ scenes:
     metrics: [shock_radius, front_speed, cavity, profiles]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
+    boundary: {enabled: true, tolerance: 0.02}
+    tuning:
+      enabled: true
+      combine: [shock_radius_err, front_speed_err, cavity_radius_err, l1_density]
+      budget_metric: shock_radius_err
+      budgets: [0.05, 0.02, 0.01]
+    paper_figures: true
     sweep:
       h: [0.02, 0.01, 0.005, 0.004, 0.0025, 0.002]
       sigma: [0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]

@@ -10,6 +10,9 @@ scenes:
     metrics: [shock_radius, front_speed, cavity, profiles]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.05
+    boundary: {enabled: true, tolerance: 0.05}
+    tuning: {enabled: true, budgets: [0.1, 0.05]}
+    paper_figures: true
     sweep:
       h: [0.02, 0.01]
       sigma: [0.2, 0.6]

@@ -25,15 +25,21 @@ def snakemake(workdir, *args, config=None):
 
 def expected_jobs(config_path):
     """Jobs a config implies: per scene its batches, a reference if Lagrangian, the metrics
-    table, a stability map, an error-vs-runtime figure, one accuracy map per error column; plus
-    the target rule."""
+    table, a stability map, an error-vs-runtime figure, one accuracy map per error column; with a
+    boundary one bisection per (h, ppc), the boundary table and the claim; with tuning its table
+    (and the summary when both); the paper's figures (two jobs); plus the target rule."""
     schema_defaults = {"batch_size": 16, "limits": {}, "metric_options": {}}
     cfg = {**schema_defaults, **load(config_path)}
     for sc in cfg["scenes"].values():
         sc.setdefault("reference", {"method": "lagrangian", "cells": 2000})
+        if "tuning" in sc:
+            sc["tuning"] = {"budget_metric": "shock_radius_err", "budgets": [0.05], **sc["tuning"]}
     total = 1
     for p in plan(cfg).values():
         total += len(p.batches) + (p.reference["method"] == "lagrangian") + 3 + len(p.error_columns)
+        if p.boundary:
+            total += len(p.boundary_pairs) + 2 + (1 if p.tuning else 0)
+        total += (1 if p.tuning else 0) + (2 if p.paper_figures else 0)
     return total
 
 

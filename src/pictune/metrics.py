@@ -18,10 +18,13 @@ front speed
     [``fit_min_radius``, ``fit_max_radius``] (defaults 0.3 L and 0.85 L): after the pulse has left the
     initial hot spot and before it feels the wall.
 shock radius
-    The outermost x where P - P_amb reaches half of its maximum (the middle of the jump). The
-    half-height crossing is the centre of a shock however many cells smear it, so a sharp Lagrangian
-    shock and a diffused PIC shock are located alike, and noise much smaller than the jump cannot
-    move it by more than a cell.
+    The outermost x where r^k (P - P_amb) (k as for the front) reaches half of its maximum: the
+    middle of the jump. The half-height crossing is the centre of a shock however many cells smear
+    it, so a sharp Lagrangian shock and a diffused PIC shock are located alike, and noise much
+    smaller than the jump cannot move it by more than a cell. The weight r makes the outgoing
+    spherical shock the maximum (its r (P - P_amb) decays slowly) rather than a pressure spike of
+    PIC's noisy centre cells, where r is small; across the few cells of a jump it shifts the
+    half-height point by a negligible fraction of a cell.
 cavity radius, central density and temperature
     The central region is hot and rarefied. Central density is the mean density (mass / volume) of
     the core r < ``core_radius`` (default 0.05 L: a few cells even on coarse grids, so PIC's noise
@@ -73,13 +76,14 @@ def front_radius(x, pressure, p_amb, geometry, fraction=DEFAULTS["front_fraction
     return _outermost_crossing(x, d, fraction * peak)
 
 
-def shock_radius(x, pressure, p_amb):
-    """Radius of the leading shock: the outermost half-height crossing of the overpressure."""
-    d = np.asarray(pressure) - p_amb
+def shock_radius(x, pressure, p_amb, geometry):
+    """Radius of the leading shock: the outermost half-height crossing of the (r-weighted) overpressure."""
+    x = np.asarray(x, float)
+    d = (np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
     peak = np.nanmax(d) if d.size else 0.0
     if not np.isfinite(peak) or peak <= 0:
         return np.nan
-    return _outermost_crossing(np.asarray(x), d, 0.5 * peak)
+    return _outermost_crossing(x, d, 0.5 * peak)
 
 
 def _core(x, geometry, core_radius):
@@ -150,7 +154,7 @@ def time_series(ds, scene, options=None) -> dict:
         if not np.all(np.isfinite(f["pressure"])):
             continue
         out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"])
-        out["shock_radius"][j] = shock_radius(x, f["pressure"], p_amb)
+        out["shock_radius"][j] = shock_radius(x, f["pressure"], p_amb, scene.geometry)
         cav = cavity(x, f["density"], f["temperature"], rho_amb, scene.geometry, opt["core_radius"] * scene.length)
         for k, v in cav.items():
             out[k][j] = v

@@ -161,6 +161,13 @@ class Scene:
     def ambient_sound_speed(self) -> float:
         return float(np.sqrt(self.gamma * self.ambient["pressure"] / self.ambient["density"]))
 
+    def max_signal_speed(self, cells: int = 4000) -> float:
+        """max(c + |v|) of the initial state, sampled as cell averages on a fine uniform mesh."""
+        edges = np.linspace(0.0, self.length, cells + 1)
+        init = self.initial_state(edges)
+        p = (self.gamma - 1.0) * init.density * init.specific_internal_energy
+        return float(np.max(np.sqrt(self.gamma * p / init.density) + np.abs(init.velocity)))
+
     def resolved(self) -> dict:
         """Every parameter of the scene, flat, for output attributes."""
         out = {"scene": self.name, "geometry": self.geometry, "length": self.length,

@@ -29,6 +29,9 @@ wildcard_constraints:
     scene="|".join(PLANS),
     batch=r"[A-Za-z0-9_.\-]+",
     metric=r"[a-z0-9_]+",
+    h=r"[0-9.e\-]+",
+    ppc=r"[0-9]+",
+    stamp=r"[0-9]+",
 
 
 def needs_reference(scene):
@@ -37,6 +40,19 @@ def needs_reference(scene):
 
 def reference_input(wildcards):
     return {"reference": f"results/{wildcards.scene}/reference.nc"} if needs_reference(wildcards.scene) else {}
+
+
+def boundary_input(wildcards):
+    return {"boundary": f"results/{wildcards.scene}/boundary.csv"} if PLANS[wildcards.scene].boundary else {}
+
+
+def boundary_pair_files(wildcards):
+    return [f"results/{wildcards.scene}/boundary/h{h:g}-ppc{ppc}.csv" for h, ppc in PLANS[wildcards.scene].boundary_pairs]
+
+
+def time_stamp(plan):
+    """The end time in the paper's figure names: t = 0.35 -> '035'."""
+    return f"{round(plan.scene().t_end * 100):03d}"
 
 
 def batch_files(wildcards):
@@ -49,4 +65,13 @@ def all_outputs():
         out += [f"results/{name}/metrics.csv", f"reports/{name}/metrics.html"]
         out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
                       fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns])
+        if p.boundary:
+            out += [f"results/{name}/boundary.csv", f"reports/{name}/summary.md"] if p.tuning else [f"results/{name}/boundary.csv"]
+            out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=("png", "pdf"))
+        if p.tuning:
+            out.append(f"results/{name}/tuning.csv")
+        if p.paper_figures:
+            stamp = time_stamp(p)
+            out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
+                          fig=["fig1_initial", f"fig2_t{stamp}", f"time_series_t{stamp}"])
     return out

@@ -1,6 +1,7 @@
 rule stability_map:
     """Every run of the scene in the (h, tau) plane, marked ok / unstable / nonphysical."""
     input:
+        unpack(boundary_input),
         metrics="results/{scene}/metrics.csv",
     output:
         png=report("reports/{scene}/stability_map.png", caption="../report/stability_map.rst",
@@ -17,6 +18,7 @@ rule stability_map:
 rule accuracy_map:
     """One metric's error over (h, tau) per ppc."""
     input:
+        unpack(boundary_input),
         metrics="results/{scene}/metrics.csv",
     output:
         png=report("reports/{scene}/accuracy_{metric}.png", caption="../report/accuracy_map.rst",

@@ -144,6 +144,38 @@ $defs:
         description: Detector settings of this scene, overriding the shared ones.
         $ref: "#/$defs/metric_options"
         default: {}
+      boundary:
+        description: >
+          Locate tau_max, the largest stable tau, by bisection for every (h, ppc) of the sweep
+          (results/{scene}/boundary.csv), draw it on the maps and measure error against tau / tau_max.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          enabled: {description: Locate the boundary., type: boolean, default: false}
+          tolerance: {description: Relative width of the final bracket (tau_unstable / tau_max - 1)., type: number, exclusiveMinimum: 0, maximum: 1, default: 0.02}
+      tuning:
+        description: Recommend parameters from the metrics (results/{scene}/tuning.csv).
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          enabled: {description: Build the tuning table., type: boolean, default: false}
+          combine:
+            description: Error columns whose root mean square is the combined error (empty = all of the scene's).
+            type: array
+            items: {type: string}
+            default: []
+          budget_metric: {description: Error column the budgets apply to., type: string, default: shock_radius_err}
+          budgets:
+            description: Error budgets; for each, the cheapest run that meets it.
+            type: array
+            items: {type: number, exclusiveMinimum: 0}
+            default: [0.05, 0.02, 0.01]
+      paper_figures:
+        description: Draw the paper's Fig. 1, Fig. 2 and the radius time series (needs a Lagrangian reference and tuning).
+        type: boolean
+        default: false
       sweep:
         description: The PIC sweep, the product of h, (tau or sigma) and ppc.
         type: object

@@ -80,6 +80,9 @@ class ScenePlan:
     snapshots: tuple
     limits: dict
     batches: dict = field(default_factory=dict)  # batch id -> list of Points
+    boundary: dict | None = None  # bisection settings, or None when the scene does not locate tau_max
+    tuning: dict | None = None  # tuning settings, or None
+    paper_figures: bool = False
 
     def scene(self):
         """The package scene with the overrides and only the snapshots this plan needs."""
@@ -103,6 +106,11 @@ class ScenePlan:
             else:
                 cols.append(f"{m}_err")
         return cols
+
+    @property
+    def boundary_pairs(self):
+        """(h, ppc) pairs whose tau_max is located: every pair of the sweep."""
+        return sorted({(p.h, p.ppc) for p in self.points}, key=lambda hp: (hp[1], hp[0]))
 
     def fingerprint(self) -> str:
         """Hash of everything but the sweep that a batch's numbers depend on."""
@@ -180,6 +188,16 @@ def plan(config: dict, root: Path | None = None) -> dict:
         sp = ScenePlan(name=name, problem=problem, overrides=dict(sc.get("overrides", {})), reference=dict(ref),
                        metrics=metrics, options=options, snapshots=snapshots, limits=dict(limits))
         sp.batches = _batches(key, scene, sc["sweep"], batch_size)
+        if sc.get("boundary", {}).get("enabled"):
+            sp.boundary = {**sc["boundary"], "pic": dict(sc["sweep"].get("pic", {}))}
+        if sc.get("tuning", {}).get("enabled"):
+            sp.tuning = dict(sc["tuning"])
+            for col in [*sp.tuning.get("combine", []), sp.tuning["budget_metric"]]:
+                if col not in sp.error_columns:
+                    raise _err(f"{key}.tuning", col, f"an error column of this scene: {', '.join(sp.error_columns)}")
+        sp.paper_figures = bool(sc.get("paper_figures", False))
+        if sp.paper_figures and (ref["method"] != "lagrangian" or not sp.tuning):
+            raise _err(f"{key}.paper_figures", True, "true only with a Lagrangian reference and tuning enabled")
         plans[name] = sp
     if not plans:
         raise ConfigError("config key 'scenes': no scene is enabled; enable at least one")

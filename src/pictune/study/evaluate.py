@@ -63,7 +63,7 @@ def exact_reference(scene, options) -> dict:
         left = {"density": p["rho_left"], "velocity": p["v_left"], "pressure": p["p_left"]}
         right = {"density": p["rho_right"], "velocity": p["v_right"], "pressure": p["p_right"]}
         prof = lambda t: exact.riemann(x, t, left, right, scene.gamma, p["x0"])
-        shock = np.array([metrics.shock_radius(x, prof(t)["pressure"], scene.ambient["pressure"]) if t > 0 else np.nan
+        shock = np.array([metrics.shock_radius(x, prof(t)["pressure"], scene.ambient["pressure"], scene.geometry) if t > 0 else np.nan
                           for t in times])
         front = np.array([metrics.front_radius(x, prof(t)["pressure"], scene.ambient["pressure"], scene.geometry,
                                                options.get("front_fraction", metrics.DEFAULTS["front_fraction"]))

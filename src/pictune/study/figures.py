@@ -17,7 +17,6 @@ import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
 
-from ..gas import sound_speed  # noqa: E402
 
 STYLE = {
     "font.size": 9, "axes.labelsize": 9, "axes.titlesize": 9, "legend.fontsize": 8,
@@ -53,14 +52,6 @@ def save(fig, out_png, out_pdf=None):
     fig.savefig(out_png, metadata={"Software": None}, bbox_inches="tight")
     fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches="tight")
     plt.close(fig)
-
-
-def max_signal_speed(scene, cells=4000) -> float:
-    """max(c + |v|) over the initial state on a fine mesh (the CFL line's speed)."""
-    edges = np.linspace(0.0, scene.length, cells + 1)
-    init = scene.initial_state(edges)
-    p = (scene.gamma - 1.0) * init.density * init.specific_internal_energy
-    return float(np.max(sound_speed(init.density, p, scene.gamma) + np.abs(init.velocity)))
 
 
 def _panels(df, width=3.2, height=2.8):
@@ -109,7 +100,7 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
     """The (h, tau) plane for each ppc, every run marked ok / unstable / nonphysical."""
     df = pd.read_csv(metrics_csv)
     boundary = pd.read_csv(boundary_csv) if boundary_csv else None
-    cmax = max_signal_speed(scene)
+    cmax = scene.max_signal_speed()
     fig, axes, ppcs = _panels(df)
     with plt.rc_context(STYLE):
         for i, (ax, ppc) in enumerate(zip(axes, ppcs)):
@@ -137,7 +128,7 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
     if vmin == vmax:
         vmin, vmax = vmin / 2, vmax * 2
     norm = LogNorm(vmin=vmin, vmax=vmax)
-    cmax = max_signal_speed(scene)
+    cmax = scene.max_signal_speed()
     fig, axes, ppcs = _panels(df)
     with plt.rc_context(STYLE):
         sc = None

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..results import read
 from ..run import warm_up
-from . import figures, sweep
+from . import analysis, boundary, figures, paper_figures, sweep
 from .config import plan
 
 
@@ -52,3 +52,47 @@ def error_vs_runtime(smk):
     ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
     figures.error_vs_runtime(smk.input.metrics, p.scene(), p.error_columns, smk.output.png, smk.output.pdf,
                              reference_seconds=ref_seconds)
+
+
+def boundary_pair(smk):
+    p = _setup(smk)
+    warm_up()
+    ref = smk.input.reference if "reference" in smk.input.keys() else None
+    boundary.boundary_pair(p, float(smk.wildcards.h), int(smk.wildcards.ppc), smk.output[0],
+                           Path(smk.output[0]).parents[1] / "runs", ref)
+
+
+def boundary_table(smk):
+    p = _setup(smk)
+    boundary.collect(p, list(smk.input), smk.output[0])
+
+
+def claim(smk):
+    p = _setup(smk)
+    analysis.claim(p, smk.input.metrics, smk.input.boundary, smk.output.csv)
+    paper_figures.error_vs_tau_ratio(p, smk.input.metrics, smk.input.boundary, smk.output.png, smk.output.pdf)
+
+
+def tuning(smk):
+    p = _setup(smk)
+    analysis.tuning(p, smk.input.metrics, smk.output[0], smk.input.get("boundary"))
+
+
+def summary(smk):
+    p = _setup(smk)
+    analysis.summary(p, smk.input.metrics, smk.input.boundary, smk.input.tuning, smk.input.claim,
+                     smk.output.md, smk.output.html)
+
+
+def fig1(smk):
+    p = _setup(smk)
+    paper_figures.fig1_initial(smk.input.reference, p.scene(), smk.output.png, smk.output.pdf)
+
+
+def fig2(smk):
+    p = _setup(smk)
+    scene = p.scene()
+    best = paper_figures.tuned_run(smk.input.tuning)
+    paper_figures.fig2_final(best["run_file"], smk.input.reference, scene, smk.output.fig2_png, smk.output.fig2_pdf)
+    paper_figures.time_series(best["run_file"], smk.input.reference, scene, smk.output.series_png,
+                              smk.output.series_pdf, p.options)

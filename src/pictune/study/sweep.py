@@ -33,7 +33,9 @@ def run_key(scene, params: dict) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def _stored_or_run(path: Path, scene, method: str, params: dict):
+def stored_or_run(path: Path, scene, method: str, params: dict):
+    """Reuse the run stored at ``path`` if it reads back and its run_key matches, else run and
+    store it. Returns (dataset, reused)."""
     key = run_key(scene, params)
     if path.exists():
         try:
@@ -67,7 +69,7 @@ def run_reference(plan: ScenePlan, out) -> None:
     """The scene's Lagrangian reference run, at the snapshots the scene's metrics need."""
     params = {k: v for k, v in plan.reference.items() if k != "method"}
     params.update({k: v for k, v in plan.limits.items()})
-    ds, reused = _stored_or_run(Path(out), plan.scene(), "lagrangian", params)
+    ds, reused = stored_or_run(Path(out), plan.scene(), "lagrangian", params)
     log.info("reference %s: %s (%s)", out, ds.attrs["status"], "reused" if reused else f"{ds.attrs['wall_seconds']:.2f} s")
     if ds.attrs["status"] != "ok":
         raise RuntimeError(f"the reference run of scene {plan.name!r} failed: {ds.attrs['failure_reason']} at "
@@ -91,7 +93,7 @@ def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=Non
     for point in plan.batches[batch]:
         params = {**point.params(), **plan.limits}
         path = runs_dir / f"{point.id}.nc"
-        ds, reused = _stored_or_run(path, scene, "pic", params)
+        ds, reused = stored_or_run(path, scene, "pic", params)
         a = ds.attrs
         log.info("%s: %s%s, %.3f s%s", point.id, a["status"], f" ({a['failure_reason']})" if a["failure_reason"] else "",
                  a["wall_seconds"], " (stored)" if reused else "")

@@ -1,0 +1,175 @@
+"""The paper's question answered from the tables: error against tau / tau_max, tuned parameters,
+and the summary. Everything here reads results tables only (metrics.csv, boundary.csv)."""
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .config import ScenePlan
+from .sweep import write_csv
+
+
+def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
+    """Every stable run with metrics: the sweep's rows and the boundary runs (tau = tau_max),
+    with tau / tau_max where the boundary of its (h, ppc) is known."""
+    df = pd.read_csv(metrics_csv).assign(source="sweep")
+    if boundary_csv:
+        b = pd.read_csv(boundary_csv)
+        at = b[np.isfinite(b["tau_max"])].assign(source="boundary", status="ok", tau=lambda d: d["tau_max"],
+                                                  sigma=lambda d: d["sigma_max"])
+        df = pd.concat([df, at.drop(columns=[c for c in at if c not in df and c not in ("source",)])],
+                       ignore_index=True)
+        df = df.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"], how="left")
+        df["tau_ratio"] = df["tau"] / df["tau_max"]
+    return df[df["status"] == "ok"].reset_index(drop=True)
+
+
+def combined_error(df: pd.DataFrame, columns) -> pd.Series:
+    """Root mean square of the relative errors in ``columns`` (NaN if any is missing)."""
+    return np.sqrt((df[list(columns)] ** 2).mean(axis=1, skipna=False))
+
+
+def tuning(plan: ScenePlan, metrics_csv, out_csv, boundary_csv=None) -> pd.DataFrame:
+    """For each ppc the run with the smallest combined error; for each error budget on
+    ``budget_metric`` the cheapest run (wall seconds) that meets it."""
+    cfg = plan.tuning
+    columns = cfg.get("combine") or plan.error_columns
+    df = candidates(metrics_csv, boundary_csv)
+    df["combined_error"] = combined_error(df, columns)
+    keep = ["ppc", "h", "tau", "sigma"] + (["tau_ratio"] if "tau_ratio" in df else []) + [
+        "combined_error", *columns, "wall_seconds", "source", "run_file"]
+    rows = []
+    for ppc, sub in df.groupby("ppc"):
+        sub = sub[np.isfinite(sub["combined_error"])]
+        if len(sub):
+            rows.append({"kind": "best_for_ppc", "budget": np.nan, **sub.loc[sub["combined_error"].idxmin(), keep]})
+    metric = cfg["budget_metric"]
+    for budget in cfg["budgets"]:
+        ok = df[df[metric] <= budget]
+        if len(ok):
+            rows.append({"kind": f"cheapest_{metric}", "budget": budget, **ok.loc[ok["wall_seconds"].idxmin(), keep]})
+        else:
+            rows.append({"kind": f"cheapest_{metric}", "budget": budget})
+    out = pd.DataFrame(rows)
+    write_csv(out, out_csv)
+    return out
+
+
+def claim(plan: ScenePlan, metrics_csv, boundary_csv, out_csv) -> pd.DataFrame:
+    """Per (h, ppc) and metric: the error at the smallest tau of the sweep and at tau_max, and
+    their ratio (above 1: the run at the boundary is the more accurate)."""
+    df = candidates(metrics_csv, boundary_csv)
+    rows = []
+    for (h, ppc), sub in df.groupby(["h", "ppc"]):
+        sub = sub.sort_values("tau")
+        small = sub[sub["source"] == "sweep"].head(1)
+        edge = sub[sub["source"] == "boundary"]
+        if not len(small) or not len(edge):
+            continue
+        for col in plan.error_columns:
+            e_small, e_edge = float(small[col].iloc[0]), float(edge[col].iloc[0])
+            rows.append({"h": h, "ppc": ppc, "metric": col, "tau_small": float(small["tau"].iloc[0]),
+                         "tau_ratio_small": float(small["tau_ratio"].iloc[0]), "error_small_tau": e_small,
+                         "tau_max": float(edge["tau"].iloc[0]), "error_at_tau_max": e_edge,
+                         "improvement": e_small / e_edge if e_edge > 0 else np.nan})
+    out = pd.DataFrame(rows)
+    write_csv(out, out_csv)
+    return out
+
+
+def _md_table(df: pd.DataFrame, fmt="{:.3g}") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = [fmt.format(v) if isinstance(v, (float, np.floating)) and np.isfinite(v) else
+                 ("" if isinstance(v, float) else str(v)) for v in r]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, out_md, out_html) -> str:
+    """The paper's question and this run's answer, in numbers from the tables only."""
+    m = pd.read_csv(metrics_csv)
+    b = pd.read_csv(boundary_csv)
+    t = pd.read_csv(tuning_csv)
+    c = pd.read_csv(claim_csv)
+    counts = m["status"].value_counts().to_dict()
+    lines = [f"# Scene {plan.name}: tuning PIC against the reference", "",
+             "**The paper's question.** Can the discretisation (h, tau, particles per cell) of the PIC method be "
+             "chosen so that its scheme viscosity does not distort adiabatic dynamics? The paper's answer: at the "
+             "stability boundary of the full scheme, PIC and the Lagrangian solution agree in detail.", "",
+             f"**This run.** {len(m)} sweep runs ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))}) and "
+             f"{int(b['runs'].sum())} bisection runs for {len(b)} (h, ppc) pairs; reference: {plan.reference}.", "",
+             "## The stability boundary", "",
+             "tau_max is the largest stable tau, bisected to a bracket of "
+             f"{100 * float(b['tolerance'].iloc[0]):.0f}%; sigma_max = c0 tau_max / h; courant_max = "
+             "max(c + |v|) tau_max / h on the initial state; tau_cfl = h / max(c + |v|); tau_von_neumann is the "
+             "linear estimate (docs/stability.md).", "",
+             _md_table(b[["h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]), ""]
+    r_cfl = b["tau_max"] / b["tau_cfl"]
+    r_vn = b["tau_max"] / b["tau_von_neumann"]
+    lines += [f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
+              f"tau_max / tau_von_neumann: median {r_vn.median():.3g} (range {r_vn.min():.3g} to {r_vn.max():.3g}).", ""]
+    lines += ["## The paper's claim, measured", "",
+              "For each (h, ppc), the error of the sweep's smallest tau against the error at tau_max "
+              "(improvement = error at the smallest tau / error at tau_max; above 1 means the boundary run is the "
+              "more accurate).", ""]
+    if len(c):
+        agg = c.groupby("metric").agg(pairs=("improvement", "size"),
+                                      boundary_better=("improvement", lambda s: int((s > 1).sum())),
+                                      median_improvement=("improvement", "median"),
+                                      median_error_at_tau_max=("error_at_tau_max", "median"),
+                                      median_error_small_tau=("error_small_tau", "median")).reset_index()
+        lines += [_md_table(agg), ""]
+        better = int(agg["boundary_better"].sum())
+        total = int(agg["pairs"].sum())
+        lines += [f"Over all metrics and pairs, the run at tau_max is the more accurate in {better} of {total} "
+                  f"comparisons.", ""]
+    lines += ["## Tuned parameters", "",
+              "best_for_ppc: the smallest combined error (root mean square of the relative errors) for each ppc; "
+              f"cheapest_*: the cheapest run whose {plan.tuning['budget_metric']} is within the budget.", "",
+              _md_table(t.drop(columns=["run_file"], errors="ignore")), ""]
+    lines += ["## Figures", "", "stability_map, accuracy_<metric>, error_vs_runtime, error_vs_tau_ratio"
+              + (", fig1_initial, fig2, time_series" if plan.paper_figures else "") + " (PNG and PDF, beside this file).", ""]
+    text = "\n".join(lines)
+    Path(out_md).write_text(text)
+    Path(out_html).write_text(markdown_to_html(text))
+    return text
+
+
+def markdown_to_html(text: str) -> str:
+    """The small subset of Markdown that :func:`summary` writes: headings, paragraphs, bold, tables."""
+    out, table = [], []
+
+    def inline(s):
+        s = html.escape(s)
+        parts = s.split("**")
+        return "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
+
+    def flush():
+        if table:
+            rows = [r for r in table if not set(r.replace("|", "").strip()) <= {"-"}]
+            cells = [[inline(x.strip()) for x in r.strip().strip("|").split("|")] for r in rows]
+            out.append("<table><tr>" + "".join(f"<th>{x}</th>" for x in cells[0]) + "</tr>"
+                       + "".join("<tr>" + "".join(f"<td>{x}</td>" for x in r) + "</tr>" for r in cells[1:])
+                       + "</table>")
+            table.clear()
+
+    for line in text.splitlines():
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush()
+        if line.startswith("## "):
+            out.append(f"<h3>{inline(line[3:])}</h3>")
+        elif line.startswith("# "):
+            out.append(f"<h2>{inline(line[2:])}</h2>")
+        elif line.strip():
+            out.append(f"<p>{inline(line)}</p>")
+    flush()
+    style = ("<style>body{font:13px sans-serif;max-width:60em}table{border-collapse:collapse}"
+             "td,th{padding:2px 6px;border-bottom:1px solid #ddd;text-align:right}</style>")
+    return f"<html><head><meta charset='utf-8'>{style}</head><body>{''.join(out)}</body></html>"

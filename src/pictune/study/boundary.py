@@ -1,0 +1,123 @@
+"""The stability boundary located by bisection: tau_max, the largest stable tau, per (h, ppc).
+
+Stable means the run's verdict is ``ok``: it reached the end time, stayed physical (positive
+density and internal energy, finite values) and kept its total energy within ``energy_tol`` of
+the initial value (:mod:`pictune.status`).
+
+The search starts at the CFL step of the initial state, tau_cfl = h / max(c + |v|), doubles or
+halves until it holds a stable and an unstable tau, then bisects (geometric midpoints) until the
+unstable end is within ``tolerance`` (relative) of the stable one. The stable end is tau_max; both
+ends' runs are stored like sweep points and evaluated against the reference, so the runs at the
+boundary are in the metrics too.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from ..stability import sigma_max, tau_max_estimate
+from .config import Point, ScenePlan
+from .evaluate import evaluate
+from .sweep import reference_values, stored_or_run, write_csv
+
+log = logging.getLogger("pictune.study")
+
+# Doublings / halvings allowed while bracketing: 2^10 either way of the CFL step.
+_MAX_BRACKET_STEPS = 10
+
+
+def find_tau_max(stable, tau_start: float, tolerance: float):
+    """Bisect for the largest tau with ``stable(tau)`` true.
+
+    Parameters
+    ----------
+    stable : callable(float) -> bool
+    tau_start : first probe.
+    tolerance : stop when tau_hi / tau_lo <= 1 + tolerance.
+
+    Returns
+    -------
+    (tau_lo, tau_hi, probes)
+        The largest stable and the smallest unstable tau found (NaN if none), and every probe as
+        (tau, stable) in order.
+    """
+    probes = []
+
+    def probe(tau):
+        ok = bool(stable(tau))
+        probes.append((tau, ok))
+        return ok
+
+    lo = hi = math.nan
+    tau = tau_start
+    if probe(tau):
+        lo = tau
+        for _ in range(_MAX_BRACKET_STEPS):
+            tau *= 2.0
+            if not probe(tau):
+                hi = tau
+                break
+            lo = tau
+    else:
+        hi = tau
+        for _ in range(_MAX_BRACKET_STEPS):
+            tau /= 2.0
+            if probe(tau):
+                lo = tau
+                break
+            hi = tau
+    if math.isnan(lo) or math.isnan(hi):
+        return lo, hi, probes
+    while hi / lo > 1.0 + tolerance:
+        mid = math.sqrt(lo * hi)
+        if probe(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi, probes
+
+
+def boundary_pair(plan: ScenePlan, h: float, ppc: int, out_csv, runs_dir, reference_file=None) -> pd.DataFrame:
+    """Locate tau_max for one (h, ppc) of the plan and write one row (plus the boundary runs'
+    metrics) to ``out_csv``."""
+    scene = plan.scene()
+    ref = reference_values(plan, scene, reference_file)
+    cmax = scene.max_signal_speed()
+    c0 = scene.ambient_sound_speed
+    runs_dir = Path(runs_dir)
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    extra = tuple(sorted(plan.boundary.get("pic", {}).items())) if plan.boundary else ()
+    results = {}
+
+    def stable(tau):
+        point = Point(h, float(f"{tau:.10g}"), c0 * tau / h, ppc, extra)
+        ds, reused = stored_or_run(runs_dir / f"{point.id}.nc", scene, "pic", {**point.params(), **plan.limits})
+        results[tau] = (point, ds)
+        log.info("h = %g, ppc = %d, tau = %.6g: %s%s", h, ppc, tau, ds.attrs["status"], " (stored)" if reused else "")
+        return ds.attrs["status"] == "ok"
+
+    tolerance = plan.boundary["tolerance"]
+    lo, hi, probes = find_tau_max(stable, h / cmax, tolerance)
+    row = {"scene": plan.name, "h": h, "ppc": ppc, "tau_max": lo, "tau_unstable": hi,
+           "sigma_max": c0 * lo / h, "courant_max": cmax * lo / h, "runs": len(probes),
+           "tau_cfl": h / cmax, "tau_von_neumann": tau_max_estimate(h, ppc, cmax),
+           "sigma_von_neumann": sigma_max(ppc) * c0 / cmax,
+           "failure_reason_above": results[hi][1].attrs["failure_reason"] if hi in results else "",
+           "tolerance": tolerance}
+    if lo in results:
+        point, ds = results[lo]
+        row.update({"wall_seconds": ds.attrs["wall_seconds"], "run_file": str(runs_dir / f"{point.id}.nc")})
+        row.update(evaluate(ds, scene, ref, plan.metrics, plan.options))
+    df = pd.DataFrame([row])
+    write_csv(df, out_csv)
+    return df
+
+
+def collect(plan: ScenePlan, files, out_csv) -> pd.DataFrame:
+    """The scene's boundary table, by ppc then h."""
+    df = pd.concat([pd.read_csv(f) for f in files], ignore_index=True).sort_values(["ppc", "h"])
+    write_csv(df, out_csv)
+    return df

@@ -1,0 +1,119 @@
+# The stability boundary, the paper's claim measured, tuned parameters, summary, paper figures.
+
+
+rule boundary_pair:
+    """Bisect for tau_max at one (h, ppc): the largest tau whose run is stable."""
+    input:
+        unpack(reference_input),
+    output:
+        "results/{scene}/boundary/h{h}-ppc{ppc}.csv",
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, SOLVER, METRICS_CODE),
+    log:
+        "results/{scene}/logs/boundary-h{h}-ppc{ppc}.log",
+    script:
+        "../scripts/boundary_pair.py"
+
+
+rule boundary:
+    """The scene's boundary table: tau_max, sigma_max, runs used, CFL and von Neumann estimates."""
+    input:
+        boundary_pair_files,
+    output:
+        "results/{scene}/boundary.csv",
+    log:
+        "results/{scene}/logs/boundary.log",
+    script:
+        "../scripts/boundary_table.py"
+
+
+rule claim:
+    """Error against tau / tau_max: the paper's claim, measured."""
+    input:
+        metrics="results/{scene}/metrics.csv",
+        boundary="results/{scene}/boundary.csv",
+    output:
+        csv="results/{scene}/claim.csv",
+        png=report("reports/{scene}/error_vs_tau_ratio.png", caption="../report/error_vs_tau_ratio.rst",
+                   category="{scene}", subcategory="the paper's claim",
+                   labels={"scene": "{scene}", "figure": "error vs tau / tau_max"}),
+        pdf="reports/{scene}/error_vs_tau_ratio.pdf",
+    params:
+        code=FIGURES_CODE,
+    log:
+        "results/{scene}/logs/claim.log",
+    script:
+        "../scripts/claim.py"
+
+
+rule tuning:
+    """Tuned parameters: the best run per ppc and the cheapest run within each error budget."""
+    input:
+        unpack(boundary_input),
+        metrics="results/{scene}/metrics.csv",
+    output:
+        "results/{scene}/tuning.csv",
+    params:
+        tuning=lambda w: PLANS[w.scene].tuning,
+        code=METRICS_CODE,
+    log:
+        "results/{scene}/logs/tuning.log",
+    script:
+        "../scripts/tuning.py"
+
+
+rule summary:
+    """The paper's question and this run's answer, in numbers from the tables."""
+    input:
+        metrics="results/{scene}/metrics.csv",
+        boundary="results/{scene}/boundary.csv",
+        tuning="results/{scene}/tuning.csv",
+        claim="results/{scene}/claim.csv",
+    output:
+        md="reports/{scene}/summary.md",
+        html=report("reports/{scene}/summary.html", caption="../report/summary.rst", category="{scene}",
+                    subcategory="summary", labels={"scene": "{scene}", "figure": "summary"}),
+    params:
+        code=METRICS_CODE,
+    log:
+        "results/{scene}/logs/summary.log",
+    script:
+        "../scripts/summary.py"
+
+
+rule fig1:
+    """Fig. 1: the initial profiles, from the reference run's t = 0 snapshot."""
+    input:
+        reference="results/{scene}/reference.nc",
+    output:
+        png=report("reports/{scene}/fig1_initial.png", caption="../report/fig1.rst", category="{scene}",
+                   subcategory="the paper's figures", labels={"scene": "{scene}", "figure": "Fig. 1"}),
+        pdf="reports/{scene}/fig1_initial.pdf",
+    params:
+        code=FIGURES_CODE,
+    log:
+        "results/{scene}/logs/fig1.log",
+    script:
+        "../scripts/fig1.py"
+
+
+rule fig2:
+    """Fig. 2 (the final frame, PIC at the tuned parameters against the reference) and the radius
+    time series, from result files only; {stamp} is the end time, 035 for t = 0.35."""
+    input:
+        reference="results/{scene}/reference.nc",
+        tuning="results/{scene}/tuning.csv",
+    output:
+        fig2_png=report("reports/{scene}/fig2_t{stamp}.png", caption="../report/fig2.rst", category="{scene}",
+                        subcategory="the paper's figures", labels={"scene": "{scene}", "figure": "Fig. 2"}),
+        fig2_pdf="reports/{scene}/fig2_t{stamp}.pdf",
+        series_png=report("reports/{scene}/time_series_t{stamp}.png", caption="../report/time_series.rst",
+                          category="{scene}", subcategory="the paper's figures",
+                          labels={"scene": "{scene}", "figure": "radii against time"}),
+        series_pdf="reports/{scene}/time_series_t{stamp}.pdf",
+    params:
+        code=FIGURES_CODE,
+    log:
+        "results/{scene}/logs/fig2-t{stamp}.log",
+    script:
+        "../scripts/fig2.py"
