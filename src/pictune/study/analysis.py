@@ -113,6 +113,11 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
     r_vn = b["tau_max"] / b["tau_von_neumann"]
     lines += [f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
               f"tau_max / tau_von_neumann: median {r_vn.median():.3g} (range {r_vn.min():.3g} to {r_vn.max():.3g}).", ""]
+    merged = m.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"])
+    above = merged[merged["tau"] > merged["tau_max"] * (1 + b["tolerance"].max())]
+    lines += [f"Sweep runs above tau_max (by more than the bracket): {len(above)}, of which stable: "
+              f"{int((above['status'] == 'ok').sum())} (stability is not monotonic in tau near the boundary "
+              f"when this is above zero).", ""]
     lines += ["## The paper's claim, measured", "",
               "For each (h, ppc), the error of the sweep's smallest tau against the error at tau_max "
               "(improvement = error at the smallest tau / error at tau_max; above 1 means the boundary run is the "

@@ -1,0 +1,146 @@
+"""The paper's question: the bisected boundary, the von Neumann estimate, tuning and the figures."""
+import numpy as np
+import pandas as pd
+import pytest
+
+import pictune.run as run_module
+from pictune.kernels import pic as k
+from pictune.pic import mesh, particles
+from pictune.results import write
+from pictune.run import run
+from pictune.scenes import get_scene
+from pictune.stability import sigma_max, smoothing_beta
+from pictune.study import analysis, paper_figures
+from pictune.study.boundary import find_tau_max
+from pictune.study.config import ScenePlan
+
+
+def test_bisection_brackets_the_boundary():
+    """The reported tau_max is stable and 1.02 tau_max is not (paper scene, 20 cells, ppc 4)."""
+    scene = get_scene("paper")
+    h, ppc = 0.05, 4
+    stable = lambda tau: run(scene, "pic", h=h, tau=tau, ppc=ppc).attrs["status"] == "ok"
+    lo, hi, probes = find_tau_max(stable, h / scene.max_signal_speed(), 0.02)
+    assert hi / lo <= 1.02
+    assert stable(lo) and not stable(1.02 * lo)
+    assert len(probes) < 20
+
+
+def test_bisection_reports_no_boundary_when_nothing_is_stable():
+    lo, hi, probes = find_tau_max(lambda tau: False, 1.0, 0.02)
+    assert np.isnan(lo) and hi == pytest.approx(2.0**-10)
+
+
+def test_smoothing_symbol_matches_the_kernels():
+    """The remap alone (tau = 0) multiplies a Fourier mode by S(theta) = 1 - beta (1 - cos theta):
+    measured on the planar kernels, 64 cells, 8 cells per wavelength, away from the walls."""
+    scene = get_scene("sod", rho_right=1.0, p_right=1.0)
+    h, ppc, n = 1 / 64, 4, 64
+    edges, centres, _, vol = mesh(scene, h)
+    x, m, _, _ = particles(scene, edges, ppc)
+    theta = 2 * np.pi / 8
+    v = np.sin(theta * np.arange(n))
+    eps = np.ones(n)
+    mass, mom, etot, rho, v_out, eps_out = (np.empty(n) for _ in range(6))
+    k.lagrangian_stage(x, m, v, v * 0.0, eps, h, 1.0, 0.0, False, mass, mom, etot)
+    k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
+    inner = slice(16, 48)
+    ratio = np.dot(v_out[inner], v[inner]) / np.dot(v[inner], v[inner])
+    assert ratio == pytest.approx(1 - smoothing_beta(ppc) * (1 - np.cos(theta)), rel=1e-12)
+
+
+def test_von_neumann_limit():
+    """Long waves set the limit sigma_max = sqrt(2 beta); one centred particle per cell has none."""
+    assert smoothing_beta(1) == 0 and sigma_max(1) == 0
+    assert smoothing_beta(4) == pytest.approx(0.34375)
+    assert sigma_max(4) == pytest.approx(np.sqrt(2 * 0.34375), rel=1e-3)
+    assert sigma_max(64) == pytest.approx(np.sqrt(2 / 3), rel=1e-3)
+
+
+def test_von_neumann_estimate_predicts_the_acoustic_boundary():
+    """For the linear pulse (max sound speed = c0) the bisected boundary approaches the estimate
+    as a run takes more steps: a verdict is finite-time stability, and an instability seeded by
+    round-off needs many steps of growth to show. Measured sigma_max: 1.28 at h = 0.01 (~30 steps
+    near the limit), 0.89 at h = 0.0025 (~150 steps), against 0.82 from the estimate; 15% is the
+    allowance for the remaining finite-time and spherical effects."""
+    scene = get_scene("acoustic")
+    c = scene.max_signal_speed()
+    measured = {}
+    for h in (0.01, 0.0025):
+        stable = lambda tau: run(scene, "pic", h=h, tau=tau, ppc=8).attrs["status"] == "ok"
+        lo, hi, _ = find_tau_max(stable, h / c, 0.02)
+        measured[h] = lo * c / h
+    assert measured[0.0025] == pytest.approx(sigma_max(8), rel=0.15)
+    assert measured[0.01] > measured[0.0025]
+
+
+def _plan(**tuning):
+    return ScenePlan(name="t", problem="paper", overrides={}, reference={"method": "lagrangian", "cells": 10},
+                     metrics=["shock_radius", "front_speed"], options={}, snapshots=(0.0, 0.35), limits={},
+                     tuning={"combine": [], "budget_metric": "shock_radius_err", "budgets": [0.05, 0.01], **tuning})
+
+
+def _table(tmp_path):
+    df = pd.DataFrame({
+        "scene": "t", "method": "pic", "h": [0.01, 0.01, 0.005, 0.005], "tau": [1e-3, 2e-3, 5e-4, 1e-3],
+        "sigma": 0.2, "ppc": 4, "status": ["ok", "ok", "ok", "unstable"], "wall_seconds": [1.0, 0.5, 4.0, 0.1],
+        "shock_radius_err": [0.03, 0.04, 0.005, np.nan], "front_speed_err": [0.02, 0.01, 0.004, np.nan],
+        "run_file": ["a", "b", "c", "d"]})
+    path = tmp_path / "metrics.csv"
+    df.to_csv(path, index=False)
+    return df, path
+
+
+def test_tuning_follows_the_metrics_table(tmp_path):
+    """The recommendation is computed from metrics.csv: change one value, and it follows."""
+    df, path = _table(tmp_path)
+    t = analysis.tuning(_plan(), path, tmp_path / "tuning.csv")
+    best = t[t["kind"] == "best_for_ppc"].iloc[0]
+    assert best["run_file"] == "c"  # smallest RMS of the two errors
+    cheapest_5 = t[(t["kind"] == "cheapest_shock_radius_err") & (t["budget"] == 0.05)].iloc[0]
+    assert cheapest_5["run_file"] == "b"  # the unstable run is never recommended, though cheapest
+    df.loc[0, ["shock_radius_err", "front_speed_err"]] = [0.001, 0.001]
+    df.to_csv(path, index=False)
+    t2 = analysis.tuning(_plan(), path, tmp_path / "tuning.csv")
+    assert t2[t2["kind"] == "best_for_ppc"].iloc[0]["run_file"] == "a"
+    assert t2[(t2["kind"] == "cheapest_shock_radius_err") & (t2["budget"] == 0.01)].iloc[0]["run_file"] == "a"
+
+
+def test_summary_numbers_come_from_the_tables(tmp_path):
+    df, path = _table(tmp_path)
+    b = pd.DataFrame({"scene": "t", "h": [0.01], "ppc": [4], "tau_max": [2e-3], "tau_unstable": [2.04e-3],
+                      "sigma_max": [0.33], "courant_max": [1.1], "runs": [7], "tau_cfl": [1.9e-3],
+                      "tau_von_neumann": [1.5e-3], "tolerance": [0.02], "shock_radius_err": [0.002],
+                      "front_speed_err": [0.003], "wall_seconds": [0.4], "run_file": ["e"]})
+    b.to_csv(tmp_path / "boundary.csv", index=False)
+    plan = _plan()
+    analysis.tuning(plan, path, tmp_path / "tuning.csv", tmp_path / "boundary.csv")
+    c = analysis.claim(plan, path, tmp_path / "boundary.csv", tmp_path / "claim.csv")
+    # error at the smallest tau (0.03) over the error at tau_max (0.002)
+    assert c.loc[c["metric"] == "shock_radius_err", "improvement"].iloc[0] == pytest.approx(15)
+    text = analysis.summary(plan, path, tmp_path / "boundary.csv", tmp_path / "tuning.csv",
+                            tmp_path / "claim.csv", tmp_path / "s.md", tmp_path / "s.html")
+    assert "in 2 of 2 comparisons" in text and "| 0.01 | 4 | 0.002 |" in text
+    assert "<table>" in (tmp_path / "s.html").read_text()
+
+
+def test_paper_figures_read_results_only_and_are_deterministic(tmp_path, monkeypatch):
+    """Fig. 1, Fig. 2 and the time series are drawn from stored files with every solver disabled,
+    and two renderings give identical PDF bytes."""
+    scene = get_scene("paper", snapshots=[0.1, 0.2])
+    write(run(scene, "lagrangian", cells=100), tmp_path / "ref.nc")
+    write(run(scene, "pic", h=0.02, tau=0.002, ppc=2), tmp_path / "pic.nc")
+
+    def no_solver(*args, **kwargs):
+        raise AssertionError("a figure ran a solver")
+
+    monkeypatch.setattr(run_module, "run", no_solver)
+    monkeypatch.setitem(run_module.SOLVERS, "pic", no_solver)
+    monkeypatch.setitem(run_module.SOLVERS, "lagrangian", no_solver)
+    for i in range(2):
+        paper_figures.fig1_initial(tmp_path / "ref.nc", scene, tmp_path / f"f1_{i}.png")
+        paper_figures.fig2_final(tmp_path / "pic.nc", tmp_path / "ref.nc", scene, tmp_path / f"f2_{i}.png")
+        paper_figures.time_series(tmp_path / "pic.nc", tmp_path / "ref.nc", scene, tmp_path / f"ts_{i}.png")
+    for name in ("f1", "f2", "ts"):
+        assert (tmp_path / f"{name}_0.pdf").read_bytes() == (tmp_path / f"{name}_1.pdf").read_bytes()
+        assert (tmp_path / f"{name}_0.png").stat().st_size > 10000
