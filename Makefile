@@ -26,8 +26,12 @@ $(STAMP): pyproject.toml requirements.lock
 
 SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES)
 
+# --rerun-incomplete: a study killed mid-job leaves that job's outputs marked incomplete; they are
+# redone (finished sweep points are reused from results/{scene}/runs). A kill also leaves
+# Snakemake's lock behind, so the study unlocks first: do not run two studies in one folder at once.
 study: $(STAMP)
-	$(SNAKEMAKE)
+	$(SNAKEMAKE) --unlock --quiet all > /dev/null 2>&1 || true
+	$(SNAKEMAKE) --rerun-incomplete
 	$(MAKE) --no-print-directory report
 
 # The report is rebuilt only when a table or figure is newer than it.

@@ -1,5 +1,5 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary. About 90 PIC runs; a few minutes on 2 cores.
+# that cross the stability boundary, plus the stiff and extreme cases. About 200 PIC runs.
 batch_size: 8
 limits:
   energy_tol: 0.05
@@ -32,3 +32,63 @@ scenes:
       h: [0.01, 0.005, 0.0025]
       sigma: [0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
       ppc: [4, 8]
+  # Stiff cases: the paper's explosion with stronger hot spots. The end times stop each run when
+  # the shock is near r = 0.75, before it reflects off the wall. The hot spot's sound speed is
+  # 10, 32 and 100 times c0, so the sweeps' Courant numbers (on c0) are small.
+  stiff_a1e2:
+    problem: stiff
+    overrides: {A: 100, t_end: 0.18}
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.06}
+    snapshot_dt: 0.01
+    sweep:
+      h: [0.01, 0.005]
+      sigma: [0.02, 0.05, 0.1, 0.15, 0.2]
+      ppc: [4, 8]
+  stiff_a1e3:
+    problem: stiff
+    overrides: {A: 1000, t_end: 0.08}
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.03}
+    snapshot_dt: 0.005
+    sweep:
+      h: [0.01, 0.005]
+      sigma: [0.005, 0.01, 0.02, 0.03, 0.05]
+      ppc: [4, 8]
+  stiff_a1e4:
+    problem: stiff
+    overrides: {A: 10000, t_end: 0.03}
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.01}
+    snapshot_dt: 0.002
+    sweep:
+      h: [0.01, 0.005]
+      sigma: [0.001, 0.002, 0.004, 0.006, 0.01]
+      ppc: [4, 8]
+  # The strong point blast, judged against the similarity law and the strong-shock density jump.
+  # The blast cells' sound speed sets the time step (c ~ 100 to 300), so the sweep gives tau.
+  sedov:
+    problem: sedov
+    reference: {method: exact}
+    metrics: [shock_radius, density_jump]
+    metric_options: {shock_from: 0.05}
+    snapshot_dt: 0.05
+    sweep:
+      h: [0.01, 0.005]
+      tau: [0.000002, 0.000005, 0.00001, 0.00002, 0.00005]
+      ppc: [4, 8]
+  # Extremes of the discretisation on the paper's problem: 10 and 2000 cells, one particle per
+  # cell, time steps from far below to far beyond the CFL limit (sigma 0.32 on c0).
+  extremes:
+    problem: paper
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.05
+    sweep:
+      h: [0.1, 0.0005]
+      sigma: [0.01, 0.3, 2.0]
+      ppc: [1, 4]

@@ -26,3 +26,32 @@ scenes:
       h: [0.01]
       sigma: [0.3, 0.7, 1.2]
       ppc: [4]
+  stiff:
+    problem: stiff
+    overrides: {A: 1000, t_end: 0.08}
+    reference: {method: lagrangian, cells: 400}
+    metrics: [shock_radius, cavity]
+    metric_options: {shock_from: 0.03}
+    snapshot_dt: 0.02
+    sweep:
+      h: [0.02]
+      sigma: [0.01, 0.1]
+      ppc: [4]
+  sedov:
+    problem: sedov
+    reference: {method: exact}
+    metrics: [shock_radius, density_jump]
+    metric_options: {shock_from: 0.05}
+    snapshot_dt: 0.1
+    sweep:
+      h: [0.02]
+      tau: [0.00002, 0.002]
+      ppc: [4]
+  extremes:
+    problem: paper
+    reference: {method: lagrangian, cells: 400}
+    metrics: [cavity]
+    sweep:
+      h: [0.1]
+      sigma: [0.01, 2.0]
+      ppc: [1]

@@ -124,7 +124,9 @@ def solve(scene: Scene, p: dict) -> dict:
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
         total_mass[j] = float(np.dot(rho, vol_eff))
         total_energy[j] = e0 if target == 0 else k.total_energy(rho, v, eps, vol_eff)
-    verdict = st.verdict(code, steps * tau)
+    # The failure time is the end of the failing step (an energy-bound failure completes its step).
+    failed_in_step = code not in (k.OK, k.ENERGY_GROWTH, st.STEP_LIMIT, st.WALL_LIMIT)
+    verdict = st.verdict(code, (steps + failed_in_step) * tau)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature_of(out["density"], out["pressure"])
     return dict(r=centres, fields=out, total_mass=total_mass, total_energy=total_energy,

@@ -4,7 +4,10 @@ from pathlib import Path
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, validate
 
+from snakemake.logging import logger
+
 from pictune.results import code_hash
+from pictune.study.sweep import damaged_runs
 from pictune.study.config import ConfigError, job_key, load, metrics_code_hash, module_hash, plan
 
 min_version("9.0")
@@ -16,9 +19,18 @@ if not config:
     config.update(load(Path(workflow.basedir) / "config" / "config.yaml"))
 validate(config, Path(workflow.basedir) / "workflow" / "schemas" / "config.schema.yaml")
 try:
-    PLANS = plan(config)
+    PLANS = plan(config, root=Path.cwd())
 except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}") from None
+
+# A stored run that changed after its batch recorded it (truncated, overwritten, deleted) must
+# not feed the metrics: its batch's table is removed so that the batch reruns, recomputing it.
+for _plan in PLANS.values():
+    for _table, _bad in damaged_runs(_plan).items():
+        logger.warning(f"{', '.join(_bad)}: changed or missing since {_table} was written; "
+                       + ("that batch would rerun" if workflow.dryrun else "rerunning that batch"))
+        if not workflow.dryrun:
+            Path(_table).unlink()
 
 SOLVER = code_hash()
 METRICS_CODE = metrics_code_hash()
@@ -35,7 +47,7 @@ wildcard_constraints:
 
 
 def needs_reference(scene):
-    return PLANS[scene].reference["method"] == "lagrangian"
+    return PLANS[scene].has_reference_run
 
 
 def reference_input(wildcards):

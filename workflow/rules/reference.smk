@@ -1,5 +1,8 @@
 rule reference:
-    """The scene's Lagrangian reference run, at the snapshots its metrics read."""
+    """The scene's Lagrangian reference run, at the snapshots its metrics read (or the given
+    reference file, checked and copied)."""
+    input:
+        lambda w: PLANS[w.scene].reference.get("path", []),
     output:
         "results/{scene}/reference.nc",
     params:

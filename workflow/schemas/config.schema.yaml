@@ -110,6 +110,11 @@ $defs:
         default: {}
         additionalProperties:
           type: number
+      snapshots:
+        description: Explicit snapshot times (each in [0, t_end]); t = 0 and t_end are always added. Overrides snapshot_dt.
+        type: array
+        items: {type: number, minimum: 0}
+        default: []
       snapshot_dt:
         description: Interval of the stored snapshots when a metric reads a time series (otherwise only t = 0 and t_end are stored).
         type: number
@@ -124,7 +129,8 @@ $defs:
         additionalProperties: false
         default: {}
         properties:
-          method: {description: "'lagrangian' or 'exact'.", type: string, enum: [lagrangian, exact], default: lagrangian}
+          method: {description: "'lagrangian' (run it), 'exact' (the exact solution) or 'file' (a Lagrangian result file given by path).", type: string, enum: [lagrangian, exact, file], default: lagrangian}
+          path: {description: "With method 'file': a pictune result file inside the project, e.g. from an independent solver converted to pictune's format.", type: string, default: ""}
           cells: {description: Zones of the Lagrangian mesh., type: integer, minimum: 2, default: 2000}
           viscosity: {description: "'vnr' (von Neumann-Richtmyer) or 'none' (the paper's dissipationless scheme).", type: string, enum: [vnr, none], default: vnr}
           c_quad: {description: Quadratic viscosity coefficient., type: number, minimum: 0, default: 1.0}

@@ -153,7 +153,8 @@ def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, are
     Returns
     -------
     (code, zone, t, steps)
-        Return code, offending zone, time reached and steps taken. ENERGY_GROWTH when total energy
+        Return code, offending zone, time reached (on failure: the end of the failing step) and
+        steps taken. ENERGY_GROWTH when total energy
         moves more than ``energy_tol`` relative to ``e_ref``.
     """
     steps = 0
@@ -166,7 +167,7 @@ def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, are
                           acc, dt, gamma, sph, c_quad, c_lin)
         steps += 1
         if code != OK:
-            return code, zone, t, steps
+            return code, zone, t + dt, steps
         t = t_target if dt == t_target - t else t + dt
         e = total_energy(u, m, node_mass, eps)
         if abs(e - e_ref) > energy_tol * abs(e_ref):

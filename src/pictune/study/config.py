@@ -84,6 +84,11 @@ class ScenePlan:
     tuning: dict | None = None  # tuning settings, or None
     paper_figures: bool = False
 
+    @property
+    def has_reference_run(self) -> bool:
+        """A Lagrangian reference: run by the workflow, or given as a file."""
+        return self.reference["method"] in ("lagrangian", "file")
+
     def scene(self):
         """The package scene with the overrides and only the snapshots this plan needs."""
         return get_scene(self.problem, **self.overrides, snapshots=list(self.snapshots))
@@ -159,6 +164,8 @@ def plan(config: dict, root: Path | None = None) -> dict:
         ref = dict(sc["reference"])
         if ref.get("method", "lagrangian") == "exact":
             ref = {"method": "exact"}
+        elif ref.get("method") == "file":
+            ref = {"method": "file", "path": ref.get("path")}
         else:
             ref = {"method": "lagrangian", **{k: v for k, v in ref.items() if k != "method"}}
         metrics = list(dict.fromkeys(sc["metrics"]))
@@ -167,7 +174,9 @@ def plan(config: dict, root: Path | None = None) -> dict:
                 raise _err(f"{key}.metrics", m, ", ".join(METRICS))
             if m == "shock_radius" and problem in NO_SHOCK:
                 raise _err(f"{key}.metrics", m, f"a metric of a scene with a shock ({problem!r} has none)")
-        if ref["method"] == "exact":
+        if ref["method"] == "file":
+            ref["path"] = str(_project_file(f"{key}.reference.path", ref.get("path"), root))
+        elif ref["method"] == "exact":
             if problem not in EXACT:
                 raise _err(f"{key}.reference", ref, f"a Lagrangian reference ({problem!r} has no exact solution; "
                            f"exact solutions exist for {', '.join(EXACT)})")
@@ -176,12 +185,20 @@ def plan(config: dict, root: Path | None = None) -> dict:
                 raise _err(f"{key}.metrics", missing[0],
                            f"with the exact reference of {problem!r}: {', '.join(sorted(EXACT[problem]))}")
         else:
+            ref = {k: v for k, v in ref.items() if k != "path"}
             try:
                 resolve("lagrangian", {k: v for k, v in ref.items() if k != "method"})
             except ParameterError as exc:
                 raise ConfigError(f"config key '{key}.reference.{exc.key}': {exc}") from None
         t_end = scene.t_end
-        snapshots = _snapshot_times(t_end, sc.get("snapshot_dt", 0.01), any(m in SERIES_METRICS for m in metrics))
+        series = any(m in SERIES_METRICS for m in metrics)
+        if sc.get("snapshots"):
+            bad = [t for t in sc["snapshots"] if not 0 <= t <= t_end]
+            if bad:
+                raise _err(f"{key}.snapshots", bad[0], f"times in [0, t_end = {t_end}]")
+            snapshots = tuple(sorted({0.0, t_end, *map(float, sc["snapshots"])}))
+        else:
+            snapshots = _snapshot_times(t_end, sc.get("snapshot_dt", 0.01), series)
         options = {**config.get("metric_options", {}), **sc.get("metric_options", {})}
         if options.get("shock_from", 0.0) > t_end:
             raise _err(f"{key}.metric_options.shock_from", options["shock_from"], f"a time in [0, t_end = {t_end}]")
@@ -196,12 +213,25 @@ def plan(config: dict, root: Path | None = None) -> dict:
                 if col not in sp.error_columns:
                     raise _err(f"{key}.tuning", col, f"an error column of this scene: {', '.join(sp.error_columns)}")
         sp.paper_figures = bool(sc.get("paper_figures", False))
-        if sp.paper_figures and (ref["method"] != "lagrangian" or not sp.tuning):
+        if sp.paper_figures and (not sp.has_reference_run or not sp.tuning):
             raise _err(f"{key}.paper_figures", True, "true only with a Lagrangian reference and tuning enabled")
         plans[name] = sp
     if not plans:
         raise ConfigError("config key 'scenes': no scene is enabled; enable at least one")
     return plans
+
+
+def _project_file(key, path, root):
+    """A path inside the project (relative to ``root``, the project folder) that exists."""
+    root = Path(root or ".").resolve()
+    if not path:
+        raise _err(key, path, "the path of a pictune result file inside the project")
+    full = (root / path).resolve()
+    if not full.is_relative_to(root):
+        raise _err(key, path, f"a path inside the project folder {root}")
+    if not full.is_file():
+        raise _err(key, path, "an existing pictune result file (netCDF)")
+    return full.relative_to(root)
 
 
 def _batches(key, scene, sweep, batch_size):

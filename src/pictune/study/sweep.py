@@ -8,6 +8,7 @@ So an interrupted or changed sweep recomputes only the points that need it.
 """
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
 import logging
@@ -15,6 +16,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..results import ResultError, code_hash, read, write
@@ -66,7 +68,11 @@ def write_csv(df: pd.DataFrame, path) -> None:
 
 
 def run_reference(plan: ScenePlan, out) -> None:
-    """The scene's Lagrangian reference run, at the snapshots the scene's metrics need."""
+    """The scene's Lagrangian reference run, at the snapshots the scene's metrics need; with
+    ``method: file``, the given file, checked (same problem, every needed snapshot) and copied."""
+    if plan.reference["method"] == "file":
+        copy_reference(plan, plan.reference["path"], out)
+        return
     params = {k: v for k, v in plan.reference.items() if k != "method"}
     params.update({k: v for k, v in plan.limits.items()})
     ds, reused = stored_or_run(Path(out), plan.scene(), "lagrangian", params)
@@ -77,10 +83,57 @@ def run_reference(plan: ScenePlan, out) -> None:
                            f"(config key 'scenes.{plan.name}.reference')")
 
 
+def copy_reference(plan: ScenePlan, path, out) -> None:
+    ds = read(path)
+    scene = plan.scene()
+    times = ds["time"].values
+    missing = [t for t in scene.snapshots if not np.any(np.abs(times - t) < 1e-9)]
+    if ds.attrs.get("scene") != scene.name or missing:
+        raise ResultError(f"reference file {path} does not fit scene {plan.name!r}: it holds scene "
+                          f"{ds.attrs.get('scene')!r}" + (f" and lacks the snapshots {missing}" if missing else ""))
+    write(ds.sel(time=list(scene.snapshots), method="nearest"), out)
+
+
 def reference_values(plan: ScenePlan, scene, reference_file=None) -> dict:
     if plan.reference["method"] == "exact":
         return exact_reference(scene, plan.options)
     return lagrangian_reference(read(reference_file), scene, plan.options)
+
+
+def _stamp(path: Path) -> dict:
+    """Size and modification time of a stored run, recorded with its row: a later change of the file
+    (truncation, overwrite, deletion) is then seen without reading it (:func:`damaged_runs`)."""
+    st = path.stat()
+    return {"run_bytes": st.st_size, "run_mtime_ns": st.st_mtime_ns}
+
+
+def damaged_runs(plan: ScenePlan, root=".") -> dict:
+    """Batches of ``plan`` whose recorded run files are now missing or changed.
+
+    Returns {batch csv path: [damaged run files]} for the batches whose table exists. The workflow
+    removes such a batch's table before building the DAG, so the batch reruns: it recomputes the
+    damaged points and reuses the others.
+    """
+    out = {}
+    for batch in plan.batches:
+        table = Path(root) / "results" / plan.name / "batches" / f"{batch}.csv"
+        if not table.exists():
+            continue
+        with open(table, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        bad = []
+        for row in rows:
+            run_file = Path(root) / row.get("run_file", "")
+            try:
+                st = run_file.stat()
+                changed = (str(st.st_size) != row.get("run_bytes") or str(st.st_mtime_ns) != row.get("run_mtime_ns"))
+            except OSError:
+                changed = True
+            if changed:
+                bad.append(str(run_file))
+        if bad:
+            out[str(table)] = bad
+    return out
 
 
 def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=None) -> pd.DataFrame:
@@ -93,6 +146,8 @@ def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=Non
     for point in plan.batches[batch]:
         params = {**point.params(), **plan.limits}
         path = runs_dir / f"{point.id}.nc"
+        for stale in runs_dir.glob(f".{path.name}.*.tmp"):  # left by a killed job of this batch
+            stale.unlink(missing_ok=True)
         ds, reused = stored_or_run(path, scene, "pic", params)
         a = ds.attrs
         log.info("%s: %s%s, %.3f s%s", point.id, a["status"], f" ({a['failure_reason']})" if a["failure_reason"] else "",
@@ -100,7 +155,7 @@ def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=Non
         row = {"scene": plan.name, "method": "pic", "h": point.h, "tau": point.tau, "sigma": point.sigma,
                "ppc": point.ppc, "status": a["status"], "failure_time": a["failure_time"],
                "failure_reason": a["failure_reason"], "wall_seconds": a["wall_seconds"], "steps": a["steps"],
-               "particles": a["particles"], "run_file": str(path)}
+               "particles": a["particles"], "run_file": str(path), **_stamp(path)}
         row.update(dict(point.extra))
         row.update(evaluate(ds, scene, ref, plan.metrics, plan.options))
         rows.append(row)
@@ -123,7 +178,7 @@ def aggregate(plan: ScenePlan, batch_files, out_csv) -> pd.DataFrame:
 
 def metrics_html(metrics_csv, plan: ScenePlan, out_html) -> None:
     """The metrics table as an HTML page, for the Snakemake report (shown as a table, not a link)."""
-    df = pd.read_csv(metrics_csv).drop(columns=["run_file"])
+    df = pd.read_csv(metrics_csv).drop(columns=["run_file", "run_bytes", "run_mtime_ns"], errors="ignore")
     counts = df["status"].value_counts().to_dict()
     head = (f"<h2>Scene {plan.name}: {len(df)} PIC runs</h2><p>"
             + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
