@@ -24,12 +24,14 @@ except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}") from None
 
 # A stored run that changed after its batch recorded it (truncated, overwritten, deleted) must
-# not feed the metrics: its batch's table is removed so that the batch reruns, recomputing it.
+# not feed the metrics: its batch's table and the scene's metrics table are removed, so that the
+# batch reruns (recomputing that run, reusing the others) and everything downstream follows.
 for _plan in PLANS.values():
     for _table, _bad in damaged_runs(_plan).items():
         logger.warning(f"{', '.join(_bad)}: changed or missing since {_table} was written; "
                        + ("that batch would rerun" if workflow.dryrun else "rerunning that batch"))
         if not workflow.dryrun:
+            Path(f"results/{_plan.name}/metrics.csv").unlink(missing_ok=True)
             Path(_table).unlink()
 
 SOLVER = code_hash()
