@@ -1,6 +1,6 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
 # that cross the stability boundary, plus the stiff and extreme cases. About 200 PIC runs.
-batch_size: 8
+batch_size: 24
 limits:
   energy_tol: 0.05
   max_steps: 5000000
@@ -66,7 +66,7 @@ scenes:
     snapshot_dt: 0.002
     sweep:
       h: [0.01, 0.005]
-      sigma: [0.001, 0.002, 0.004, 0.006, 0.01]
+      sigma: [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]
       ppc: [4, 8]
   # The strong point blast, judged against the similarity law and the strong-shock density jump.
   # The blast cells' sound speed sets the time step (c ~ 100 to 300), so the sweep gives tau.

@@ -42,7 +42,7 @@ def test_smoothing_symbol_matches_the_kernels():
     v = np.sin(theta * np.arange(n))
     eps = np.ones(n)
     mass, mom, etot, rho, v_out, eps_out = (np.empty(n) for _ in range(6))
-    k.lagrangian_stage(x, m, v, v * 0.0, eps, h, 1.0, 0.0, False, mass, mom, etot)
+    k.lagrangian_stage(x, m, v, v * 0.0, eps, h, 1.0, 0.0, False, mass, mom, etot)  # (code, ordered)
     k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
     inner = slice(16, 48)
     ratio = np.dot(v_out[inner], v[inner]) / np.dot(v[inner], v[inner])

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from pictune import exact, metrics
+from pictune.kernels import pic as k
 from pictune.pic import effective_volumes, mesh, particles
 from pictune.results import profile
 from pictune.run import run
@@ -122,3 +123,25 @@ def test_sod_converges_to_the_exact_solution():
     errs = [_sod_l1(run("sod", "pic", h=h, tau=0.2 * h, ppc=8)) for h in (0.01, 0.005, 0.0025)]
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 0.025  # 1.5x the measured value: a regression in the scheme shows well above it
+
+
+@pytest.mark.parametrize("scene_name, h", [("paper", 0.01), ("sod", 0.02)])
+def test_numba_step_matches_the_numpy_implementation(scene_name, h):
+    """Two independent implementations of the step (numba loops, vectorised numpy) agree to
+    round-off after 20 steps, in spherical and planar geometry."""
+    from pictune.kernels import numpy_step
+    from pictune.pic import initial_state
+
+    scene = get_scene(scene_name)
+    tau = 0.2 * h / scene.max_signal_speed()
+    a = initial_state(scene, h, 4, jitter=0.3, seed=1)
+    b = initial_state(scene, h, 4, jitter=0.3, seed=1)
+    x, rho, v, eps = b.x.copy(), b.rho.copy(), b.v.copy(), b.eps.copy()
+    code, done = k.advance(a.x, a.m, a.rho, a.v, a.eps, a.area, a.vol, h, scene.length, tau, scene.gamma,
+                           a.sph, True, 20, 1.0, 1e9, *a.work())
+    for _ in range(20):
+        x, rho, v, eps = numpy_step.step(x, b.m, rho, v, eps, b.area, b.vol, h, scene.length, tau, scene.gamma, b.sph)
+    assert code == k.OK and done == 20
+    np.testing.assert_allclose(a.x, x, rtol=0, atol=1e-13)
+    for got, want in ((a.rho, rho), (a.v, v), (a.eps, eps)):
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-13 * np.abs(want).max())

@@ -25,7 +25,7 @@ def snakemake(workdir, *args, config=None):
 
 def expected_jobs(config_path):
     """Jobs a config implies: per scene its batches, a reference if Lagrangian, the metrics
-    table, a stability map, an error-vs-runtime figure, one accuracy map per error column; with a
+    table, one job for all its maps; with a
     boundary one bisection per (h, ppc), the boundary table and the claim; with tuning its table
     (and the summary when both); the paper's figures (two jobs); plus the target rule."""
     schema_defaults = {"batch_size": 16, "limits": {}, "metric_options": {}}
@@ -36,7 +36,7 @@ def expected_jobs(config_path):
             sc["tuning"] = {"budget_metric": "shock_radius_err", "budgets": [0.05], **sc["tuning"]}
     total = 1
     for p in plan(cfg).values():
-        total += len(p.batches) + (p.reference["method"] == "lagrangian") + 3 + len(p.error_columns)
+        total += len(p.batches) + (p.reference["method"] == "lagrangian") + 2
         if p.boundary:
             total += len(p.boundary_pairs) + 2 + (1 if p.tuning else 0)
         total += (1 if p.tuning else 0) + (2 if p.paper_figures else 0)
@@ -101,7 +101,7 @@ def test_second_run_executes_nothing(study):
 
 def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
     cfg = yaml.safe_load((study / "test.yaml").read_text())
-    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one (h, ppc) batch
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one batch (one h)
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump(cfg))
     out = snakemake(study, "-n", "--quiet", "rules", config=changed)

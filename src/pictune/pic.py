@@ -7,6 +7,7 @@ can stop a run that would take too long.
 from __future__ import annotations
 
 import time as _time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -80,23 +81,53 @@ def effective_volumes(scene: Scene, edges, ppc: int):
     return vol_eff
 
 
-def solve(scene: Scene, p: dict) -> dict:
-    """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
-    result (see :func:`pictune.results.make_dataset`) and its verdict."""
-    t_start = _time.perf_counter()
-    h, tau, sph = p["h"], p["tau"], scene.geometry == "spherical"
-    edges, centres, area, vol = mesh(scene, h)
+@dataclass
+class State:
+    """Everything a PIC run advances: particles, grid and the fixed geometry (arrays allocated once)."""
+
+    x: np.ndarray  # (np,) particle positions
+    m: np.ndarray  # (np,) particle masses
+    rho: np.ndarray  # (n,) cell density
+    v: np.ndarray  # (n,) cell velocity
+    eps: np.ndarray  # (n,) cell specific internal energy
+    area: np.ndarray  # (n+1,) face areas
+    vol: np.ndarray  # (n,) effective cell volumes
+    centres: np.ndarray  # (n,) cell centres
+    h: float
+    length: float
+    sph: bool
+
+    def work(self):
+        """The six (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
+        return [np.empty(self.rho.size) for _ in range(6)]
+
+
+def initial_state(scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: int = 0) -> State:
+    """Particles laid out on the scene's initial state, and the grid as their projection (so grid
+    and particles agree from t = 0)."""
+    sph = scene.geometry == "spherical"
+    edges, centres, area, _ = mesh(scene, h)
     n = centres.size
-    x, m, init, cell = particles(scene, edges, p["ppc"], p["jitter"], p["seed"])
-    vol_eff = effective_volumes(scene, edges, p["ppc"])
-    # The grid starts as the projection of the particles, so grid and particles agree from t = 0.
+    x, m, init, cell = particles(scene, edges, ppc, jitter, seed)
+    vol_eff = effective_volumes(scene, edges, ppc)
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
     k.deposit(x, m, init.velocity[cell], h, scene.length, n, sph, mass, mom)
     k.deposit(x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h,
               scene.length, n, sph, mass, etot)
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps)
-    work = [np.empty(n) for _ in range(6)]
+    return State(x, m, rho, v, eps, area, vol_eff, centres, h, scene.length, sph)
+
+
+def solve(scene: Scene, p: dict) -> dict:
+    """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
+    result (see :func:`pictune.results.make_dataset`) and its verdict."""
+    t_start = _time.perf_counter()
+    h, tau = p["h"], p["tau"]
+    s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"])
+    x, m, rho, v, eps, area, vol_eff, centres, sph = s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.centres, s.sph
+    n = centres.size
+    work = s.work()
 
     snaps = np.asarray(scene.snapshots)
     # tau is fixed: a snapshot is taken at the step nearest to its time (recorded in time_actual).

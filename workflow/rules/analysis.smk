@@ -11,6 +11,8 @@ rule boundary_pair:
         key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, SOLVER, METRICS_CODE),
     log:
         "results/{scene}/logs/boundary-h{h}-ppc{ppc}.log",
+    benchmark:
+        "results/{scene}/benchmarks/boundary-h{h}-ppc{ppc}.tsv"
     script:
         "../scripts/boundary_pair.py"
 
@@ -23,6 +25,8 @@ rule boundary:
         "results/{scene}/boundary.csv",
     log:
         "results/{scene}/logs/boundary.log",
+    benchmark:
+        "results/{scene}/benchmarks/boundary.tsv"
     script:
         "../scripts/boundary_table.py"
 
@@ -42,6 +46,8 @@ rule claim:
         code=FIGURES_CODE,
     log:
         "results/{scene}/logs/claim.log",
+    benchmark:
+        "results/{scene}/benchmarks/claim.tsv"
     script:
         "../scripts/claim.py"
 
@@ -58,6 +64,8 @@ rule tuning:
         code=METRICS_CODE,
     log:
         "results/{scene}/logs/tuning.log",
+    benchmark:
+        "results/{scene}/benchmarks/tuning.tsv"
     script:
         "../scripts/tuning.py"
 
@@ -77,6 +85,8 @@ rule summary:
         code=METRICS_CODE,
     log:
         "results/{scene}/logs/summary.log",
+    benchmark:
+        "results/{scene}/benchmarks/summary.tsv"
     script:
         "../scripts/summary.py"
 
@@ -93,6 +103,8 @@ rule fig1:
         code=FIGURES_CODE,
     log:
         "results/{scene}/logs/fig1.log",
+    benchmark:
+        "results/{scene}/benchmarks/fig1.tsv"
     script:
         "../scripts/fig1.py"
 
@@ -115,5 +127,7 @@ rule fig2:
         code=FIGURES_CODE,
     log:
         "results/{scene}/logs/fig2-t{stamp}.log",
+    benchmark:
+        "results/{scene}/benchmarks/fig2-t{stamp}.tsv"
     script:
         "../scripts/fig2.py"

@@ -42,7 +42,6 @@ FIGURES_CODE = module_hash("study/figures.py", "gas.py")
 wildcard_constraints:
     scene="|".join(PLANS),
     batch=r"[A-Za-z0-9_.\-]+",
-    metric=r"[a-z0-9_]+",
     h=r"[0-9.e\-]+",
     ppc=r"[0-9]+",
     stamp=r"[0-9]+",

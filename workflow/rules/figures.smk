@@ -1,49 +1,32 @@
-rule stability_map:
-    """Every run of the scene in the (h, tau) plane, marked ok / unstable / nonphysical."""
-    input:
-        unpack(boundary_input),
-        metrics="results/{scene}/metrics.csv",
-    output:
-        png=report("reports/{scene}/stability_map.png", caption="../report/stability_map.rst",
-                   category="{scene}", subcategory="maps", labels={"scene": "{scene}", "figure": "stability map"}),
-        pdf="reports/{scene}/stability_map.pdf",
-    params:
-        code=FIGURES_CODE,
-    log:
-        "results/{scene}/logs/stability_map.log",
-    script:
-        "../scripts/stability_map.py"
+# Maps and cost figures: one job per scene draws them all (imports and data loading once).
+# Rules are generated per scene because each scene has its own list of accuracy maps.
+from types import SimpleNamespace
 
+for _scene, _plan in PLANS.items():
+    _maps = [f"accuracy_{c}" for c in _plan.error_columns]
 
-rule accuracy_map:
-    """One metric's error over (h, tau) per ppc."""
-    input:
-        unpack(boundary_input),
-        metrics="results/{scene}/metrics.csv",
-    output:
-        png=report("reports/{scene}/accuracy_{metric}.png", caption="../report/accuracy_map.rst",
-                   category="{scene}", subcategory="maps", labels={"scene": "{scene}", "figure": "accuracy: {metric}"}),
-        pdf="reports/{scene}/accuracy_{metric}.pdf",
-    params:
-        code=FIGURES_CODE,
-    log:
-        "results/{scene}/logs/accuracy_{metric}.log",
-    script:
-        "../scripts/accuracy_map.py"
-
-
-rule error_vs_runtime:
-    """Error against wall time per run, with the Pareto front and the reference's cost."""
-    input:
-        unpack(reference_input),
-        metrics="results/{scene}/metrics.csv",
-    output:
-        png=report("reports/{scene}/error_vs_runtime.png", caption="../report/error_vs_runtime.rst",
-                   category="{scene}", subcategory="cost", labels={"scene": "{scene}", "figure": "error vs run time"}),
-        pdf="reports/{scene}/error_vs_runtime.pdf",
-    params:
-        code=FIGURES_CODE,
-    log:
-        "results/{scene}/logs/error_vs_runtime.log",
-    script:
-        "../scripts/error_vs_runtime.py"
+    rule:
+        name:
+            f"figures_{_scene}"
+        input:
+            **reference_input(SimpleNamespace(scene=_scene)),
+            **boundary_input(SimpleNamespace(scene=_scene)),
+            metrics=f"results/{_scene}/metrics.csv",
+        output:
+            stability=report(f"reports/{_scene}/stability_map.png", caption="../report/stability_map.rst",
+                             category=_scene, subcategory="maps", labels={"scene": _scene, "figure": "stability map"}),
+            cost=report(f"reports/{_scene}/error_vs_runtime.png", caption="../report/error_vs_runtime.rst",
+                        category=_scene, subcategory="cost", labels={"scene": _scene, "figure": "error vs run time"}),
+            maps=[report(f"reports/{_scene}/{m}.png", caption="../report/accuracy_map.rst", category=_scene,
+                         subcategory="maps", labels={"scene": _scene, "figure": m.replace("_", " ")}) for m in _maps],
+            pdf=[f"reports/{_scene}/{f}.pdf" for f in ["stability_map", "error_vs_runtime", *_maps]],
+        params:
+            scene=_scene,
+            columns=_plan.error_columns,
+            code=FIGURES_CODE,
+        log:
+            f"results/{_scene}/logs/figures.log",
+        benchmark:
+            f"results/{_scene}/benchmarks/figures.tsv"
+        script:
+            "../scripts/figures.py"

@@ -9,5 +9,7 @@ rule reference:
         key=lambda w: job_key(PLANS[w.scene].fingerprint(), SOLVER),
     log:
         "results/{scene}/logs/reference.log",
+    benchmark:
+        "results/{scene}/benchmarks/reference.tsv"
     script:
         "../scripts/reference.py"

@@ -9,6 +9,8 @@ rule sweep_batch:
                               SOLVER, METRICS_CODE),
     log:
         "results/{scene}/logs/batch-{batch}.log",
+    benchmark:
+        "results/{scene}/benchmarks/batch-{batch}.tsv"
     threads: 1
     script:
         "../scripts/sweep_batch.py"
@@ -26,5 +28,7 @@ rule metrics:
         code=METRICS_CODE,
     log:
         "results/{scene}/logs/metrics.log",
+    benchmark:
+        "results/{scene}/benchmarks/metrics.tsv"
     script:
         "../scripts/metrics.py"

@@ -20,52 +20,35 @@ ENERGY_GROWTH = 2
 NEGATIVE_ENERGY = 3
 ESCAPED = 4
 
-FOUR_PI_3 = 4.0 * np.pi / 3.0
-
 
 @njit(cache=True, inline="always")
-def _vol(a, b, sph):
-    """Volume between radii a <= b: (4 pi / 3)(b^3 - a^3) spherical, b - a planar.
-
-    Written as (b - a)(b^2 + a b + a^2) so that thin shells far from the centre do not lose digits.
-    """
-    if sph:
-        return FOUR_PI_3 * (b - a) * (b * b + a * b + a * a)
-    return b - a
-
-
-@njit(cache=True, inline="always")
-def _weights(x, h, length, n, sph):
+def _weights(x, h, inv_h, length, n, sph):
     """Top-hat kernel (paper eq. 10) of width h centred on x, as volume fractions of two cells.
 
     The support [x - h/2, x + h/2] is clipped to the domain [0, L] and renormalised, so the two
     fractions always sum to one (mass is conserved to round-off) and nothing leaks through the
     centre or the wall. In spherical geometry the fractions are shell-volume fractions (the spherical
-    volume weighting): a particle is a shell of uniform density.
+    volume weighting): a particle is a shell of uniform density, and the fraction of [a, b] below the
+    face f is (f^3 - a^3) / (b^3 - a^3), written as products of differences so that thin shells far
+    from the centre keep their digits.
 
     Returns
     -------
     left : int
-        Index of the left cell; the right cell is left + 1.
-    wl, wr : float
-        Fractions of the particle in the left and right cells (wr = 0 when left + 1 == n).
+        Index of the left cell; the right cell is min(left + 1, n - 1).
+    wl : float
+        Fraction of the particle in the left cell (the right cell gets 1 - wl; wl = 1 when the
+        support lies in one cell).
     """
-    a = x - 0.5 * h
-    b = x + 0.5 * h
-    if a < 0.0:
-        a = 0.0
-    if b > length:
-        b = length
-    left = int(a / h)
-    if left > n - 1:
-        left = n - 1
-    if left == n - 1:
-        return left, 1.0, 0.0
+    a = max(x - 0.5 * h, 0.0)
+    b = min(x + 0.5 * h, length)
+    left = min(int(a * inv_h), n - 1)
     face = (left + 1) * h
-    if b <= face:
-        return left, 1.0, 0.0
-    wl = _vol(a, face, sph) / _vol(a, b, sph)
-    return left, wl, 1.0 - wl
+    if left == n - 1 or b <= face:
+        return left, 1.0
+    if sph:
+        return left, (face - a) * (face * face + a * face + a * a) / ((b - a) * (b * b + a * b + a * a))
+    return left, (face - a) / (b - a)
 
 
 @njit(cache=True)
@@ -146,6 +129,11 @@ def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom
     smoothing removes reappears as heat (the scheme viscosity). By Jensen's inequality the projected
     eps is then never below the smallest eps of the cells a particle came from.
 
+    Deposits are accumulated in registers while consecutive particles fall in the same cell pair
+    and written when the pair changes: correct in any particle order, and fast when the particles
+    are ordered by position (see :func:`sort_particles`), which removes the store-to-load chains of
+    scattered accumulation.
+
     Parameters
     ----------
     x, m : (np,) particle positions (updated in place) and masses.
@@ -154,24 +142,27 @@ def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom
 
     Returns
     -------
-    int
-        OK, or ESCAPED if a particle moved more than the domain length in one step.
+    (code, ordered)
+        OK, or ESCAPED if a particle moved more than the domain length in one step; and whether
+        the moved particles are still in ascending order.
     """
     n = v_new.shape[0]
     mass[:] = 0.0
     mom[:] = 0.0
     etot[:] = 0.0
     code = OK
+    ordered = True
+    prev = -1.0
+    cur = -1
+    inv_h = 1.0 / h
+    ml = mr = pl = pr = el = er = 0.0
     for p in range(x.shape[0]):
-        k, wl, wr = _weights(x[p], h, length, n, sph)
-        if wr > 0.0:
-            u = wl * theta[k] + wr * theta[k + 1]
-            vp = wl * v_new[k] + wr * v_new[k + 1]
-            ep = wl * (eps_new[k] + 0.5 * v_new[k] * v_new[k]) + wr * (eps_new[k + 1] + 0.5 * v_new[k + 1] * v_new[k + 1])
-        else:
-            u = theta[k]
-            vp = v_new[k]
-            ep = eps_new[k] + 0.5 * v_new[k] * v_new[k]
+        k, wl = _weights(x[p], h, inv_h, length, n, sph)
+        wr = 1.0 - wl
+        k2 = min(k + 1, n - 1)
+        u = wl * theta[k] + wr * theta[k2]
+        vp = wl * v_new[k] + wr * v_new[k2]
+        ep = wl * (eps_new[k] + 0.5 * v_new[k] * v_new[k]) + wr * (eps_new[k2] + 0.5 * v_new[k2] * v_new[k2])
         xn = x[p] + tau * u
         if xn < 0.0:
             xn = -xn
@@ -181,16 +172,68 @@ def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom
             code = ESCAPED
             xn = min(max(xn, 0.0), length) if np.isfinite(xn) else x[p]
         x[p] = xn
-        k, wl, wr = _weights(xn, h, length, n, sph)
+        if xn < prev:
+            ordered = False
+        prev = xn
+        k, wl = _weights(xn, h, inv_h, length, n, sph)
+        wr = 1.0 - wl
+        if k != cur:
+            if cur >= 0:
+                mass[cur] += ml
+                mom[cur] += pl
+                etot[cur] += el
+                if cur + 1 < n:
+                    mass[cur + 1] += mr
+                    mom[cur + 1] += pr
+                    etot[cur + 1] += er
+            cur = k
+            ml = mr = pl = pr = el = er = 0.0
         mp = m[p]
-        mass[k] += mp * wl
-        mom[k] += mp * vp * wl
-        etot[k] += mp * ep * wl
-        if wr > 0.0:
-            mass[k + 1] += mp * wr
-            mom[k + 1] += mp * vp * wr
-            etot[k + 1] += mp * ep * wr
-    return code
+        ml += mp * wl
+        pl += mp * vp * wl
+        el += mp * ep * wl
+        mr += mp * wr
+        pr += mp * vp * wr
+        er += mp * ep * wr
+    if cur >= 0:
+        mass[cur] += ml
+        mom[cur] += pl
+        etot[cur] += el
+        if cur + 1 < n:
+            mass[cur + 1] += mr
+            mom[cur + 1] += pr
+            etot[cur + 1] += er
+    return code, ordered
+
+
+@njit(cache=True)
+def sort_particles(x, m, budget):
+    """Restore ascending order of (x, m) by insertion sort, O(np + inversions); particles move by
+    less than a cell per stable step, so there are few. Stops after ``budget`` moves (a run whose
+    particles are scrambled is blowing up, and order only affects speed, not results).
+
+    Returns
+    -------
+    bool
+        True if the particles are sorted on return.
+    """
+    moves = 0
+    for p in range(1, x.shape[0]):
+        xp = x[p]
+        if xp >= x[p - 1]:
+            continue
+        mp = m[p]
+        q = p - 1
+        while q >= 0 and x[q] > xp:
+            x[q + 1] = x[q]
+            m[q + 1] = m[q]
+            q -= 1
+            moves += 1
+        x[q + 1] = xp
+        m[q + 1] = mp
+        if moves > budget:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -234,13 +277,14 @@ def deposit(x, m, q, h, length, n, sph, mass, total):
     """
     mass[:] = 0.0
     total[:] = 0.0
+    inv_h = 1.0 / h
     for p in range(x.shape[0]):
-        k, wl, wr = _weights(x[p], h, length, n, sph)
+        k, wl = _weights(x[p], h, inv_h, length, n, sph)
         mass[k] += m[p] * wl
         total[k] += m[p] * q[p] * wl
-        if wr > 0.0:
-            mass[k + 1] += m[p] * wr
-            total[k + 1] += m[p] * q[p] * wr
+        if wl < 1.0:
+            mass[k + 1] += m[p] * (1.0 - wl)
+            total[k + 1] += m[p] * q[p] * (1.0 - wl)
 
 
 @njit(cache=True)
@@ -281,9 +325,11 @@ def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_grad
         code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
         if code != OK:
             return code, step
-        code = lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
+        code, ordered = lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
         if code != OK:
             return code, step
+        if not ordered:
+            sort_particles(x, m, 64 * x.shape[0])
         code = grid_from_totals(mass, mom, etot, vol, rho, v, eps)
         if code != OK:
             return code, step

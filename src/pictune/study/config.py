@@ -5,10 +5,10 @@ ranges (``snakemake.utils.validate``). :func:`check` adds what a schema cannot e
 divide the domain, a metric must make sense for the scene and its reference, snapshots inside the
 run) and :func:`plan` expands each enabled scene's sweep into points and batches.
 
-Batches: the points of one (h, ppc) pair, in chunks of at most ``batch_size``, sorted by tau.
-Changing an h or a ppc value touches only that pair's batches; changing a tau or sigma touches
-every pair's batch, but each batch reuses the stored runs it already has (see
-:mod:`pictune.study.sweep`), so only the new points are solved.
+Batches: the points of one h (every ppc and tau), in chunks of at most ``batch_size``. Changing
+an h value touches only that h's batches; changing a tau, sigma or ppc touches every h's batches,
+but each batch reuses the stored runs it already has (see :mod:`pictune.study.sweep`), so only the
+new points are solved.
 """
 from __future__ import annotations
 
@@ -256,13 +256,14 @@ def _batches(key, scene, sweep, batch_size):
             raise ConfigError(f"config key '{key}.sweep.pic.{k}': {exc}") from None
     batches = {}
     for h in sorted(set(sweep["h"]), reverse=True):
+        pts = []
         for ppc in sorted(set(sweep["ppc"])):
             if has_tau:
-                pts = [Point(h, float(t), c0 * t / h, ppc, tuple(extra)) for t in sorted(set(sweep["tau"]))]
+                pts += [Point(h, float(t), c0 * t / h, ppc, tuple(extra)) for t in sorted(set(sweep["tau"]))]
             else:
-                pts = [Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra)) for s in sorted(set(sweep["sigma"]))]
-            for i in range(0, len(pts), batch_size):
-                batches[f"h{h:g}-ppc{ppc}-{i // batch_size}"] = pts[i:i + batch_size]
+                pts += [Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra)) for s in sorted(set(sweep["sigma"]))]
+        for i in range(0, len(pts), batch_size):
+            batches[f"h{h:g}-{i // batch_size}"] = pts[i:i + batch_size]
     return batches
 
 

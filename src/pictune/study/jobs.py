@@ -6,14 +6,22 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..results import read
-from ..run import warm_up
-from . import analysis, boundary, figures, paper_figures, sweep
+from . import sweep
 from .config import plan
+
+# Modules are imported by the functions that need them: a batch job does not pay for matplotlib.
 
 
 def _setup(smk):
     sweep.configure_logging(smk.log[0] if smk.log else None)
-    return plan(dict(smk.config))[smk.wildcards.scene]
+    scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
+    return plan(dict(smk.config))[scene]
+
+
+def warm_up():
+    from ..run import warm_up as _warm_up
+
+    _warm_up()
 
 
 def reference(smk):
@@ -35,26 +43,23 @@ def metrics(smk):
     sweep.metrics_html(smk.output.csv, p, smk.output.html)
 
 
-def stability_map(smk):
+def figures(smk):
+    """Every map of one scene, and error against run time."""
+    from . import figures as fig
+
     p = _setup(smk)
-    figures.stability_map(smk.input.metrics, p.scene(), smk.output.png, smk.output.pdf,
-                          boundary_csv=smk.input.get("boundary"))
-
-
-def accuracy_map(smk):
-    p = _setup(smk)
-    figures.accuracy_map(smk.input.metrics, p.scene(), smk.wildcards.metric, smk.output.png, smk.output.pdf,
-                         boundary_csv=smk.input.get("boundary"))
-
-
-def error_vs_runtime(smk):
-    p = _setup(smk)
+    scene = p.scene()
+    boundary_csv = smk.input.get("boundary")
+    fig.stability_map(smk.input.metrics, scene, smk.output.stability, boundary_csv=boundary_csv)
+    for column, png in zip(smk.params.columns, smk.output.maps):
+        fig.accuracy_map(smk.input.metrics, scene, column, png, boundary_csv=boundary_csv)
     ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
-    figures.error_vs_runtime(smk.input.metrics, p.scene(), p.error_columns, smk.output.png, smk.output.pdf,
-                             reference_seconds=ref_seconds)
+    fig.error_vs_runtime(smk.input.metrics, scene, p.error_columns, smk.output.cost, reference_seconds=ref_seconds)
 
 
 def boundary_pair(smk):
+    from . import boundary
+
     p = _setup(smk)
     warm_up()
     ref = smk.input.reference if "reference" in smk.input.keys() else None
@@ -63,33 +68,45 @@ def boundary_pair(smk):
 
 
 def boundary_table(smk):
+    from . import boundary
+
     p = _setup(smk)
     boundary.collect(p, list(smk.input), smk.output[0])
 
 
 def claim(smk):
+    from . import analysis, paper_figures
+
     p = _setup(smk)
     analysis.claim(p, smk.input.metrics, smk.input.boundary, smk.output.csv)
     paper_figures.error_vs_tau_ratio(p, smk.input.metrics, smk.input.boundary, smk.output.png, smk.output.pdf)
 
 
 def tuning(smk):
+    from . import analysis
+
     p = _setup(smk)
     analysis.tuning(p, smk.input.metrics, smk.output[0], smk.input.get("boundary"))
 
 
 def summary(smk):
+    from . import analysis
+
     p = _setup(smk)
     analysis.summary(p, smk.input.metrics, smk.input.boundary, smk.input.tuning, smk.input.claim,
                      smk.output.md, smk.output.html)
 
 
 def fig1(smk):
+    from . import paper_figures
+
     p = _setup(smk)
     paper_figures.fig1_initial(smk.input.reference, p.scene(), smk.output.png, smk.output.pdf)
 
 
 def fig2(smk):
+    from . import paper_figures
+
     p = _setup(smk)
     scene = p.scene()
     best = paper_figures.tuned_run(smk.input.tuning)

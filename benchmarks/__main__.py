@@ -1,0 +1,309 @@
+"""Run every benchmark, print a table and write results/bench/bench.json.
+
+Every figure is the median over repeats (``REPEATS``), measured on this machine in this process
+(or in fresh subprocesses where start-up is the subject), beside the core count and the package
+versions. Targets are ratios measured in the same run (see README, "Performance").
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REPEATS = 5
+
+
+def median_time(fn, repeats=REPEATS):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def pic_case(cells, ppc):
+    from pictune.pic import initial_state
+    from pictune.scenes import get_scene
+
+    scene = get_scene("paper")
+    h = scene.length / cells
+    state = initial_state(scene, h, ppc)
+    tau = 0.2 * h / scene.max_signal_speed()
+    return scene, state, tau
+
+
+def bench_pic(cases, target_particle_steps=2e7):
+    """Particle-steps per second of the full step against the streaming bound and plain numpy."""
+    from pictune.kernels import numpy_step
+    from pictune.kernels import pic as k
+    from benchmarks.kernels import streaming_bound
+
+    rows = []
+    for cells, ppc in cases:
+        scene, s, tau = pic_case(cells, ppc)
+        npart = s.x.size
+        steps = max(2, int(target_particle_steps / npart))
+        work = s.work()
+        k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph, True, 1,
+                  1.0, 1e9, *work)  # compile / load outside the timing
+        t_pic = median_time(lambda: k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+                                              scene.gamma, s.sph, True, steps, 1.0, 1e9, *work))
+        xs = s.x.copy()
+        streaming_bound(xs, s.m, 1, 0.0)
+        t_stream = median_time(lambda: streaming_bound(xs, s.m, steps, 0.0))
+        np_steps = max(1, steps // 20)
+        state = (s.x.copy(), s.rho.copy(), s.v.copy(), s.eps.copy())
+
+        def numpy_run():
+            x, rho, v, eps = state
+            for _ in range(np_steps):
+                x, rho, v, eps = numpy_step.step(x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau,
+                                                 scene.gamma, s.sph)
+
+        t_numpy = median_time(numpy_run, repeats=3)
+        pic_rate = npart * steps / t_pic
+        rows.append({"cells": cells, "ppc": ppc, "particles": npart, "steps": steps,
+                     "pic_particle_steps_per_second": pic_rate,
+                     "streaming_particle_steps_per_second": npart * steps / t_stream,
+                     "numpy_particle_steps_per_second": npart * np_steps / t_numpy,
+                     "pic_vs_streaming_ratio": (npart * steps / t_stream) / pic_rate,
+                     "pic_vs_numpy_speedup": pic_rate / (npart * np_steps / t_numpy)})
+    return rows
+
+
+def bench_lagrangian(sizes, target_zone_steps=2e7):
+    from pictune.kernels import lagrangian as k
+    from pictune.scenes import get_scene
+
+    rows = []
+    scene = get_scene("paper")
+    for n in sizes:
+        R = np.linspace(0.0, 1.0, n + 1)
+        init = scene.initial_state(R)
+        area, vol = np.empty(n + 1), np.empty(n)
+        k.geometry(R, True, area, vol)
+        m = init.density * vol
+        node_mass = np.concatenate(([0.5 * m[0]], 0.5 * (m[1:] + m[:-1]), [0.5 * m[-1]]))
+        u, rho, eps = np.zeros(n + 1), init.density.copy(), init.specific_internal_energy.copy()
+        work = (np.empty(n + 1), np.empty(n + 1), np.empty(n), np.empty(n), np.empty(n + 1))
+        steps = max(10, int(target_zone_steps / n))
+        call = lambda st: k.advance_to(0.0, 1e9, R, u, m, node_mass, rho, eps, area, vol, *work, scene.gamma,
+                                       True, 1.0, 0.1, 0.4, st, 1.0, 1e9)
+        call(1)
+        t = median_time(lambda: call(steps))
+        rows.append({"zones": n, "steps": steps, "lagrangian_zone_steps_per_second": n * steps / t})
+    return rows
+
+
+def bench_scaling():
+    """PIC cost against particle count at fixed steps, and against steps at fixed particles."""
+    from pictune.kernels import pic as k
+
+    def cost(cells, ppc, steps):
+        scene, s, tau = pic_case(cells, ppc)
+        work = s.work()
+        run = lambda: k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma,
+                                s.sph, True, steps, 1.0, 1e9, *work)
+        run()
+        return median_time(run)
+
+    particles = [(1250, 8), (2500, 8), (5000, 8), (12500, 8), (25000, 8), (50000, 8), (125000, 8)]
+    tp = [cost(c, p, 20) for c, p in particles]
+    nparts = [c * p for c, p in particles]
+    steps = [10, 20, 40, 80, 160]
+    ts = [cost(5000, 8, n) for n in steps]
+    return {
+        "particles": nparts, "seconds_at_20_steps": tp,
+        "scaling_exponent_particles": float(np.polyfit(np.log(nparts), np.log(tp), 1)[0]),
+        "steps": steps, "seconds_at_40000_particles": ts,
+        "scaling_exponent_steps": float(np.polyfit(np.log(steps), np.log(ts), 1)[0]),
+    }
+
+
+STARTUP = ("import time; t = time.perf_counter(); from pictune.run import run; "
+           "run('paper', 'pic', h=0.1, tau=0.01, ppc=1)")
+
+
+def bench_startup(repeats=3):
+    """Wall time of a fresh process that imports the package and runs the smallest case, with
+    numba's cache cold (an empty cache folder) and warm (the same folder, second use)."""
+    def once(cache):
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", STARTUP], env=env, check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+    cold, warm = [], []
+    for _ in range(repeats):
+        cache = tempfile.mkdtemp(prefix="pictune-numba-")
+        try:
+            cold.append(once(cache))
+            warm.append(once(cache))
+        finally:
+            shutil.rmtree(cache, ignore_errors=True)
+    return {"cold_start_seconds": float(np.median(cold)), "warm_start_seconds": float(np.median(warm)),
+            "cold_runs": cold, "warm_runs": warm}
+
+
+MEMORY = """
+import json
+from pictune.run import run, warm_up
+from pictune.scenes import get_scene
+
+def status(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key):
+            return int(line.split()[1]) * 1024
+
+warm_up()
+base = status("VmRSS:")
+with open("/proc/self/clear_refs", "w") as fh:  # reset the peak (VmHWM) to the current size
+    fh.write("5")
+scene = get_scene("paper", t_end=2e-5, snapshots=[2e-5])
+ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100)
+peak = status("VmHWM:")
+n, npart = ds.sizes["r"], ds.attrs["particles"]
+arrays = 2 * 8 * npart + 12 * 8 * n  # particle x, m; grid state, geometry and work arrays
+print(json.dumps({"particles": npart, "cells": n, "import_rss_bytes": base, "peak_rss_bytes": peak,
+                  "array_bytes": arrays, "peak_memory_ratio": (peak - base) / arrays}))
+"""
+
+
+def bench_memory():
+    out = subprocess.run([sys.executable, "-c", MEMORY], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
+    """The default study in a fresh folder (numba cache shared and warm): wall time, the sum of
+    solver times (every run's wall_seconds), the share of the cores' time outside the solvers,
+    1 - solver / (wall x cores), and core utilisation, sum of job times / (wall x cores), with
+    job times from Snakemake's benchmark files."""
+    import pandas as pd
+    import xarray as xr
+
+    work = Path(tempfile.mkdtemp(prefix="pictune-study-"))
+    try:
+        t0 = time.perf_counter()
+        subprocess.run([str(Path(sys.executable).parent / "snakemake"), "-s", str(ROOT / "Snakefile"), "-d", str(work),
+                        "--configfile", str(config), "-c", str(cores), "--quiet", "all"], check=True,
+                       capture_output=True)
+        wall = time.perf_counter() - t0
+        solver = 0.0
+        for f in (work / "results").glob("*/metrics.csv"):
+            solver += pd.read_csv(f)["wall_seconds"].sum()
+        counted = {str(p) for f in (work / "results").glob("*/metrics.csv") for p in pd.read_csv(f)["run_file"]}
+        for f in (work / "results").glob("*/runs/*.nc"):
+            if str(f.relative_to(work)) not in counted:
+                with xr.open_dataset(f) as ds:
+                    solver += float(ds.attrs["wall_seconds"])
+        for f in (work / "results").glob("*/reference.nc"):
+            with xr.open_dataset(f) as ds:
+                solver += float(ds.attrs["wall_seconds"])
+        jobs = 0.0
+        njobs = 0
+        for f in (work / "results").glob("*/benchmarks/*.tsv"):
+            jobs += float(pd.read_csv(f, sep="\t")["s"].iloc[0])
+            njobs += 1
+        return {"study_wall_seconds": wall, "study_solver_seconds": solver, "study_job_seconds": jobs,
+                "study_jobs": njobs, "cores": cores,
+                "study_outside_solver_fraction": 1.0 - solver / (wall * cores),
+                "core_utilisation": jobs / (wall * cores)}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+TARGETS = {
+    "pic_vs_streaming_ratio": ("<=", 3.0),
+    "pic_vs_numpy_speedup": (">=", 10.0),
+    "scaling_exponent_particles": ("within", (0.9, 1.1)),
+    "warm_start_seconds": ("<", 2.0),
+    "study_outside_solver_fraction": ("<=", 0.15),
+    "core_utilisation": (">=", 0.80),
+    "peak_memory_ratio": ("<", 4.0),
+}
+
+
+def verdict(key, value):
+    kind, target = TARGETS[key]
+    if kind == "within":
+        return target[0] <= value <= target[1], f"in [{target[0]}, {target[1]}]"
+    ok = {"<=": value <= target, ">=": value >= target, "<": value < target}[kind]
+    return ok, f"{kind} {target}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "bench.json"))
+    ap.add_argument("--skip-study", action="store_true", help="do not run the default study (saves ~2 min)")
+    args = ap.parse_args(argv)
+    import numba
+    import pictune
+    import xarray
+
+    out = {"machine": {"cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
+                       "numba_threads": numba.config.NUMBA_NUM_THREADS},
+           "versions": {"pictune": pictune.__version__, "numpy": np.__version__, "numba": numba.__version__,
+                        "xarray": xarray.__version__},
+           "repeats": REPEATS}
+    print("PIC step throughput ...", flush=True)
+    pic = bench_pic([(200, 4), (200, 32), (2000, 4), (2000, 32), (20000, 4), (20000, 32)])
+    print("Lagrangian step throughput ...", flush=True)
+    lag = bench_lagrangian([1000, 10000, 100000])
+    print("scaling ...", flush=True)
+    scaling = bench_scaling()
+    print("start-up ...", flush=True)
+    startup = bench_startup()
+    print("memory ...", flush=True)
+    memory = bench_memory()
+    study = {} if args.skip_study else (print("the default study ...", flush=True) or bench_study())
+    largest = pic[-1]
+    out.update({
+        "pic_vs_streaming_ratio": largest["pic_vs_streaming_ratio"],
+        "pic_vs_numpy_speedup": largest["pic_vs_numpy_speedup"],
+        "scaling_exponent_particles": scaling["scaling_exponent_particles"],
+        "warm_start_seconds": startup["warm_start_seconds"],
+        "cold_start_seconds": startup["cold_start_seconds"],
+        "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
+        "core_utilisation": study.get("core_utilisation", float("nan")),
+        "peak_memory_ratio": memory["peak_memory_ratio"],
+        "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
+        "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
+        "pic": pic, "lagrangian": lag, "scaling": scaling, "startup": startup, "memory": memory, "study": study,
+    })
+    out["targets"] = {key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
+                      for key in TARGETS if np.isfinite(out[key])}
+    path = Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2))
+    print(f"\n{'cells':>6} {'ppc':>4} {'PIC p-steps/s':>14} {'stream':>11} {'numpy':>11} {'PIC/stream':>10} {'vs numpy':>9}")
+    for r in pic:
+        print(f"{r['cells']:>6} {r['ppc']:>4} {r['pic_particle_steps_per_second']:>14.3g} "
+              f"{r['streaming_particle_steps_per_second']:>11.3g} {r['numpy_particle_steps_per_second']:>11.3g} "
+              f"{r['pic_vs_streaming_ratio']:>10.2f} {r['pic_vs_numpy_speedup']:>9.1f}")
+    print(f"\n{'zones':>7} {'zone-steps/s':>13}")
+    for r in lag:
+        print(f"{r['zones']:>7} {r['lagrangian_zone_steps_per_second']:>13.3g}")
+    print()
+    for key in [k for k in out if not isinstance(out[k], (dict, list))]:
+        if key == "repeats":
+            continue
+        t = out["targets"].get(key)
+        mark = "" if t is None else f"   target {t['target']}: {'met' if t['met'] else 'MISSED'}"
+        print(f"{key:34s} {out[key]:.4g}{mark}")
+    print(f"\nwritten: {path}")
+
+
+if __name__ == "__main__":
+    main()
