@@ -1,5 +1,6 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary, plus the stiff and extreme cases. About 200 PIC runs.
+# that cross the stability boundary, plus the stiff and extreme cases. About 380 PIC runs, a few
+# minutes of solver time on 2 cores.
 batch_size: 24
 limits:
   energy_tol: 0.05
@@ -18,20 +19,22 @@ scenes:
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
     sweep:
-      h: [0.02, 0.01, 0.005, 0.0025]
+      # From 50 cells to 1600 (the reference has 2000 zones): the maps show convergence as well as
+      # the boundary.
+      h: [0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625]
       # Courant numbers on the ambient sound speed c0 = 5/3. The hot spot's sound speed is 3.2 c0,
       # so the CFL limit of the initial state sits at sigma = 0.32.
       sigma: [0.05, 0.1, 0.2, 0.3, 0.4, 0.6]
-      ppc: [4, 8]
+      ppc: [4, 8, 16, 32]
   acoustic:
     problem: acoustic
     reference: {method: exact}
     metrics: [front_speed, profiles]
     snapshot_dt: 0.01
     sweep:
-      h: [0.01, 0.005, 0.0025]
+      h: [0.01, 0.005, 0.0025, 0.00125, 0.000625]
       sigma: [0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
-      ppc: [4, 8]
+      ppc: [4, 8, 16]
   # Stiff cases: the paper's explosion with stronger hot spots. The end times stop each run when
   # the shock is near r = 0.75, before it reflects off the wall. The hot spot's sound speed is
   # 10, 32 and 100 times c0, so the sweeps' Courant numbers (on c0) are small.

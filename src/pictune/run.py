@@ -52,9 +52,10 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
     return ds
 
 
-def warm_up() -> None:
-    """Load (or compile) every solver kernel with a tiny run, so that the wall time recorded by the
-    runs that follow measures the solver, not numba's cache loading (a few tenths of a second)."""
+def warm_up(methods=("pic", "lagrangian")) -> None:
+    """Load (or compile) the kernels of ``methods`` with a tiny run, so that the wall time recorded
+    by the runs that follow measures the solver, not numba's cache loading (tenths of a second)."""
     scene = get_scene("paper", t_end=1e-3, snapshots=[1e-3])
-    SOLVERS["pic"](scene, resolve("pic", {"h": 0.25, "tau": 1e-3, "ppc": 1}))
-    SOLVERS["lagrangian"](scene, resolve("lagrangian", {"cells": 4}))
+    tiny = {"pic": {"h": 0.25, "tau": 1e-3, "ppc": 1}, "lagrangian": {"cells": 4}}
+    for method in methods:
+        SOLVERS[method](scene, resolve(method, tiny[method]))

@@ -20,7 +20,7 @@ from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa
 
 STYLE = {
     "font.size": 9, "axes.labelsize": 9, "axes.titlesize": 9, "legend.fontsize": 8,
-    "xtick.labelsize": 8, "ytick.labelsize": 8, "figure.dpi": 150, "savefig.dpi": 200,
+    "xtick.labelsize": 8, "ytick.labelsize": 8, "figure.dpi": 150, "savefig.dpi": 150,
     "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.2,
     # Fixed metadata so that two renderings of the same data give the same PDF bytes.
     "pdf.compression": 6, "svg.hashsalt": "pictune",

@@ -18,21 +18,21 @@ def _setup(smk):
     return plan(dict(smk.config))[scene]
 
 
-def warm_up():
+def warm_up(*methods):
     from ..run import warm_up as _warm_up
 
-    _warm_up()
+    _warm_up(methods)
 
 
 def reference(smk):
     p = _setup(smk)
-    warm_up()
+    warm_up("lagrangian")
     sweep.run_reference(p, smk.output[0])
 
 
 def batch(smk):
     p = _setup(smk)
-    warm_up()
+    warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     sweep.run_batch(p, smk.wildcards.batch, smk.output[0], Path(smk.output[0]).parents[1] / "runs", ref)
 
@@ -61,7 +61,7 @@ def boundary_pair(smk):
     from . import boundary
 
     p = _setup(smk)
-    warm_up()
+    warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     boundary.boundary_pair(p, float(smk.wildcards.h), int(smk.wildcards.ppc), smk.output[0],
                            Path(smk.output[0]).parents[1] / "runs", ref)
