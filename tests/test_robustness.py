@@ -112,7 +112,7 @@ BAD = [
      "inside the project"),
     ("missing reference file", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "file", "path": "results/none.nc"}),
      "results/none.nc"),
-    ("tau and sigma", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("tau", [0.001]), "exactly one of"),
+    ("tau and sigma", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("tau", [0.001]), "both 'tau' and 'sigma'"),
     ("batch size", lambda c: c.__setitem__("batch_size", 0), "batch_size"),
     ("exact without solution", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "exact"}), "exact solution"),
 ]

@@ -241,7 +241,8 @@ def _batches(key, scene, sweep, batch_size):
             raise _err(f"{key}.sweep.{k}", sweep.get(k), "a non-empty list")
     has_tau, has_sigma = bool(sweep.get("tau")), bool(sweep.get("sigma"))
     if has_tau == has_sigma:
-        raise _err(f"{key}.sweep", sorted(sweep), "exactly one of 'tau' or 'sigma' (a non-empty list)")
+        given = "both 'tau' and 'sigma'" if has_tau else "neither 'tau' nor 'sigma'"
+        raise ConfigError(f"config key '{key}.sweep': {given} given; valid: exactly one of them, a non-empty list")
     for h in sweep["h"]:
         n = scene.length / h if h > 0 else float("nan")
         if not h > 0 or abs(n - round(n)) > 1e-9 * n:
