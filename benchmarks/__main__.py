@@ -55,9 +55,9 @@ def bench_pic(cases, target_particle_steps=2e7):
         npart = s.x.size
         steps = max(2, int(target_particle_steps / npart))
         work = s.work()
-        k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph, True, 1,
+        k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph, True, 1,
                   1.0, 1e9, *work)  # compile / load outside the timing
-        t_pic = median_time(lambda: k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+        t_pic = median_time(lambda: k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
                                               scene.gamma, s.sph, True, steps, 1.0, 1e9, *work))
         xs = s.x.copy()
         streaming_bound(xs, s.m, 1, 0.0)
@@ -113,7 +113,7 @@ def bench_scaling():
     def cost(cells, ppc, steps):
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
-        run = lambda: k.advance(s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma,
+        run = lambda: k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma,
                                 s.sph, True, steps, 1.0, 1e9, *work)
         run()
         return median_time(run)
@@ -174,7 +174,7 @@ scene = get_scene("paper", t_end=2e-5, snapshots=[2e-5])
 ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100)
 peak = status("VmHWM:")
 n, npart = ds.sizes["r"], ds.attrs["particles"]
-arrays = 2 * 8 * npart + 12 * 8 * n  # particle x, m; grid state, geometry and work arrays
+arrays = 4 * 8 * npart + 12 * 8 * n  # particle x, m and kernel-weight cache; grid state, geometry, work
 print(json.dumps({"particles": npart, "cells": n, "import_rss_bytes": base, "peak_rss_bytes": peak,
                   "array_bytes": arrays, "peak_memory_ratio": (peak - base) / arrays}))
 """

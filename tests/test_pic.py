@@ -137,7 +137,7 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
     a = initial_state(scene, h, 4, jitter=0.3, seed=1)
     b = initial_state(scene, h, 4, jitter=0.3, seed=1)
     x, rho, v, eps = b.x.copy(), b.rho.copy(), b.v.copy(), b.eps.copy()
-    code, done = k.advance(a.x, a.m, a.rho, a.v, a.eps, a.area, a.vol, h, scene.length, tau, scene.gamma,
+    code, done = k.advance(a.x, a.m, a.cell, a.frac, a.rho, a.v, a.eps, a.area, a.vol, h, scene.length, tau, scene.gamma,
                            a.sph, True, 20, 1.0, 1e9, *a.work())
     for _ in range(20):
         x, rho, v, eps = numpy_step.step(x, b.m, rho, v, eps, b.area, b.vol, h, scene.length, tau, scene.gamma, b.sph)

@@ -87,6 +87,8 @@ class State:
 
     x: np.ndarray  # (np,) particle positions
     m: np.ndarray  # (np,) particle masses
+    cell: np.ndarray  # (np,) work: left cell of each particle's kernel
+    frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
     rho: np.ndarray  # (n,) cell density
     v: np.ndarray  # (n,) cell velocity
     eps: np.ndarray  # (n,) cell specific internal energy
@@ -116,7 +118,8 @@ def initial_state(scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: i
     k.deposit(x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h,
               scene.length, n, sph, mass, etot)
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps)
-    return State(x, m, rho, v, eps, area, vol_eff, centres, h, scene.length, sph)
+    return State(x, m, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h,
+                 scene.length, sph)
 
 
 def solve(scene: Scene, p: dict) -> dict:
@@ -147,7 +150,7 @@ def solve(scene: Scene, p: dict) -> dict:
                 code = st.WALL_LIMIT
                 break
             nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
-            code, done = k.advance(x, m, rho, v, eps, area, vol_eff, h, scene.length, tau, scene.gamma, sph,
+            code, done = k.advance(x, m, s.cell, s.frac, rho, v, eps, area, vol_eff, h, scene.length, tau, scene.gamma, sph,
                                    p["gradient"] == "paper", nstep, e0, p["energy_tol"], *work)
             steps += done
         if code != k.OK:

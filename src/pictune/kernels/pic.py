@@ -119,25 +119,37 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
 
 
 @njit(cache=True)
-def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot):
-    """Stage two: particles pick up velocity and total energy from the grid with the top-hat kernel,
-    move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
-    x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
+def particle_weights(x, h, length, n, sph, cell, frac):
+    """Kernel weights of every particle at its position: left cell and fraction in it."""
+    inv_h = 1.0 / h
+    for p in range(x.shape[0]):
+        cell[p], frac[p] = _weights(x[p], h, inv_h, length, n, sph)
+
+
+@njit(cache=True)
+def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph, mass, mom, etot):
+    """Stage two: particles pick up velocity and specific total energy from the grid with the
+    top-hat kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit
+    step x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
     kernel, carrying mass, momentum and total energy.
 
     Carrying total energy makes the transport conserve it exactly; the kinetic energy that the
     smoothing removes reappears as heat (the scheme viscosity). By Jensen's inequality the projected
     eps is then never below the smallest eps of the cells a particle came from.
 
-    Deposits are accumulated in registers while consecutive particles fall in the same cell pair
-    and written when the pair changes: correct in any particle order, and fast when the particles
-    are ordered by position (see :func:`sort_particles`), which removes the store-to-load chains of
-    scattered accumulation.
+    ``cell`` and ``frac`` hold each particle's kernel weights at its position (from the previous
+    step's projection, or :func:`particle_weights`) and are updated for the new position, so the
+    weights are computed once per particle and step. Deposits are accumulated in registers while
+    consecutive particles fall in the same cell pair and written when the pair changes: correct in
+    any particle order, and fast when the particles are ordered by position (see
+    :func:`sort_particles`), which removes the store-to-load chains of scattered accumulation.
 
     Parameters
     ----------
     x, m : (np,) particle positions (updated in place) and masses.
-    v_new, theta, eps_new : (n,) grid velocity at t^{n+1}, time-centred velocity, and eps^{n+1}.
+    cell, frac : (np,) left cell and left fraction of each particle's kernel (updated in place).
+    v_new, theta, e_new : (n,) grid velocity at t^{n+1}, time-centred velocity, and the specific
+        total energy eps^{n+1} + v^{n+1}^2 / 2.
     mass, mom, etot : (n,) output: cell mass, momentum and total energy after projection.
 
     Returns
@@ -157,12 +169,13 @@ def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom
     inv_h = 1.0 / h
     ml = mr = pl = pr = el = er = 0.0
     for p in range(x.shape[0]):
-        k, wl = _weights(x[p], h, inv_h, length, n, sph)
+        k = cell[p]
+        wl = frac[p]
         wr = 1.0 - wl
         k2 = min(k + 1, n - 1)
         u = wl * theta[k] + wr * theta[k2]
         vp = wl * v_new[k] + wr * v_new[k2]
-        ep = wl * (eps_new[k] + 0.5 * v_new[k] * v_new[k]) + wr * (eps_new[k2] + 0.5 * v_new[k2] * v_new[k2])
+        ep = wl * e_new[k] + wr * e_new[k2]
         xn = x[p] + tau * u
         if xn < 0.0:
             xn = -xn
@@ -176,6 +189,8 @@ def lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom
             ordered = False
         prev = xn
         k, wl = _weights(xn, h, inv_h, length, n, sph)
+        cell[p] = k
+        frac[p] = wl
         wr = 1.0 - wl
         if k != cur:
             if cur >= 0:
@@ -297,7 +312,7 @@ def total_energy(rho, v, eps, vol):
 
 
 @njit(cache=True)
-def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+def advance(x, m, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
             nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot):
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -309,6 +324,7 @@ def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_grad
     Parameters
     ----------
     x, m : particle positions (in place) and masses.
+    cell, frac : (np,) work arrays for the particles' kernel weights.
     rho, v, eps : (n,) grid state, updated in place.
     area, vol : face areas (n+1,) and cell volumes (n,): the effective volumes that turn
         projected mass into density (see pictune.pic.effective_volumes), used by both stages.
@@ -321,15 +337,20 @@ def advance(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_grad
     (code, steps)
         The return code and the number of completed steps.
     """
+    n = rho.shape[0]
+    particle_weights(x, h, length, n, sph, cell, frac)
     for step in range(nsteps):
         code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
         if code != OK:
             return code, step
-        code, ordered = lagrangian_stage(x, m, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
+        for i in range(n):  # the particles carry specific total energy
+            eps_new[i] += 0.5 * v_new[i] * v_new[i]
+        code, ordered = lagrangian_stage(x, m, cell, frac, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
         if code != OK:
             return code, step
         if not ordered:
             sort_particles(x, m, 64 * x.shape[0])
+            particle_weights(x, h, length, n, sph, cell, frac)
         code = grid_from_totals(mass, mom, etot, vol, rho, v, eps)
         if code != OK:
             return code, step
