@@ -14,22 +14,12 @@ def pressure(density, specific_internal_energy, gamma):
     return (gamma - 1.0) * np.asarray(density) * np.asarray(specific_internal_energy)
 
 
-def specific_internal_energy(density, pressure, gamma):
-    """eps = P / ((gamma - 1) rho)."""
-    return np.asarray(pressure) / ((gamma - 1.0) * np.asarray(density))
-
-
-def temperature(density, pressure):
-    """T = P / rho, in units of pressure per density (velocity squared)."""
-    return np.asarray(pressure) / np.asarray(density)
-
-
 def sound_speed(density, pressure, gamma):
     """Adiabatic sound speed c = sqrt(gamma P / rho)."""
     return np.sqrt(gamma * np.asarray(pressure) / np.asarray(density))
 
 
-def temperature_of(density, pressure):
+def temperature(density, pressure):
     """T = P / rho with vacuum (rho = 0) at T = 0; NaN (a snapshot after a failure) stays NaN."""
     density = np.asarray(density, float)
     with np.errstate(invalid="ignore", divide="ignore"):

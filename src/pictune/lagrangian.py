@@ -10,7 +10,7 @@ import time as _time
 import numpy as np
 
 from . import status as st
-from .gas import pressure, temperature_of
+from .gas import pressure, temperature
 from .kernels import lagrangian as k
 from .scenes import Scene
 
@@ -70,7 +70,7 @@ def solve(scene: Scene, p: dict) -> dict:
     detail = f"zone {zone} at r = {0.5 * (R[zone] + R[zone + 1]):.4g}" if zone >= 0 and code != k.OK else ""
     verdict = st.verdict(code, t, detail)
     fields["pressure"] = pressure(fields["density"], fields["specific_internal_energy"], gamma)
-    fields["temperature"] = temperature_of(fields["density"], fields["pressure"])
+    fields["temperature"] = temperature(fields["density"], fields["pressure"])
     return dict(r=r0, fields=fields, total_mass=total_mass, total_energy=total_energy,
                 time_actual=np.where(np.isnan(total_mass), np.nan, snaps), position=position,
                 verdict=verdict, steps=steps, particles=0, wall_seconds=_time.perf_counter() - t_start)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import status as st
-from .gas import pressure, temperature_of
+from .gas import pressure, temperature
 from .kernels import pic as k
 from .scenes import Scene, cell_volumes
 
@@ -162,7 +162,7 @@ def solve(scene: Scene, p: dict) -> dict:
     failed_in_step = code not in (k.OK, k.ENERGY_GROWTH, st.STEP_LIMIT, st.WALL_LIMIT)
     verdict = st.verdict(code, (steps + failed_in_step) * tau)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
-    out["temperature"] = temperature_of(out["density"], out["pressure"])
+    out["temperature"] = temperature(out["density"], out["pressure"])
     return dict(r=centres, fields=out, total_mass=total_mass, total_energy=total_energy,
                 time_actual=snap_steps * tau, verdict=verdict, steps=steps, particles=int(x.size),
                 wall_seconds=_time.perf_counter() - t_start)

@@ -38,9 +38,7 @@ from typing import Callable
 
 import numpy as np
 
-from .gas import MONATOMIC_GAMMA
-
-GEOMETRIES = ("spherical", "planar")
+from .gas import MONATOMIC_GAMMA, sound_speed
 
 # 8-point Gauss-Legendre rule on [-1, 1]: cell averages of the smooth profiles are exact to
 # round-off for the Gaussian hot spot at any cell size used here (the profile is resolved by
@@ -166,7 +164,7 @@ class Scene:
         edges = np.linspace(0.0, self.length, cells + 1)
         init = self.initial_state(edges)
         p = (self.gamma - 1.0) * init.density * init.specific_internal_energy
-        return float(np.max(np.sqrt(self.gamma * p / init.density) + np.abs(init.velocity)))
+        return float(np.max(sound_speed(init.density, p, self.gamma) + np.abs(init.velocity)))
 
     def resolved(self) -> dict:
         """Every parameter of the scene, flat, for output attributes."""
@@ -292,12 +290,6 @@ def _positive_or_finite(scene, key, value, default):
     return float(value)
 
 
-def with_snapshots(scene: Scene, times) -> Scene:
-    """The same scene with only the given snapshot times (t_end always kept)."""
-    return get_scene(scene.name, **scene.params, gamma=scene.gamma, t_end=scene.t_end,
-                     length=scene.length, snapshots=list(times))
-
-
-__all__ = ["Scene", "SceneError", "InitialState", "SCENES", "GEOMETRIES", "get_scene", "scene_names",
-           "valid_overrides", "cell_volumes", "cell_average", "with_snapshots"]
+__all__ = ["Scene", "SceneError", "InitialState", "SCENES", "get_scene", "scene_names", "valid_overrides",
+           "cell_volumes", "cell_average"]
 
