@@ -109,7 +109,8 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
                 pts = sub[sub["status"] == status]
                 if len(pts):
                     ax.scatter(pts["h"], pts["tau"], s=28, marker=st["marker"], color=st["color"],
-                               label=f"{st['label']} ({len(pts)})", zorder=3)
+                               label=f"{st['label']} ({int((df['status'] == status).sum())} in all panels)",
+                               zorder=3)
             _cfl_line(ax, df, cmax, boundary, ppc)
             _axes_labels(ax, i == 0, ppc, df["h"].unique())
         _legend_below(fig, axes)
