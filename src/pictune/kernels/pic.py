@@ -118,6 +118,20 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
     return code
 
 
+@njit(cache=True, inline="always")
+def _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot):
+    """Add the register sums of cell pair (cur, cur + 1) to the grid totals (nothing if cur < 0)."""
+    if cur < 0:
+        return
+    mass[cur] += ml
+    mom[cur] += pl
+    etot[cur] += el
+    if cur + 1 < n:
+        mass[cur + 1] += mr
+        mom[cur + 1] += pr
+        etot[cur + 1] += er
+
+
 @njit(cache=True)
 def particle_weights(x, h, length, n, sph, cell, frac):
     """Kernel weights of every particle at its position: left cell and fraction in it."""
@@ -193,14 +207,7 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
         frac[p] = wl
         wr = 1.0 - wl
         if k != cur:
-            if cur >= 0:
-                mass[cur] += ml
-                mom[cur] += pl
-                etot[cur] += el
-                if cur + 1 < n:
-                    mass[cur + 1] += mr
-                    mom[cur + 1] += pr
-                    etot[cur + 1] += er
+            _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot)
             cur = k
             ml = mr = pl = pr = el = er = 0.0
         mp = m[p]
@@ -210,14 +217,7 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
         mr += mp * wr
         pr += mp * vp * wr
         er += mp * ep * wr
-    if cur >= 0:
-        mass[cur] += ml
-        mom[cur] += pl
-        etot[cur] += el
-        if cur + 1 < n:
-            mass[cur + 1] += mr
-            mom[cur + 1] += pr
-            etot[cur + 1] += er
+    _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot)
     return code, ordered
 
 
