@@ -38,19 +38,28 @@ def mesh(scene: Scene, h: float):
     return edges, centres, area, cell_volumes(edges, scene.geometry)
 
 
+def _sub_edges(edges, ppc: int):
+    """Edges of the ppc equal sub-intervals of every cell (the even particle layout)."""
+    n, h = len(edges) - 1, edges[1] - edges[0]
+    sub = edges[0] + np.arange(n * ppc + 1) * (h / ppc)
+    sub[-1] = edges[-1]
+    return sub
+
+
 def particles(scene: Scene, edges, ppc: int, jitter: float = 0.0, seed: int = 0):
     """Initial particles: ``ppc`` per cell, each at the centre of its 1/ppc sub-interval (moved by at
     most ``jitter`` of the spacing with a seeded generator), with the mass of its sub-interval.
 
     Returns
     -------
-    x, m : (cells * ppc,) positions and masses; and the (cells,) initial state of the scene.
+    x, m : (cells * ppc,) positions and masses.
+    init : the scene's (cells,) initial state.
+    cell : (cells * ppc,) the cell each particle starts in.
     """
     n = len(edges) - 1
     init = scene.initial_state(edges)
     h = edges[1] - edges[0]
-    sub = edges[0] + (np.arange(n * ppc + 1) * (h / ppc))
-    sub[-1] = edges[-1]
+    sub = _sub_edges(edges, ppc)
     x = 0.5 * (sub[1:] + sub[:-1])
     if jitter > 0:
         rng = np.random.default_rng(seed)
@@ -72,8 +81,7 @@ def effective_volumes(scene: Scene, edges, ppc: int):
     conserves energy to round-off; the sum of the effective volumes is the domain's volume. (J. P. Verboncoeur, J. Comput. Phys. 174 (2001) 421.)
     """
     n, h = len(edges) - 1, edges[1] - edges[0]
-    sub = edges[0] + np.arange(n * ppc + 1) * (h / ppc)
-    sub[-1] = edges[-1]
+    sub = _sub_edges(edges, ppc)
     x = 0.5 * (sub[1:] + sub[:-1])
     vol_eff, dummy = np.empty(n), np.empty(n)
     k.deposit(x, cell_volumes(sub, scene.geometry), np.zeros(x.size), h, scene.length, n,

@@ -55,7 +55,7 @@ def git_commit() -> str:
 # The modules whose code determines a run's numbers: a change in any of them changes code_hash,
 # which the workflow compares before reusing a stored run.
 SOLVER_MODULES = ("gas.py", "scenes.py", "params.py", "pic.py", "lagrangian.py", "run.py",
-                  "kernels/pic.py", "kernels/lagrangian.py")
+                  "kernels/codes.py", "kernels/pic.py", "kernels/lagrangian.py")
 
 
 @functools.lru_cache(maxsize=1)

@@ -190,11 +190,13 @@ def _hot_spot_scene(name, description, amplitude, snapshot_dt=0.01):
         snapshot_dt=snapshot_dt, gamma=MONATOMIC_GAMMA,
         params={"A": amplitude, "r_h": 0.1, "T0": t0, "rho0": 1.0},
         init=_hot_spot,
+        ambient=lambda p: {"density": p["rho0"], "pressure": p["rho0"] * p["T0"]},
     )
 
 
 # Each entry: the scene's defaults. ``snapshot_dt`` generates the snapshot times unless a scene is
-# built with an explicit ``snapshots`` list.
+# built with an explicit ``snapshots`` list; ``ambient`` gives the undisturbed state ahead of the
+# leading wave from the problem parameters.
 SCENES = {
     "paper": _hot_spot_scene(
         "paper", "the paper's explosion: Gaussian hot spot T0 (1 + 9 exp(-(r/0.1)^2)), t = 0.35", 9.0),
@@ -208,12 +210,15 @@ SCENES = {
         params={"x0": 0.5, "rho_left": 1.0, "v_left": 0.0, "p_left": 1.0,
                 "rho_right": 0.125, "v_right": 0.0, "p_right": 0.1},
         init=_riemann,
+        # The leading wave (the shock) runs into the right state.
+        ambient=lambda p: {"density": p["rho_right"], "pressure": p["p_right"]},
     ),
     "sedov": dict(
         name="sedov", description="spherical point blast E = 1 in 3 central cells, P0 = 1e-6, t = 0.3",
         geometry="spherical", length=1.0, t_end=0.3, snapshot_dt=0.05, gamma=MONATOMIC_GAMMA,
         params={"energy": 1.0, "rho0": 1.0, "p0": 1e-6, "blast_cells": 3},
         init=_point_blast,
+        ambient=lambda p: {"density": p["rho0"], "pressure": p["p0"]},
     ),
 }
 
@@ -264,12 +269,7 @@ def get_scene(name: str, **overrides) -> Scene:
         snapshots = tuple(sorted(set(snaps)))
     else:
         snapshots = _snapshots(t_end, float(spec["snapshot_dt"]))
-    if name == "sod":
-        ambient = {"density": params["rho_right"], "pressure": params["p_right"]}
-    elif name == "sedov":
-        ambient = {"density": params["rho0"], "pressure": params["p0"]}
-    else:
-        ambient = {"density": params["rho0"], "pressure": params["rho0"] * params["T0"]}
+    ambient = spec["ambient"](params)
     return Scene(
         name=name, description=spec["description"], geometry=spec["geometry"],
         length=float(spec["length"]), t_end=t_end, snapshots=snapshots, gamma=float(spec["gamma"]),

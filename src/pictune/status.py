@@ -8,17 +8,17 @@
 """
 from dataclasses import dataclass
 
-from .kernels import pic as _pic
+from .kernels import codes as _codes
 
 OK, UNSTABLE, NONPHYSICAL = "ok", "unstable", "nonphysical"
 STATUSES = (OK, UNSTABLE, NONPHYSICAL)
 
 # Kernel return codes shared by both kernels' modules (same numbering) and the driver's limits.
-NONFINITE = _pic.NONFINITE
-ENERGY_GROWTH = _pic.ENERGY_GROWTH
-NEGATIVE_ENERGY = _pic.NEGATIVE_ENERGY
-ESCAPED = _pic.ESCAPED
-TANGLED = 5
+NONFINITE = _codes.NONFINITE
+ENERGY_GROWTH = _codes.ENERGY_GROWTH
+NEGATIVE_ENERGY = _codes.NEGATIVE_ENERGY
+ESCAPED = _codes.ESCAPED
+TANGLED = _codes.TANGLED
 STEP_LIMIT = 6
 WALL_LIMIT = 7
 
@@ -46,7 +46,7 @@ class Verdict:
 
 def verdict(code: int, time: float, detail: str = "") -> Verdict:
     """The verdict for a kernel or driver return code at simulation time ``time``."""
-    if code == _pic.OK:
+    if code == _codes.OK:
         return Verdict()
     status, reason = _VERDICT[code]
     return Verdict(status, float(time), f"{reason}{': ' + detail if detail else ''}")

@@ -26,11 +26,7 @@ step, so a snapshot needs no averaging.
 import numpy as np
 from numba import njit
 
-OK = 0
-NONFINITE = 1
-ENERGY_GROWTH = 2
-NEGATIVE_ENERGY = 3
-TANGLED = 5
+from .codes import ENERGY_GROWTH, NEGATIVE_ENERGY, NONFINITE, OK, TANGLED  # noqa: F401 (re-exported)
 
 FOUR_PI = 4.0 * np.pi
 

@@ -13,12 +13,7 @@ Every kernel works on preallocated arrays and allocates nothing, so the time loo
 import numpy as np
 from numba import njit
 
-# Return codes of :func:`advance` (decoded by pictune.status).
-OK = 0
-NONFINITE = 1
-ENERGY_GROWTH = 2
-NEGATIVE_ENERGY = 3
-ESCAPED = 4
+from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
 
 
 @njit(cache=True, inline="always")

@@ -74,7 +74,7 @@ def run_reference(plan: ScenePlan, out) -> None:
         copy_reference(plan, plan.reference["path"], out)
         return
     params = {k: v for k, v in plan.reference.items() if k != "method"}
-    params.update({k: v for k, v in plan.limits.items()})
+    params.update(plan.limits)
     ds, reused = stored_or_run(Path(out), plan.scene(), "lagrangian", params)
     log.info("reference %s: %s (%s)", out, ds.attrs["status"], "reused" if reused else f"{ds.attrs['wall_seconds']:.2f} s")
     if ds.attrs["status"] != "ok":
