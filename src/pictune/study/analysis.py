@@ -27,6 +27,17 @@ def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
     return df[df["status"] == "ok"].reset_index(drop=True)
 
 
+def pareto_front(cost, err):
+    """Indices of the runs no other run beats in both cost and error, by increasing cost."""
+    order = np.lexsort((err, cost))
+    front, best = [], np.inf
+    for i in order:
+        if err[i] < best:
+            front.append(i)
+            best = err[i]
+    return np.array(front, dtype=int)
+
+
 def combined_error(df: pd.DataFrame, columns) -> pd.Series:
     """Root mean square of the relative errors in ``columns`` (NaN if any is missing)."""
     return np.sqrt((df[list(columns)] ** 2).mean(axis=1, skipna=False))

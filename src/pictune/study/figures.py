@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
+from .analysis import pareto_front  # noqa: E402
 
 
 STYLE = {
@@ -147,17 +148,6 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         cb.set_label(LABELS.get(column, column))
         fig.suptitle(f"{scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
     save(fig, out_png, out_pdf)
-
-
-def pareto_front(cost, err):
-    """Indices of the runs no other run beats in both cost and error, by increasing cost."""
-    order = np.lexsort((err, cost))
-    front, best = [], np.inf
-    for i in order:
-        if err[i] < best:
-            front.append(i)
-            best = err[i]
-    return np.array(front, dtype=int)
 
 
 def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, reference_seconds=None):
