@@ -26,12 +26,12 @@ $(STAMP): pyproject.toml requirements.lock
 
 SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --cores $(CORES)
 
-# --rerun-incomplete: a study killed mid-job leaves that job's outputs marked incomplete; they are
-# redone (finished sweep points are reused from results/{scene}/runs). A kill also leaves
-# Snakemake's lock behind, so the study unlocks first: do not run two studies in one folder at once.
+# The guard (pictune.study.guard) holds the folder for one study at a time (a second one refuses),
+# removes Snakemake's lock only when no Snakemake runs here (a killed study leaves it), and reruns
+# the jobs whose run files changed since they were recorded. --rerun-incomplete: a job killed
+# midway is redone; the points it had finished come back from the run cache, not from the solver.
 study: $(STAMP)
-	$(SNAKEMAKE) --unlock --quiet all > /dev/null 2>&1 || true
-	$(SNAKEMAKE) --rerun-incomplete
+	$(BIN)/python -m pictune.study.guard --configfile $(CONFIG) --cores $(CORES) --rerun-incomplete
 	$(MAKE) --no-print-directory report
 
 # The report is rebuilt only when a table or figure is newer than it.
@@ -47,4 +47,4 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
 clean:
-	rm -rf results/* reports/* .snakemake
+	rm -rf results/* results/.run-cache reports/* .snakemake

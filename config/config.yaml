@@ -3,13 +3,7 @@
 # minutes of solver time on 2 cores.
 batch_size: 24
 limits:
-  energy_tol: 0.05
-  max_steps: 5000000
   max_wall_seconds: 300
-metric_options:
-  front_fraction: 0.1
-  core_radius: 0.05
-  grid_points: 400
 scenes:
   paper:
     problem: paper

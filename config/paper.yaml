@@ -3,8 +3,6 @@
 # verification scenes with exact solutions.
 batch_size: 24
 limits:
-  energy_tol: 0.05
-  max_steps: 5000000
   max_wall_seconds: 600
 scenes:
   paper:

@@ -10,8 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from snakemake.exceptions import WorkflowError
-from snakemake.utils import validate
 
 from pictune import metrics
 from pictune.kernels import lagrangian as lk
@@ -19,9 +17,9 @@ from pictune.results import read
 from pictune.run import run
 from pictune.scenes import get_scene
 from pictune.study.config import ConfigError, plan
+from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]
-SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 SNAKEMAKE = Path(sys.executable).parent / "snakemake"
 
 
@@ -48,15 +46,25 @@ def test_pic_on_the_strongest_explosion_ends_with_a_verdict():
     assert ds.attrs["status"] == "nonphysical" and 0 < ds.attrs["failure_time"] <= 0.03
 
 
-@pytest.mark.parametrize("kwargs", [dict(h=0.1, tau=0.0006, ppc=1), dict(h=0.1, tau=0.12, ppc=1),
-                                    dict(h=0.0005, tau=0.0002, ppc=1)])
-def test_extreme_discretisations_end_with_a_verdict(kwargs):
+@pytest.mark.parametrize("kwargs, status, reason", [
+    # 10 cells, one particle each, sigma = 0.01: coarse but stable to the end.
+    (dict(h=0.1, tau=0.0006, ppc=1), "ok", ""),
+    # tau = 0.12 is sigma = 2, six times the CFL step of the hot spot (max(c + |v|) = 5.3).
+    (dict(h=0.1, tau=0.12, ppc=1), "nonphysical", "negative internal energy"),
+    # 2000 cells with one particle each: the rarefied centre runs out of particles within steps.
+    (dict(h=0.0005, tau=0.0002, ppc=1), "nonphysical", "negative internal energy"),
+])
+def test_extreme_discretisations_end_with_the_measured_verdict(kwargs, status, reason):
     """10 cells, 2000 cells, one particle per cell, tau far beyond the CFL limit: each run ends
-    with one of the three verdicts, and NaN only after a failure."""
+    with the verdict measured for it (never an exception), finite fields when it is ok, and a
+    failure time inside the run when it is not."""
     ds = run("paper", "pic", **kwargs)
-    assert ds.attrs["status"] in ("ok", "unstable", "nonphysical")
-    if ds.attrs["status"] == "ok":
+    assert ds.attrs["status"] == status and ds.attrs["failure_reason"] == reason
+    if status == "ok":
         assert np.isfinite(ds["density"].values).all()
+    else:
+        assert 0 < ds.attrs["failure_time"] <= 0.35
+        assert np.isnan(ds["density"].values[-1]).all()  # snapshots after a failure are NaN
 
 
 @pytest.mark.parametrize("method, params", [("pic", dict(h=0.02, tau=0.0005, ppc=2)), ("lagrangian", dict(cells=200))])
@@ -94,7 +102,7 @@ def _config():
 
 def _check(cfg):
     cfg = copy.deepcopy(cfg)
-    validate(cfg, str(SCHEMA))
+    validate(cfg, root=ROOT)
     return plan(cfg, root=ROOT)
 
 
@@ -122,7 +130,7 @@ BAD = [
 def test_bad_config_is_refused_naming_key_and_value(name, change, needle):
     cfg = _config()
     change(cfg)
-    with pytest.raises((WorkflowError, ConfigError)) as info:
+    with pytest.raises(ConfigError) as info:
         _check(cfg)
     assert needle in str(info.value)
 
@@ -157,48 +165,74 @@ SLOW = {
 
 
 def _study(workdir, *extra):
-    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "-c1", "--configfile",
-           str(workdir / "slow.yaml"), "--rerun-incomplete", *extra]
-    return cmd
+    """The study as `make study` runs it: through the guard, in the study folder."""
+    return [sys.executable, "-m", "pictune.study.guard", "-s", str(ROOT / "Snakefile"), "-c1", "--configfile",
+            str(workdir / "slow.yaml"), "--rerun-incomplete", *extra]
 
 
 def test_kill_mid_sweep_then_resume(tmp_path):
-    """SIGKILL of Snakemake and of its running job after the first point is stored: the next run
-    finishes without recomputing that point and leaves no partial file; a run file damaged
-    afterwards is detected and recomputed on the next run."""
+    """SIGKILL of the study (guard, Snakemake and the running batch job) after the first point is
+    stored: the next run removes the stale lock by itself, finishes without solving that point
+    again (it comes back from the run cache: same file, same inode) and leaves no partial file; a
+    run file damaged afterwards is detected, solved again, and the metrics are unchanged."""
     (tmp_path / "slow.yaml").write_text(yaml.safe_dump(SLOW))
     runs = tmp_path / "results" / "paper" / "runs"
-    proc = subprocess.Popen(_study(tmp_path), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    proc = subprocess.Popen(_study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     deadline = time.time() + 240
-    while time.time() < deadline and not list(runs.glob("*.nc")):
+    while time.time() < deadline and not list(runs.rglob("*.nc")):
         time.sleep(0.05)
-    assert list(runs.glob("*.nc")), "no point finished before the deadline"
+    assert list(runs.rglob("*.nc")), "no point finished before the deadline"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (tmp_path / "results" / "paper" / "metrics.csv").exists()
-    done = {p: p.stat().st_mtime_ns for p in runs.glob("*.nc")}
+    done = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in runs.rglob("*.nc")}
     assert 1 <= len(done) < 3
-    subprocess.run([str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--unlock",
-                    "--configfile", str(tmp_path / "slow.yaml")], capture_output=True, timeout=120)
-    out = subprocess.run(_study(tmp_path), capture_output=True, text=True, timeout=600)
+    assert any((tmp_path / ".snakemake" / "locks").iterdir())  # the kill left Snakemake's lock
+    out = subprocess.run(_study(tmp_path), cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    for p, mtime in done.items():
-        assert p.stat().st_mtime_ns == mtime, f"{p} was recomputed"
-    assert not list(runs.glob(".*.tmp"))
-    for p in runs.glob("*.nc"):
+    assert "removing Snakemake's lock" in out.stderr
+    after = {p.name: p for p in runs.rglob("*.nc")}
+    assert len(after) == 3
+    for name, (ino, mtime) in done.items():
+        st = after[name].stat()
+        assert (st.st_ino, st.st_mtime_ns) == (ino, mtime), f"{name} was solved again"
+    assert not list(tmp_path.rglob(".*.tmp"))
+    for p in after.values():
         read(p)  # every stored run reads back completely
     import pandas as pd
     before = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
     assert len(before) == 3
-    # Damage one stored run: the next run detects it, recomputes it, and the metrics are unchanged.
-    victim = sorted(runs.glob("*.nc"))[0]
+    # Damage one stored run: the next study names it, solves it again, and the metrics are unchanged.
+    victim = sorted(after.values())[0]
     with open(victim, "r+b") as fh:
         fh.truncate(victim.stat().st_size // 3)
-    out = subprocess.run(_study(tmp_path), capture_output=True, text=True, timeout=600)
+    out = subprocess.run(_study(tmp_path), cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert str(victim.relative_to(tmp_path)) in out.stderr
     read(victim)
-    after = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
+    again = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
     cols = ["status", "cavity_radius", "central_density_err"]
-    assert before[cols].equals(after[cols])
+    assert before[cols].equals(again[cols])
+
+
+def test_a_second_study_in_the_same_folder_refuses(tmp_path):
+    """While a study holds the folder, a second one exits at once with status 75 and a message
+    naming the running one, and touches nothing; after the first ends, the folder is free again."""
+    (tmp_path / "slow.yaml").write_text(yaml.safe_dump(SLOW))
+    first = subprocess.Popen(_study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    lock = tmp_path / ".snakemake" / "pictune-study.lock"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (lock.exists() and "pid" in lock.read_text()):
+        time.sleep(0.05)
+    second = subprocess.run(_study(tmp_path), cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    os.killpg(first.pid, signal.SIGKILL)
+    first.wait()
+    assert second.returncode == 75
+    assert "another study is running" in second.stderr and f"pid {first.pid}" in second.stderr
+    # The kill released the folder lock (the kernel drops it with the process): a new study may start.
+    third = subprocess.run([sys.executable, "-m", "pictune.study.guard", "-s", str(ROOT / "Snakefile"), "-n",
+                            "--configfile", str(tmp_path / "slow.yaml")], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=120)
+    assert third.returncode == 0, third.stderr[-2000:]

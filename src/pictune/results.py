@@ -11,22 +11,19 @@ Variables: ``density``, ``velocity``, ``pressure``, ``specific_internal_energy``
 (time, r); ``total_mass``, ``total_energy`` and ``time_actual`` (time); every variable has
 ``units`` and ``long_name``. Snapshots after a failure are NaN. Attributes hold the scene, the
 method, every resolved parameter, the package version, git commit and ``code_hash`` (of the
-solver sources), ``wall_seconds``, ``steps``,
+solver sources, :func:`pictune.provenance.solver_hash`), ``wall_seconds``, ``steps``,
 ``particles``, ``status``, ``failure_time`` and ``failure_reason``.
 """
 from __future__ import annotations
 
-import functools
-import hashlib
-import os
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from . import __version__
+from .atomic import atomic_write
+from .provenance import git_commit, solver_hash
 
 FIELDS = {
     "density": ("mass / length^3", "density"),
@@ -39,34 +36,6 @@ FIELDS = {
 
 class ResultError(OSError):
     """A result file that cannot be read or is not a complete pictune result."""
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str:
-    """The commit of the source tree the package runs from, or '' when it is not a git checkout."""
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    return out.stdout.strip() if out.returncode == 0 else ""
-
-
-# The modules whose code determines a run's numbers: a change in any of them changes code_hash,
-# which the workflow compares before reusing a stored run.
-SOLVER_MODULES = ("gas.py", "scenes.py", "params.py", "pic.py", "lagrangian.py", "run.py",
-                  "kernels/codes.py", "kernels/pic.py", "kernels/lagrangian.py")
-
-
-@functools.lru_cache(maxsize=1)
-def code_hash() -> str:
-    """sha256 (first 16 hex digits) of the package version and the solver sources."""
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256(__version__.encode())
-    for name in SOLVER_MODULES:
-        h.update(name.encode())
-        h.update((here / name).read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _attr(value):
@@ -96,30 +65,19 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
         "r": ("r", np.asarray(r, float),
               {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"}),
     }
-    full = {"package_version": __version__, "git_commit": git_commit(), "code_hash": code_hash()}
+    full = {"package_version": __version__, "git_commit": git_commit(), "code_hash": solver_hash()}
     full.update(attrs)
     return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
 
 
 def write(ds: xr.Dataset, path) -> Path:
-    """Write ``ds`` to ``path`` atomically: a temporary file in the same folder, then a rename.
-
-    A crash at any point leaves either the old file or the new one, never a half-written file.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise ResultError(f"cannot write {path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    os.close(fd)
+    """Write ``ds`` to ``path`` atomically (:func:`pictune.atomic.atomic_write`): a crash at any
+    point leaves either the old file or the new one, never a half-written file."""
+    encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars}
     try:
-        encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars}
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+        return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding))
+    except FileNotFoundError as exc:
+        raise ResultError(str(exc)) from None
 
 
 def read(path) -> xr.Dataset:

@@ -2,17 +2,20 @@
 
 
 rule boundary_pair:
-    """Bisect for tau_max at one (h, ppc): the largest tau whose run is stable."""
+    """Bisect for tau_max at one (h, ppc) pair: the largest tau whose run is stable. Output: the
+    pair's row (with the metrics of the run at tau_max) and the runs of every probe."""
     input:
         unpack(reference_input),
     output:
-        "results/{scene}/boundary/h{h}-ppc{ppc}.csv",
+        row="results/{scene}/boundary/{pair}.csv",
+        runs=directory("results/{scene}/runs/boundary-{pair}"),
     params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, SOLVER, METRICS_CODE),
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, PLANS[w.scene].boundary_pairs[w.pair]),
+        code=code("boundary_pair"),
     log:
-        "results/{scene}/logs/boundary-h{h}-ppc{ppc}.log",
+        "results/{scene}/logs/boundary-{pair}.log",
     benchmark:
-        "results/{scene}/benchmarks/boundary-h{h}-ppc{ppc}.tsv"
+        "results/{scene}/benchmarks/boundary-{pair}.tsv"
     script:
         "../scripts/boundary_pair.py"
 
@@ -23,6 +26,8 @@ rule boundary:
         boundary_pair_files,
     output:
         "results/{scene}/boundary.csv",
+    params:
+        code=code("boundary_table"),
     log:
         "results/{scene}/logs/boundary.log",
     benchmark:
@@ -43,7 +48,7 @@ rule claim:
                    labels={"scene": "{scene}", "figure": "error vs tau / tau_max"}),
         pdf="reports/{scene}/error_vs_tau_ratio.pdf",
     params:
-        code=FIGURES_CODE,
+        code=code("claim"),
     log:
         "results/{scene}/logs/claim.log",
     benchmark:
@@ -61,7 +66,7 @@ rule tuning:
         "results/{scene}/tuning.csv",
     params:
         tuning=lambda w: PLANS[w.scene].tuning,
-        code=METRICS_CODE,
+        code=code("tuning"),
     log:
         "results/{scene}/logs/tuning.log",
     benchmark:
@@ -82,7 +87,7 @@ rule summary:
         html=report("reports/{scene}/summary.html", caption="../report/summary.rst", category="{scene}",
                     subcategory="summary", labels={"scene": "{scene}", "figure": "summary"}),
     params:
-        code=METRICS_CODE,
+        code=code("summary"),
     log:
         "results/{scene}/logs/summary.log",
     benchmark:
@@ -100,7 +105,7 @@ rule fig1:
                    subcategory="the paper's figures", labels={"scene": "{scene}", "figure": "Fig. 1"}),
         pdf="reports/{scene}/fig1_initial.pdf",
     params:
-        code=FIGURES_CODE,
+        code=code("fig1"),
     log:
         "results/{scene}/logs/fig1.log",
     benchmark:
@@ -124,7 +129,7 @@ rule fig2:
                           labels={"scene": "{scene}", "figure": "radii against time"}),
         series_pdf="reports/{scene}/time_series_t{stamp}.pdf",
     params:
-        code=FIGURES_CODE,
+        code=code("fig2"),
     log:
         "results/{scene}/logs/fig2-t{stamp}.log",
     benchmark:

@@ -1,14 +1,13 @@
-# Config loading and checks, the plan, and the input functions shared by the rules.
+# Config loading and checks, the plan, rerun triggers, and the input functions shared by the rules.
 from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
-from snakemake.utils import min_version, validate
-
 from snakemake.logging import logger
+from snakemake.utils import min_version
 
-from pictune.results import code_hash
-from pictune.study.sweep import damaged_runs
-from pictune.study.config import ConfigError, job_key, load, metrics_code_hash, module_hash, plan
+from pictune.provenance import job_hash, script_job
+from pictune.study.config import ConfigError, job_key, load, plan
+from pictune.study.schema import validate
 
 min_version("9.0")
 
@@ -17,33 +16,38 @@ min_version("9.0")
 # no config is given.
 if not config:
     config.update(load(Path(workflow.basedir) / "config" / "config.yaml"))
-validate(config, Path(workflow.basedir) / "workflow" / "schemas" / "config.schema.yaml")
 try:
+    validate(config, root=workflow.basedir)
     PLANS = plan(config, root=Path.cwd())
 except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}") from None
 
-# A stored run that changed after its batch recorded it (truncated, overwritten, deleted) must
-# not feed the metrics: its batch's table and the scene's metrics table are removed, so that the
-# batch reruns (recomputing that run, reusing the others) and everything downstream follows.
-for _plan in PLANS.values():
-    for _table, _bad in damaged_runs(_plan).items():
-        logger.warning(f"{', '.join(_bad)}: changed or missing since {_table} was written; "
-                       + ("that batch would rerun" if workflow.dryrun else "rerunning that batch"))
-        if not workflow.dryrun:
-            Path(f"results/{_plan.name}/metrics.csv").unlink(missing_ok=True)
-            Path(_table).unlink()
 
-SOLVER = code_hash()
-METRICS_CODE = metrics_code_hash()
-FIGURES_CODE = module_hash("study/figures.py", "gas.py")
+def code(script):
+    """Rerun trigger of the rule whose script is workflow/scripts/<script>.py: a hash of every
+    package module the pictune.study.jobs function that script calls can execute
+    (pictune.provenance), so any edit of one of them reruns the rule. (Snakemake's own code trigger
+    sees the one-line script only.)"""
+    return job_hash(script_job(Path(workflow.basedir) / "workflow" / "scripts" / f"{script}.py"))
+
+
+# A stored run that changed after its job recorded it (truncated, overwritten, deleted) must not
+# be read as if it were the run the metrics came from. Snakemake reads its targets before it
+# parses this file, so a rerun cannot be forced from here: `make study` forces it
+# (pictune.study.guard); a plain `snakemake` is told how. Nothing is deleted while parsing.
+if not workflow.remote_exec:
+    from pictune.study.guard import damaged_jobs as _damaged_jobs
+
+    _DAMAGED = _damaged_jobs(PLANS)
+    for _manifest, _bad in _DAMAGED.items():
+        logger.warning(f"{', '.join(_bad)}: changed or missing since {_manifest} recorded it; its job must "
+                       f"rerun: `make study`, or add `--forcerun {_manifest}`")
 
 
 wildcard_constraints:
     scene="|".join(PLANS),
     batch=r"[A-Za-z0-9_.\-]+",
-    h=r"[0-9.e\-]+",
-    ppc=r"[0-9]+",
+    pair=r"[A-Za-z0-9_.\-]+",
     stamp=r"[0-9]+",
 
 
@@ -60,7 +64,7 @@ def boundary_input(wildcards):
 
 
 def boundary_pair_files(wildcards):
-    return [f"results/{wildcards.scene}/boundary/h{h:g}-ppc{ppc}.csv" for h, ppc in PLANS[wildcards.scene].boundary_pairs]
+    return [f"results/{wildcards.scene}/boundary/{pair}.csv" for pair in PLANS[wildcards.scene].boundary_pairs]
 
 
 def time_stamp(plan):
@@ -73,14 +77,18 @@ def batch_files(wildcards):
 
 
 def all_outputs():
+    """Every final output of the study: per scene its tables, maps and, where enabled, the
+    boundary, the claim, the tuning, the summary and the paper's figures."""
     out = []
     for name, p in PLANS.items():
         out += [f"results/{name}/metrics.csv", f"reports/{name}/metrics.html"]
         out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
                       fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns])
         if p.boundary:
-            out += [f"results/{name}/boundary.csv", f"reports/{name}/summary.md"] if p.tuning else [f"results/{name}/boundary.csv"]
+            out.append(f"results/{name}/boundary.csv")
             out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=("png", "pdf"))
+            if p.tuning:
+                out.append(f"reports/{name}/summary.md")
         if p.tuning:
             out.append(f"results/{name}/tuning.csv")
         if p.paper_figures:

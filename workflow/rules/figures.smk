@@ -23,7 +23,7 @@ for _scene, _plan in PLANS.items():
         params:
             scene=_scene,
             columns=_plan.error_columns,
-            code=FIGURES_CODE,
+            code=code("figures"),
         log:
             f"results/{_scene}/logs/figures.log",
         benchmark:

@@ -6,7 +6,8 @@ rule reference:
     output:
         "results/{scene}/reference.nc",
     params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), SOLVER),
+        key=lambda w: job_key(PLANS[w.scene].fingerprint()),
+        code=code("reference"),
     log:
         "results/{scene}/logs/reference.log",
     benchmark:

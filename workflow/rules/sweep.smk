@@ -1,12 +1,14 @@
 rule sweep_batch:
-    """A batch of PIC sweep points in one process; each point's result is results/{scene}/runs/{id}.nc."""
+    """A batch of PIC sweep points in one process: its run files (one per point, from the run
+    store) and its manifest, the batch's rows of the metrics table."""
     input:
         unpack(reference_input),
     output:
-        "results/{scene}/batches/{batch}.csv",
+        manifest="results/{scene}/batches/{batch}.csv",
+        runs=directory("results/{scene}/runs/{batch}"),
     params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]],
-                              SOLVER, METRICS_CODE),
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
+        code=code("sweep_batch"),
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:
@@ -25,7 +27,7 @@ rule metrics:
         html=report("reports/{scene}/metrics.html", caption="../report/metrics.rst", category="{scene}",
                     subcategory="table", labels={"scene": "{scene}", "figure": "metrics table"}),
     params:
-        code=METRICS_CODE,
+        code=code("metrics"),
     log:
         "results/{scene}/logs/metrics.log",
     benchmark:

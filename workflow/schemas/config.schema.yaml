@@ -14,26 +14,14 @@ properties:
     minimum: 1
     default: 16
   limits:
-    description: Limits applied to every run (PIC points and references).
+    description: >
+      Limits applied to every run (PIC points and references): energy_tol, max_steps,
+      max_wall_seconds. Their descriptions, defaults and ranges come from pictune.params.LIMITS
+      (filled in by pictune.study.schema when the schema is loaded).
     type: object
     additionalProperties: false
     default: {}
-    properties:
-      energy_tol:
-        description: Relative change of total energy beyond which a run is declared unstable.
-        type: number
-        exclusiveMinimum: 0
-        default: 0.05
-      max_steps:
-        description: Step limit of one run; exceeding it makes the run 'unstable'.
-        type: integer
-        minimum: 1
-        default: 5000000
-      max_wall_seconds:
-        description: Wall-time limit of one run in seconds; exceeding it makes the run 'unstable'.
-        type: number
-        exclusiveMinimum: 0
-        default: 900
+    properties: {}
   metric_options:
     description: Detector settings shared by every scene (a scene's own metric_options override them).
     $ref: "#/$defs/metric_options"
@@ -93,17 +81,17 @@ $defs:
   scene:
     type: object
     additionalProperties: false
-    required: [problem, reference, metrics, sweep]
+    required: [problem, sweep]
     properties:
       enabled:
         description: A disabled scene adds nothing to the DAG.
         type: boolean
         default: true
       problem:
-        description: The package scene this study scene is built on.
+        description: >
+          The problem this study scene is built on: a package scene (pictune scenes lists them).
+          The valid names come from the problem registry, pictune.problems.
         type: string
-        enum: [paper, acoustic, stiff, sod, sedov]
-        default: paper
       overrides:
         description: Scene parameters changed from the package defaults (e.g. A, r_h, t_end, gamma).
         type: object
@@ -123,29 +111,25 @@ $defs:
       reference:
         description: >
           What the PIC runs are judged against: a Lagrangian run (method lagrangian, with its
-          cells and scheme options) or the scene's exact solution (method exact), which exists for
-          the acoustic, sod and sedov problems.
+          cells and scheme options), the problem's exact solution (method exact, where the problem
+          registry has one), or a Lagrangian result file (method file). Without this key: the exact
+          solution where there is one, else a Lagrangian run. The scheme options' descriptions and
+          defaults come from pictune.params.LAGRANGIAN.
         type: object
         additionalProperties: false
-        default: {}
         properties:
           method: {description: "'lagrangian' (run it), 'exact' (the exact solution) or 'file' (a Lagrangian result file given by path).", type: string, enum: [lagrangian, exact, file], default: lagrangian}
           path: {description: "With method 'file': a pictune result file inside the project, e.g. from an independent solver converted to pictune's format.", type: string, default: ""}
-          cells: {description: Zones of the Lagrangian mesh., type: integer, minimum: 2, default: 2000}
-          viscosity: {description: "'vnr' (von Neumann-Richtmyer) or 'none' (the paper's dissipationless scheme).", type: string, enum: [vnr, none], default: vnr}
-          c_quad: {description: Quadratic viscosity coefficient., type: number, minimum: 0, default: 1.0}
-          c_lin: {description: Linear viscosity coefficient., type: number, minimum: 0, default: 0.1}
-          cfl: {description: Courant number of the adaptive step., type: number, exclusiveMinimum: 0, maximum: 1, default: 0.4}
+          cells: {description: Zones of the Lagrangian mesh (the study's default; the solver has none)., type: integer, minimum: 2, default: 2000}
       metrics:
         description: >
-          Metrics of this scene: shock_radius, front_speed, cavity, profiles, density_jump.
-          Conservation (mass_err, energy_err) is always measured.
+          Metrics of this scene (the names are those of pictune.problems.METRICS: shock_radius,
+          front_speed, cavity, profiles, density_jump). Without this key: the problem's default
+          metrics from the registry. Conservation (mass_err, energy_err) is always measured.
         type: array
         minItems: 1
         items:
           type: string
-          enum: [shock_radius, front_speed, cavity, profiles, density_jump]
-        default: [front_speed]
       metric_options:
         description: Detector settings of this scene, overriding the shared ones.
         $ref: "#/$defs/metric_options"
@@ -214,6 +198,8 @@ $defs:
             items: {type: integer, minimum: 1}
             default: [8]
           pic:
-            description: Other PIC parameters fixed for the whole sweep (jitter, seed, gradient).
+            description: >
+              Other PIC parameters fixed for the whole sweep (jitter, seed, gradient); their
+              descriptions, defaults and ranges come from pictune.params.PIC.
             type: object
             default: {}

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from .config import ScenePlan
-from .sweep import write_csv
+from .tables import html_page, write_csv
 
 
 def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
@@ -186,6 +186,4 @@ def markdown_to_html(text: str) -> str:
         elif line.strip():
             out.append(f"<p>{inline(line)}</p>")
     flush()
-    style = ("<style>body{font:13px sans-serif;max-width:60em}table{border-collapse:collapse}"
-             "td,th{padding:2px 6px;border-bottom:1px solid #ddd;text-align:right}</style>")
-    return f"<html><head><meta charset='utf-8'>{style}</head><body>{''.join(out)}</body></html>"
+    return html_page("".join(out))

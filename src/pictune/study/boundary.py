@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import logging
 import math
-from pathlib import Path
 
 import pandas as pd
 
 from ..stability import sigma_max, tau_max_estimate
 from .config import Point, ScenePlan
-from .evaluate import evaluate
-from .sweep import reference_values, stored_or_run, write_csv
+from .evaluate import evaluate, reference_values
+from .store import RunStore, stamp
+from .tables import write_csv
 
 log = logging.getLogger("pictune.study")
 
@@ -80,21 +80,21 @@ def find_tau_max(stable, tau_start: float, tolerance: float):
     return lo, hi, probes
 
 
-def boundary_pair(plan: ScenePlan, h: float, ppc: int, out_csv, runs_dir, reference_file=None) -> pd.DataFrame:
-    """Locate tau_max for one (h, ppc) of the plan and write one row (plus the boundary runs'
-    metrics) to ``out_csv``."""
+def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
+    """Locate tau_max for the (h, ppc) pair ``pair`` (an id of ``plan.boundary_pairs``) and write one
+    row (plus the metrics of the run at tau_max) to ``out_csv``; the probes' runs go to ``runs_dir``."""
+    h, ppc = plan.boundary_pairs[pair]
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
     cmax = scene.max_signal_speed()
     c0 = scene.ambient_sound_speed
-    runs_dir = Path(runs_dir)
-    runs_dir.mkdir(parents=True, exist_ok=True)
+    store = RunStore(runs_dir, cache)
     extra = tuple(sorted(plan.boundary.get("pic", {}).items())) if plan.boundary else ()
     results = {}
 
     def stable(tau):
         point = Point(h, float(f"{tau:.10g}"), c0 * tau / h, ppc, extra)
-        ds, reused = stored_or_run(runs_dir / f"{point.id}.nc", scene, "pic", {**point.params(), **plan.limits})
+        ds, reused = store.get(point.id, scene, "pic", {**point.params(), **plan.limits})
         results[tau] = (point, ds)
         log.info("h = %g, ppc = %d, tau = %.6g: %s%s", h, ppc, tau, ds.attrs["status"], " (stored)" if reused else "")
         return ds.attrs["status"] == "ok"
@@ -109,7 +109,7 @@ def boundary_pair(plan: ScenePlan, h: float, ppc: int, out_csv, runs_dir, refere
            "tolerance": tolerance}
     if lo in results:
         point, ds = results[lo]
-        row.update({"wall_seconds": ds.attrs["wall_seconds"], "run_file": str(runs_dir / f"{point.id}.nc")})
+        row.update({"wall_seconds": ds.attrs["wall_seconds"], **stamp(store.path(point.id))})
         row.update(evaluate(ds, scene, ref, plan.metrics, plan.options))
     df = pd.DataFrame([row])
     write_csv(df, out_csv)

@@ -22,26 +22,8 @@ from pathlib import Path
 import yaml
 
 from ..params import PIC, ParameterError, resolve
+from ..problems import METRICS, PROBLEMS, SERIES_METRICS
 from ..scenes import SceneError, get_scene
-
-METRICS = {
-    "shock_radius": "radius of the leading shock (max relative error over the snapshots from shock_from)",
-    "front_speed": "speed of the leading disturbance front, fitted over the snapshots",
-    "cavity": "hot-cavity radius, central density and central temperature at the end time",
-    "profiles": "L1 errors of density, velocity and pressure at the end time",
-    "density_jump": "peak density over ambient density at the end time (strong-shock limit (g+1)/(g-1))",
-}
-# Metrics that read every snapshot; the others read only t = 0 and the end time.
-SERIES_METRICS = ("shock_radius", "front_speed")
-
-# What an exact solution provides, per problem (a Lagrangian reference provides everything).
-EXACT = {
-    "acoustic": {"front_speed", "profiles"},  # linear acoustics: c0, and the pressure profile
-    "sod": {"shock_radius", "front_speed", "profiles"},  # the exact Riemann solution
-    "sedov": {"shock_radius", "density_jump"},  # the similarity law and the strong-shock jump
-}
-# Problems without a shock: a shock metric there measures nothing.
-NO_SHOCK = {"acoustic"}
 
 NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -50,9 +32,20 @@ class ConfigError(ValueError):
     """An invalid study configuration; the message names the key, the value and what is valid."""
 
 
+def exact_id(readable: str, *values) -> str:
+    """``readable`` plus a hash of the exact ``values``: two different values never share an id,
+    however they print (floats are hashed by ``repr``, which round-trips exactly)."""
+    blob = json.dumps(values, sort_keys=True, default=repr)
+    return f"{readable}-{hashlib.sha256(blob.encode()).hexdigest()[:10]}"
+
+
+def _short(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
 @dataclass(frozen=True)
 class Point:
-    """One PIC run of a sweep."""
+    """One PIC run of a sweep: h, tau, ppc and any other PIC options (``extra``)."""
 
     h: float
     tau: float
@@ -62,8 +55,9 @@ class Point:
 
     @property
     def id(self) -> str:
-        tail = "".join(f"_{k}{v}" for k, v in self.extra)
-        return f"h{self.h:.6g}_tau{self.tau:.6g}_ppc{self.ppc}{tail}"
+        """Readable prefix (h, tau, ppc, options, rounded) and a hash of the exact parameters."""
+        tail = "".join(f"_{k}{_short(v)}" for k, v in self.extra)
+        return exact_id(f"h{_short(self.h)}_tau{_short(self.tau)}_ppc{self.ppc}{tail}", self.params())
 
     def params(self) -> dict:
         return {"h": self.h, "tau": self.tau, "ppc": self.ppc, **dict(self.extra)}
@@ -103,9 +97,7 @@ class ScenePlan:
         cols = []
         for m in self.metrics:
             if m == "profiles":
-                fields = ["pressure"] if self.reference["method"] == "exact" and self.problem == "acoustic" else [
-                    "density", "velocity", "pressure"]
-                cols += [f"l1_{f}" for f in fields]
+                cols += [f"l1_{f}" for f in PROBLEMS[self.problem].profile_fields(self.reference["method"])]
             elif m == "cavity":
                 cols += ["cavity_radius_err", "central_density_err", "central_temperature_err"]
             else:
@@ -113,9 +105,11 @@ class ScenePlan:
         return cols
 
     @property
-    def boundary_pairs(self):
-        """(h, ppc) pairs whose tau_max is located: every pair of the sweep."""
-        return sorted({(p.h, p.ppc) for p in self.points}, key=lambda hp: (hp[1], hp[0]))
+    def boundary_pairs(self) -> dict:
+        """{pair id: (h, ppc)} of the pairs whose tau_max is located: every pair of the sweep, by
+        ppc then h. The id is exact (:func:`exact_id`), so it works as a file name for any h."""
+        pairs = sorted({(p.h, p.ppc) for p in self.points}, key=lambda hp: (hp[1], hp[0]))
+        return {exact_id(f"h{_short(h)}-ppc{ppc}", h, ppc): (h, ppc) for h, ppc in pairs}
 
     def fingerprint(self) -> str:
         """Hash of everything but the sweep that a batch's numbers depend on."""
@@ -161,29 +155,31 @@ def plan(config: dict, root: Path | None = None) -> dict:
             scene = get_scene(problem, **sc.get("overrides", {}))
         except SceneError as exc:
             raise ConfigError(f"config key '{key}.problem/overrides': {exc}") from None
-        ref = dict(sc["reference"])
+        entry = PROBLEMS[problem]
+        ref = dict(sc.get("reference") or {"method": entry.default_reference})
         if ref.get("method", "lagrangian") == "exact":
             ref = {"method": "exact"}
         elif ref.get("method") == "file":
             ref = {"method": "file", "path": ref.get("path")}
         else:
             ref = {"method": "lagrangian", **{k: v for k, v in ref.items() if k != "method"}}
-        metrics = list(dict.fromkeys(sc["metrics"]))
+        metrics = list(dict.fromkeys(sc.get("metrics") or entry.metrics_with(ref["method"])))
         for m in metrics:
             if m not in METRICS:
                 raise _err(f"{key}.metrics", m, ", ".join(METRICS))
-            if m == "shock_radius" and problem in NO_SHOCK:
+            if m not in entry.metrics_with("lagrangian"):
                 raise _err(f"{key}.metrics", m, f"a metric of a scene with a shock ({problem!r} has none)")
         if ref["method"] == "file":
             ref["path"] = str(_project_file(f"{key}.reference.path", ref.get("path"), root))
         elif ref["method"] == "exact":
-            if problem not in EXACT:
+            if entry.exact is None:
+                with_exact = [n for n, p in PROBLEMS.items() if p.exact]
                 raise _err(f"{key}.reference", ref, f"a Lagrangian reference ({problem!r} has no exact solution; "
-                           f"exact solutions exist for {', '.join(EXACT)})")
-            missing = [m for m in metrics if m not in EXACT[problem]]
+                           f"exact solutions exist for {', '.join(with_exact)})")
+            missing = [m for m in metrics if m not in entry.exact_metrics]
             if missing:
                 raise _err(f"{key}.metrics", missing[0],
-                           f"with the exact reference of {problem!r}: {', '.join(sorted(EXACT[problem]))}")
+                           f"with the exact reference of {problem!r}: {', '.join(sorted(entry.exact_metrics))}")
         else:
             ref = {k: v for k, v in ref.items() if k != "path"}
             try:
@@ -264,23 +260,8 @@ def _batches(key, scene, sweep, batch_size):
             else:
                 pts += [Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra)) for s in sorted(set(sweep["sigma"]))]
         for i in range(0, len(pts), batch_size):
-            batches[f"h{h:g}-{i // batch_size}"] = pts[i:i + batch_size]
+            batches[exact_id(f"h{_short(h)}", h) + f"-{i // batch_size}"] = pts[i:i + batch_size]
     return batches
-
-
-def module_hash(*names) -> str:
-    """Hash of package source files (paths relative to the package), for rerun triggers: Snakemake's
-    own ``code`` trigger sees only a rule's script, not the modules it imports."""
-    here = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for name in names:
-        h.update((here / name).read_bytes())
-    return h.hexdigest()[:16]
-
-
-def metrics_code_hash() -> str:
-    """Hash of the code that turns runs into metric rows (detectors, exact solutions, evaluation)."""
-    return module_hash("metrics.py", "exact.py", "results.py", "study/evaluate.py", "study/sweep.py", "study/config.py")
 
 
 def job_key(*parts) -> str:

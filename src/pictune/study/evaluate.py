@@ -1,19 +1,16 @@
 """Metric values of a run and their relative errors against the scene's reference.
 
 The reference is either a Lagrangian run (every metric, measured by the same detectors as the PIC
-runs) or an exact solution (the metrics it provides, see :data:`pictune.study.config.EXACT`).
+runs) or an exact solution (the metrics it provides, see the problem registry :mod:`pictune.problems`).
 Definitions of the detectors are in :mod:`pictune.metrics`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .. import exact, metrics
-from ..results import profile
-
-# Exact profiles are sampled on this many points: 10x the finest PIC grid of the studies, so the
-# sampling adds nothing visible to an L1 error.
-_EXACT_POINTS = 20000
+from .. import metrics
+from ..problems import PROFILE_FIELDS, exact_reference
+from ..results import profile, read
 
 
 def _rel(value, ref):
@@ -41,43 +38,19 @@ def lagrangian_reference(ds, scene, options) -> dict:
         "cavity_radius": ts["cavity_radius"][-1],
         "central_density": ts["central_density"][-1],
         "central_temperature": ts["central_temperature"][-1],
-        "profile": (x, {k: f[k] for k in ("density", "velocity", "pressure")}),
+        "profile": (x, {k: f[k] for k in PROFILE_FIELDS}),
         "density_jump": float(np.nanmax(f["density"]) / scene.ambient["density"]),
         "wall_seconds": float(ds.attrs.get("wall_seconds", np.nan)),
         "cells": int(ds.sizes["r"]),
     }
 
 
-def exact_reference(scene, options) -> dict:
-    """Reference values from the scene's exact solution."""
-    times = np.asarray(scene.snapshots, float)
-    x = (np.arange(_EXACT_POINTS) + 0.5) * (scene.length / _EXACT_POINTS)
-    out = {"times": times, "wall_seconds": np.nan, "cells": 0}
-    p = scene.params
-    if scene.name == "acoustic":
-        c0 = scene.ambient_sound_speed
-        p1 = lambda r: p["rho0"] * p["T0"] * p["A"] * np.exp(-((r / p["r_h"]) ** 2))
-        pres = scene.ambient["pressure"] + exact.spherical_acoustic_pressure(x, scene.t_end, p1, c0)
-        out.update(front_speed=c0, profile=(x, {"pressure": pres}))
-    elif scene.name == "sod":
-        left = {"density": p["rho_left"], "velocity": p["v_left"], "pressure": p["p_left"]}
-        right = {"density": p["rho_right"], "velocity": p["v_right"], "pressure": p["p_right"]}
-        prof = lambda t: exact.riemann(x, t, left, right, scene.gamma, p["x0"])
-        shock = np.array([metrics.shock_radius(x, prof(t)["pressure"], scene.ambient["pressure"], scene.geometry) if t > 0 else np.nan
-                          for t in times])
-        front = np.array([metrics.front_radius(x, prof(t)["pressure"], scene.ambient["pressure"], scene.geometry,
-                                               options.get("front_fraction", metrics.DEFAULTS["front_fraction"]))
-                          if t > 0 else np.nan for t in times])
-        opt = {**metrics.DEFAULTS, **options}
-        final = prof(scene.t_end)
-        out.update(shock_radius=shock,
-                   front_speed=metrics.front_speed(times, front, scene.length, opt["fit_min_radius"], opt["fit_max_radius"]),
-                   profile=(x, {k: final[k] for k in ("density", "velocity", "pressure")}))
-    elif scene.name == "sedov":
-        radius = exact.sedov_shock_radius(times, p["energy"], p["rho0"], scene.gamma)
-        out.update(shock_radius=np.where(times > 0, radius, np.nan),
-                   density_jump=exact.sedov_density_jump(scene.gamma))
-    return out
+def reference_values(plan, scene, reference_file=None) -> dict:
+    """The reference values of ``plan``'s scene: its exact solution, or measured on the
+    Lagrangian reference run in ``reference_file``."""
+    if plan.reference["method"] == "exact":
+        return exact_reference(scene, plan.options)
+    return lagrangian_reference(read(reference_file), scene, plan.options)
 
 
 def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
@@ -117,7 +90,7 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
         elif name == "profiles":
             x_ref, f_ref = ref["profile"]
             x, f = profile(ds, scene.t_end) if ok else (None, None)
-            for field in ("density", "velocity", "pressure"):
+            for field in PROFILE_FIELDS:
                 if field in f_ref:
                     row[f"l1_{field}"] = metrics.l1_error(x, f[field], x_ref, f_ref[field], scene.length,
                                                           opt["grid_points"]) if ok else np.nan

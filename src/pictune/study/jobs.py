@@ -3,17 +3,25 @@ logging to the job's log file, rebuilds the plan from the config, and calls one 
 """
 from __future__ import annotations
 
-from pathlib import Path
+import logging
 
-from ..results import read
-from . import sweep
 from .config import plan
 
-# Modules are imported by the functions that need them: a batch job does not pay for matplotlib.
+# Each function imports only what its job needs (a batch job does not pay for matplotlib, a table
+# job not for the solvers); pictune.provenance.job_hash reads these imports to derive each rule's
+# code hash, so a change in any module a job can execute reruns that job.
+
+
+def configure_logging(path=None):
+    """Log to the job's log file (Snakemake ``log:``) and to stderr."""
+    handlers = [logging.StreamHandler()]
+    if path:
+        handlers.append(logging.FileHandler(path, mode="w"))
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
 
 
 def _setup(smk):
-    sweep.configure_logging(smk.log[0] if smk.log else None)
+    configure_logging(smk.log[0] if smk.log else None)
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
     return plan(dict(smk.config))[scene]
 
@@ -25,26 +33,33 @@ def warm_up(*methods):
 
 
 def reference(smk):
+    from . import sweep
+
     p = _setup(smk)
     warm_up("lagrangian")
     sweep.run_reference(p, smk.output[0])
 
 
 def batch(smk):
+    from . import sweep
+
     p = _setup(smk)
     warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
-    sweep.run_batch(p, smk.wildcards.batch, smk.output[0], Path(smk.output[0]).parents[1] / "runs", ref)
+    sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref)
 
 
 def metrics(smk):
+    from . import tables
+
     p = _setup(smk)
-    sweep.aggregate(p, list(smk.input), smk.output.csv)
-    sweep.metrics_html(smk.output.csv, p, smk.output.html)
+    tables.aggregate(p, list(smk.input), smk.output.csv)
+    tables.metrics_html(smk.output.csv, p, smk.output.html)
 
 
 def figures(smk):
     """Every map of one scene, and error against run time."""
+    from ..results import read
     from . import figures as fig
 
     p = _setup(smk)
@@ -63,8 +78,7 @@ def boundary_pair(smk):
     p = _setup(smk)
     warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
-    boundary.boundary_pair(p, float(smk.wildcards.h), int(smk.wildcards.ppc), smk.output[0],
-                           Path(smk.output[0]).parents[1] / "runs", ref)
+    boundary.boundary_pair(p, smk.wildcards.pair, smk.output.row, smk.output.runs, ref)
 
 
 def boundary_table(smk):

@@ -1,0 +1,169 @@
+"""Where a result comes from: the package version, the git commit, and hashes of source code.
+
+Rerun triggers are derived from the import graph, never from hand-written file lists: the hash of
+a module covers its own source and the source of every package module it imports, directly or
+through others, at module level or inside a function (a lazy import counts like any other). So an
+edit of any module changes the hash of every job that can execute it, and of no other job.
+
+Only modules of this package are followed; third-party libraries are pinned by requirements.lock
+and recorded by their version in the package metadata.
+"""
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import subprocess
+from pathlib import Path
+
+from . import __version__
+
+PACKAGE = "pictune"
+ROOT = Path(__file__).resolve().parent  # src/pictune
+
+
+def module_file(name: str) -> Path:
+    """The source file of package module ``name`` ('pictune.study.store' or 'pictune.kernels')."""
+    parts = name.split(".")
+    if parts[0] != PACKAGE:
+        raise ValueError(f"{name!r} is not a module of package {PACKAGE!r}")
+    base = ROOT.joinpath(*parts[1:])
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    raise ModuleNotFoundError(f"no source file for module {name!r} under {ROOT}")
+
+
+def _is_module(name: str) -> bool:
+    try:
+        module_file(name)
+    except (ModuleNotFoundError, ValueError):
+        return False
+    return True
+
+
+def _package_of(name: str) -> str:
+    return name if module_file(name).name == "__init__.py" else name.rpartition(".")[0]
+
+
+def _parents(name: str) -> list[str]:
+    """'pictune.study.store' -> ['pictune', 'pictune.study']: importing a module runs its packages."""
+    parts = name.split(".")
+    return [p for p in (".".join(parts[:i]) for i in range(1, len(parts))) if _is_module(p)]
+
+
+def imports_of(name: str, tree: ast.AST | None = None) -> set[str]:
+    """Package modules that module ``name`` imports anywhere in its source (or in ``tree``)."""
+    if tree is None:
+        tree = ast.parse(module_file(name).read_text(), filename=str(module_file(name)))
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.split(".")[0] == PACKAGE)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = _package_of(name).split(".")
+                base = base[: len(base) - (node.level - 1)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.split(".")[0] != PACKAGE:
+                continue
+            found.add(mod)
+            # `from . import metrics` imports a module; `from .results import read` a name.
+            found.update(f"{mod}.{a.name}" for a in node.names if _is_module(f"{mod}.{a.name}"))
+    return {m for m in found if _is_module(m)}
+
+
+@functools.lru_cache(maxsize=None)
+def closure(*names: str) -> tuple[str, ...]:
+    """Every package module that importing ``names`` can execute, sorted (the names included)."""
+    seen: set[str] = set()
+    todo = list(names)
+    while todo:
+        mod = todo.pop()
+        if mod in seen:
+            continue
+        seen.add(mod)
+        todo += [m for m in (*imports_of(mod), *_parents(mod)) if m not in seen]
+    return tuple(sorted(seen))
+
+
+def _hash(modules) -> str:
+    h = hashlib.sha256(__version__.encode())
+    for mod in sorted(set(modules)):
+        h.update(mod.encode())
+        h.update(module_file(mod).read_bytes())
+    return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=None)
+def source_hash(*names: str) -> str:
+    """sha256 (16 hex digits) of the package version and the source of :func:`closure` (names)."""
+    return _hash(closure(*names))
+
+
+def function_imports(module: str, function: str) -> tuple[str, ...]:
+    """Package modules that function ``function`` of ``module`` can execute: the module's own
+    top-level imports, the imports inside the function, and those of the module's functions it
+    calls by name (followed recursively). Used for the workflow's job entry points
+    (:mod:`pictune.study.jobs`), whose functions import only what their job needs."""
+    tree = ast.parse(module_file(module).read_text())
+    functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
+    if function not in functions:
+        raise ValueError(f"module {module!r} has no function {function!r}; it has: {', '.join(functions)}")
+    top = ast.Module(body=[n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))], type_ignores=[])
+    found = imports_of(module, top)
+    seen, todo = set(), [function]
+    while todo:
+        fn = todo.pop()
+        if fn in seen:
+            continue
+        seen.add(fn)
+        found |= imports_of(module, functions[fn])
+        todo += [n.func.id for n in ast.walk(functions[fn]) if isinstance(n, ast.Call)
+                 and isinstance(n.func, ast.Name) and n.func.id in functions]
+    return tuple(sorted(found))
+
+
+def job_modules(function: str, module: str = "pictune.study.jobs") -> tuple[str, ...]:
+    """Every package module the workflow job whose script calls ``module.function`` can execute:
+    ``module`` itself and the closure of what that function imports (not of the module's other
+    functions)."""
+    used = tuple(m for m in function_imports(module, function) if m != module)
+    return tuple(sorted({module, *_parents(module), *closure(*used)}))
+
+
+@functools.lru_cache(maxsize=None)
+def job_hash(function: str, module: str = "pictune.study.jobs") -> str:
+    """Code hash of the workflow job whose script calls ``module.function``."""
+    return _hash(job_modules(function, module))
+
+
+def script_job(script) -> str:
+    """The name of the :mod:`pictune.study.jobs` function that a workflow script calls."""
+    tree = ast.parse(Path(script).read_text())
+    calls = [n.func.attr for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+             and isinstance(n.func.value, ast.Name) and n.func.value.id == "jobs"]
+    if len(calls) != 1:
+        raise ValueError(f"{script}: expected one call of a pictune.study.jobs function, found {calls}")
+    return calls[0]
+
+
+def solver_hash() -> str:
+    """Code hash of the solvers: everything :func:`pictune.run.run` can execute. A stored run
+    whose recorded hash differs was made by other code."""
+    return source_hash("pictune.run")
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """The commit of the source tree the package runs from, or '' when it is not a git checkout."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+__all__ = ["closure", "source_hash", "function_imports", "job_modules", "job_hash", "script_job", "solver_hash", "git_commit", "module_file"]

@@ -1,0 +1,121 @@
+"""One study per folder: the guard that ``make study`` runs Snakemake through.
+
+``python -m pictune.study.guard [snakemake arguments]`` runs ``snakemake`` with those arguments in
+the current folder, and before it:
+
+1. takes an exclusive lock on ``.snakemake/pictune-study.lock`` (``flock``). A second study in the
+   same folder refuses at once, naming the process that holds the folder; the kernel releases the
+   lock when that process ends, however it ends, so a killed study never leaves it behind.
+2. removes Snakemake's own lock (``.snakemake/locks``) only when it is stale: no Snakemake process
+   runs in this folder. A kill leaves that lock behind; a live Snakemake started by hand keeps it.
+3. asks Snakemake to rerun (``--forcerun``) every job whose run files changed since its manifest
+   recorded them (:func:`pictune.study.store.damaged`), so a truncated or overwritten run is solved
+   again and everything downstream follows. The Snakefile warns about such files too, but cannot
+   force a rerun itself (Snakemake reads its targets before it parses the Snakefile).
+
+Exit status: Snakemake's, or 75 (EX_TEMPFAIL) when another study holds the folder.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+LOCK = Path(".snakemake") / "pictune-study.lock"
+BUSY = 75
+
+
+def live_snakemake(folder=".") -> list[int]:
+    """PIDs of running Snakemake processes whose working folder is ``folder`` (this process and its
+    parents excluded)."""
+    folder = Path(folder).resolve()
+    mine = {os.getpid(), os.getppid()}
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) in mine:
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().split(b"\0")
+            if not any(Path(a.decode(errors="replace")).name == "snakemake" for a in cmd[:2]):
+                continue
+            if Path(os.readlink(proc / "cwd")).resolve() == folder:
+                pids.append(int(proc.name))
+        except OSError:  # gone meanwhile, or not ours to read
+            continue
+    return pids
+
+
+def stale_lock(folder=".") -> bool:
+    """Snakemake's lock exists but no Snakemake runs in ``folder``."""
+    locks = Path(folder) / ".snakemake" / "locks"
+    return locks.is_dir() and any(locks.iterdir()) and not live_snakemake(folder)
+
+
+def damaged_jobs(plans: dict, folder=".") -> dict:
+    """{manifest: [changed run files]} of the study ``plans`` (:func:`pictune.study.config.plan`)
+    in ``folder``."""
+    from .store import damaged
+
+    out = {}
+    for p in plans.values():
+        manifests = [f"results/{p.name}/batches/{b}.csv" for b in p.batches]
+        manifests += [f"results/{p.name}/boundary/{pair}.csv" for pair in (p.boundary_pairs if p.boundary else ())]
+        for m in manifests:
+            bad = damaged(m, root=folder)
+            if bad:
+                out[m] = bad
+    return out
+
+
+def _plans(config_file) -> dict:
+    from .config import load, plan
+    from .schema import validate
+
+    config = validate(load(config_file), root=Path(__file__).resolve().parents[3])
+    return plan(config, root=Path.cwd())
+
+
+def _config_file(args) -> str | None:
+    for i, a in enumerate(args):
+        if a in ("--configfile", "--configfiles") and i + 1 < len(args):
+            return args[i + 1]
+        if a.startswith("--configfile="):
+            return a.split("=", 1)[1]
+    return None
+
+
+def main(argv=None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    snakemake = str(Path(sys.executable).parent / "snakemake")
+    LOCK.parent.mkdir(exist_ok=True)
+    fh = open(LOCK, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        print(f"pictune: another study is running in {Path.cwd()} ({holder}); wait for it to finish or "
+              f"stop it, then run again", file=sys.stderr)
+        return BUSY
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"pid {os.getpid()}, started by: make study {' '.join(args)}\n")
+    fh.flush()
+    if stale_lock():
+        print("pictune: removing Snakemake's lock left by a study that no longer runs", file=sys.stderr)
+        subprocess.run([snakemake, *args, "--unlock"], check=False, capture_output=True)
+    config_file = _config_file(args)
+    try:
+        force = damaged_jobs(_plans(config_file)) if config_file else {}
+    except Exception:  # an invalid config: Snakemake reports it, naming the key
+        force = {}
+    for manifest, bad in force.items():
+        print(f"pictune: {', '.join(bad)} changed since {manifest} recorded it; rerunning that job", file=sys.stderr)
+    extra = ["--forcerun", *force] if force else []
+    return subprocess.run([snakemake, *args, *extra]).returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())

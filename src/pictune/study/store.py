@@ -1,0 +1,130 @@
+"""The run store: the one owner of stored solver runs.
+
+Two layers:
+
+- **Declared outputs.** A job that makes runs (a sweep batch, a bisection) declares the folder
+  ``results/{scene}/runs/{job}/`` as a Snakemake ``directory()`` output, so ``snakemake --summary``,
+  ``--list-changes`` and ``--delete-all-output`` see every run file, and Snakemake removes the
+  folder before the job runs again. :meth:`RunStore.get` puts each run there.
+- **A content-addressed cache** beneath them, ``results/.run-cache/{key}.nc``, where ``key`` hashes
+  the scene (with its snapshot times), the method, the exact parameters and limits, and the solver
+  code (:func:`pictune.provenance.solver_hash`). A rerun job finds the runs it already made there
+  (after a kill, or when a sweep change regroups its points) and links them into its fresh folder
+  (a hard link: no copy, same file) instead of solving again. A key can only match a run made by the
+  same code with the same inputs, so the cache can never serve a stale run; deleting it only costs
+  time (``make clean`` does).
+
+Every file is written atomically (:mod:`pictune.atomic`); temporary files a killed job left are
+removed when a job opens the store. A run whose file no longer reads back completely is solved
+again. Each manifest row records the size and modification time of its run file
+(:func:`stamp`); :func:`damaged` finds the files changed since, so the workflow reruns their job.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+import os
+import shutil
+from pathlib import Path
+
+from ..atomic import remove_leftovers
+from ..provenance import solver_hash
+from ..results import ResultError, read, write
+
+log = logging.getLogger("pictune.study")
+
+CACHE = Path("results") / ".run-cache"
+STAMP_COLUMNS = ("run_file", "run_bytes", "run_mtime_ns")
+
+
+def run_key(scene, method: str, params: dict) -> str:
+    """Hash of everything a run's numbers depend on: the scene with its snapshot times, the
+    method, the exact parameters (floats by ``repr``) and the solver code."""
+    blob = json.dumps([scene.resolved(), list(scene.snapshots), method, params, solver_hash()],
+                      sort_keys=True, default=repr)
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+class RunStore:
+    """The runs of one job, in ``folder`` (the job's declared output), backed by the cache."""
+
+    def __init__(self, folder, cache=None):
+        self.folder = Path(folder)
+        self.cache = Path(cache) if cache is not None else CACHE
+        for d in (self.folder, self.cache):
+            d.mkdir(parents=True, exist_ok=True)
+
+    def path(self, name: str) -> Path:
+        return self.folder / f"{name}.nc"
+
+    def get(self, name: str, scene, method: str, params: dict):
+        """The run ``name`` of ``method`` on ``scene`` with ``params``: from the cache when a
+        complete run with the same key is there, else solved and stored. Returns (dataset, reused)."""
+        key = run_key(scene, method, params)
+        cached = self.cache / f"{key}.nc"
+        # Temporary files a killed job left: this run's in the job's folder; the cache's only when
+        # old (another job may be writing the same key this moment).
+        remove_leftovers(self.folder, self.path(name).name)
+        remove_leftovers(self.cache, cached.name, older_than=3600.0)
+        ds = None
+        if cached.exists():
+            try:
+                ds = read(cached)
+                if ds.attrs.get("run_key") != key:
+                    log.warning("%s: holds another run (key %s); solving again", cached, ds.attrs.get("run_key"))
+                    ds = None
+            except ResultError as exc:
+                log.warning("%s; solving again", exc)
+                ds = None
+        reused = ds is not None
+        if not reused:
+            from ..run import run  # the solvers (numba) are loaded only by a job that solves
+
+            ds = run(scene, method, **params)
+            ds.attrs["run_key"] = key
+            write(ds, cached)
+        self._link(cached, self.path(name))
+        return ds, reused
+
+    def _link(self, cached: Path, target: Path) -> None:
+        target.unlink(missing_ok=True)
+        try:
+            os.link(cached, target)
+        except OSError:  # another file system, or no hard links: a copy does the same job
+            tmp = target.with_name(f".{target.name}.copy.tmp")
+            shutil.copyfile(cached, tmp)
+            os.replace(tmp, target)
+
+
+def stamp(path) -> dict:
+    """The columns a manifest row records for its run file: path, size, modification time."""
+    st = Path(path).stat()
+    return {"run_file": str(path), "run_bytes": st.st_size, "run_mtime_ns": st.st_mtime_ns}
+
+
+def damaged(manifest, root=".") -> list[str]:
+    """Run files listed in ``manifest`` (a CSV with :data:`STAMP_COLUMNS`) that are missing or
+    changed (size or modification time) since it was written; [] when the manifest does not exist."""
+    manifest = Path(root) / manifest
+    if not manifest.exists():
+        return []
+    with open(manifest, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    bad = []
+    for row in rows:
+        if not row.get("run_file"):
+            continue
+        run_file = Path(root) / row["run_file"]
+        try:
+            st = run_file.stat()
+            changed = str(st.st_size) != row.get("run_bytes") or str(st.st_mtime_ns) != row.get("run_mtime_ns")
+        except OSError:
+            changed = True
+        if changed:
+            bad.append(row["run_file"])
+    return bad
+
+
+__all__ = ["RunStore", "run_key", "stamp", "damaged", "CACHE", "STAMP_COLUMNS"]
