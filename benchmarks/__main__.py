@@ -2,7 +2,7 @@
 
 Every figure is the median over repeats (``REPEATS``), measured on this machine in this process
 (or in fresh subprocesses where start-up is the subject), beside the core count and the package
-versions. Targets are ratios measured in the same run (see README, "Performance").
+versions. Targets are ratios measured in the same run (see docs/performance.md).
 """
 from __future__ import annotations
 

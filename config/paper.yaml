@@ -1,6 +1,9 @@
 # The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
 # the paper's explosion on a fine sweep around the stability boundary, the linear pulse, and the
-# verification scenes with exact solutions.
+# Sod tube against its exact solution.
+# Planned: 358 PIC sweep runs (paper 264, acoustic 64, sod 30) in 19 batch jobs, one Lagrangian
+# reference, and a bisection of tau_max for each of the paper scene's 24 (h, ppc) pairs (how many
+# runs each takes depends on the outcomes). What it found: docs/findings.md and docs/stability.md.
 batch_size: 24
 limits:
   max_wall_seconds: 600

@@ -2,6 +2,7 @@
 naming the option, exit status 2, and leaves no file behind."""
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -79,8 +80,39 @@ def test_unwritable_output(tmp_path, capsys):
     assert "folder" in capsys.readouterr().err
 
 
-def test_console_script_and_scenes_listing():
-    out = subprocess.run([sys.executable, "-m", "pictune.cli", "scenes"], capture_output=True, text=True)
+def test_module_entry_point_lists_scenes():
+    out = subprocess.run([sys.executable, "-m", "pictune.cli", "scenes"], check=False, capture_output=True, text=True)
     assert out.returncode == 0
     for name in ("paper", "acoustic", "stiff", "sod", "sedov"):
         assert name in out.stdout
+
+
+CONSOLE = Path(sys.executable).parent / "pictune"  # the installed entry point (pyproject [project.scripts])
+
+
+def test_installed_console_script_lists_scenes_and_runs(tmp_path):
+    assert CONSOLE.is_file(), f"console script missing: {CONSOLE}"
+    listing = subprocess.run([str(CONSOLE), "scenes"], check=False, capture_output=True, text=True, timeout=120)
+    assert listing.returncode == 0, listing.stderr
+    for name in ("paper", "acoustic", "stiff", "sod", "sedov"):
+        assert name in listing.stdout
+    out = tmp_path / "run.nc"
+    done = subprocess.run([str(CONSOLE), *PIC, "--h", "0.05", "--tau", "0.005", "--ppc", "2", "--out", str(out)],
+                          check=False, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    ds = read(out)
+    assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "pic" and ds.attrs["particles"] == 40
+    assert ds.attrs["h"] == 0.05 and ds.attrs["tau"] == 0.005 and ds.attrs["ppc"] == 2
+    assert list(tmp_path.iterdir()) == [out]
+    assert str(out) in done.stdout and "ok" in done.stdout
+
+
+def test_installed_console_script_refuses_an_invalid_value(tmp_path):
+    out = tmp_path / "x.nc"
+    bad = subprocess.run([str(CONSOLE), *PIC, "--h", "0.05", "--tau", "-1", "--ppc", "2", "--out", str(out)],
+                         check=False, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    err = bad.stderr.strip()
+    assert err.count("\n") == 0 and err.startswith("pictune: error: --tau")
+    assert "-1" in err and "valid" in err
+    assert bad.stdout == "" and list(tmp_path.iterdir()) == []

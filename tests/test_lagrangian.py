@@ -74,12 +74,22 @@ def test_sedov_shock_radius_follows_the_similarity_law():
 
 
 def test_paper_reference_has_converged(paper_refs):
-    """Shock radius, cavity radius and central density change by less than 0.5% between 1000
-    and 2000 zones at t = 0.35 (measured: 0.003%, 0.006%, 0.009%)."""
+    """Shock radius, cavity radius, central density and central temperature at t = 0.35 change by
+    less than 2e-4 (0.02%) between 1000 and 2000 zones.
+
+    Measured relative changes 1000 -> 2000 zones: shock radius 3.6e-5, cavity radius 6.4e-5,
+    central density 8.7e-5, central temperature 6.2e-5. The cavity and central values converge at
+    first order (their changes 250 -> 500 -> 1000 -> 2000: 1.9e-4, 1.1e-4, 6.4e-5 for the cavity,
+    2.3e-4, 1.6e-4, 8.7e-5 for the density), so the 1000 -> 2000 change is the size of the
+    2000-zone error; the shock's change is sub-zone noise of its position (2.3e-4, 5.5e-6, 3.6e-5:
+    0.06 zones at 2000 zones). 2e-4 is 2.3 times the largest measured change, and below what the
+    250 -> 500 pair changes (shock radius and central density both 2.3e-4), which the former
+    bound of 0.5% let through twenty times over.
+    """
     scene = get_scene("paper")
     last = {n: {k: v[-1] for k, v in metrics.time_series(ds, scene).items()} for n, ds in paper_refs.items()}
-    for key in ("shock_radius", "cavity_radius", "central_density"):
-        assert last[2000][key] == pytest.approx(last[1000][key], rel=0.005), key
+    for key in ("shock_radius", "cavity_radius", "central_density", "central_temperature"):
+        assert last[2000][key] == pytest.approx(last[1000][key], rel=2e-4), key
 
 
 def test_dissipationless_mode_rings_at_the_shock(paper_refs):

@@ -4,7 +4,7 @@ import pytest
 
 from pictune import exact, metrics
 from pictune.kernels import pic as k
-from pictune.pic import effective_volumes, mesh, particles
+from pictune.pic import effective_volumes, initial_state, mesh, particles
 from pictune.results import profile
 from pictune.run import run
 from pictune.scenes import get_scene
@@ -66,12 +66,62 @@ def test_symmetry_at_the_centre(paper_pic):
 
 
 def test_particles_never_cross_the_centre_or_the_wall():
+    """A strong explosion, stepped through the solver's own kernels one step at a time: every
+    particle stays in [0, L] after every step, and a particle that the push would carry through
+    r = 0 or the wall is mirrored there (x -> -x, x -> 2L - x), exactly, while every other particle
+    moves by tau u. The stiff scene (A = 1e3, hot-spot sound speed 32 c0) at h = 0.02, ppc = 4 and
+    half the initial CFL step is chosen because it exercises both reflections: in its 1846 steps
+    to t = 0.35 the push carries a particle through the centre 1712 times and through the wall 813
+    times (measured; the test requires at least 100 of each). Without the reflection the kernel
+    would report ESCAPED (and clamp the particle), which fails the checks on the code and on the
+    mirrored positions. At the end the grid equals the solver's own run (pictune.run), so the
+    stepping here is the solver's."""
+    scene = get_scene("stiff")
+    h, ppc, length = 0.02, 4, scene.length
+    tau = 0.5 * h / scene.max_signal_speed()
+    s = initial_state(scene, h, ppc)
+    n = s.rho.size
+    v_new, theta, e_new, mass, mom, etot = s.work()
+    k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
+    steps = int(np.rint(scene.t_end / tau))
+    through_centre = through_wall = 0
+    for _ in range(steps):
+        assert k.eulerian_stage(s.rho, s.v, s.eps, s.area, s.vol, h, tau, scene.gamma, True, v_new, theta,
+                                e_new) == k.OK
+        e_new += 0.5 * v_new**2  # the particles carry specific total energy (as in k.advance)
+        # where the push x + tau u(x) would take each particle, u from the kernel weights at x
+        right = np.minimum(s.cell + 1, n - 1)
+        pushed = s.x + tau * (s.frac * theta[s.cell] + (1.0 - s.frac) * theta[right])
+        code, ordered = k.lagrangian_stage(s.x, s.m, s.cell, s.frac, v_new, theta, e_new, h, length, tau, s.sph,
+                                           mass, mom, etot)
+        assert code == k.OK
+        assert np.all((s.x >= 0.0) & (s.x <= length))
+        below, above = pushed < 0.0, pushed > length
+        # the same floating-point operations as the kernel's, so equal to the last bit
+        np.testing.assert_array_equal(s.x[below], -pushed[below])
+        np.testing.assert_array_equal(s.x[above], 2.0 * length - pushed[above])
+        np.testing.assert_array_equal(s.x[~below & ~above], pushed[~below & ~above])
+        through_centre += int(below.sum())
+        through_wall += int(above.sum())
+        if not ordered:
+            k.sort_particles(s.x, s.m, 64 * s.x.size)
+            k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
+        assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps) == k.OK
+    assert through_centre >= 100 and through_wall >= 100
+    ds = run(scene, "pic", h=h, tau=tau, ppc=ppc)
+    assert ds.attrs["status"] == "ok"
+    np.testing.assert_array_equal(ds["density"].values[-1], s.rho)
+
+
+def test_jittered_particles_start_inside_the_domain_and_are_reproducible():
+    """Jitter moves a particle by at most half its spacing, so even jitter = 1 keeps every one
+    inside [0, L]; the seeded generator makes the layout reproducible."""
     scene = get_scene("paper")
     edges = mesh(scene, 0.05)[0]
     x, m, init, cell = particles(scene, edges, 4, jitter=1.0, seed=3)
     assert np.all((x >= 0) & (x <= 1))
     x2, *_ = particles(scene, edges, 4, jitter=1.0, seed=3)
-    assert np.array_equal(x, x2)  # seeded jitter is deterministic
+    assert np.array_equal(x, x2)
 
 
 def test_a_blow_up_is_recorded_not_raised():

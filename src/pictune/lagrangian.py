@@ -1,7 +1,11 @@
 """Driver of the Lagrangian reference solver: set-up, the loop over snapshots, the verdict.
 
-The scheme (paper eq. 11 in mass coordinates, kick-drift-kick with an adaptive CFL step and
-optional von Neumann-Richtmyer viscosity) is in :mod:`pictune.kernels.lagrangian`.
+The scheme is in :mod:`pictune.kernels.lagrangian`: paper eq. 11 in mass coordinates, advanced by
+the compatible predictor-corrector of Caramana et al. (1998) with an adaptive CFL step and optional
+von Neumann-Richtmyer viscosity, conserving total energy to round-off. This module sets up the mesh
+and the node masses, calls :func:`pictune.kernels.lagrangian.advance_to` in chunks so that the
+step and wall-time limits can stop a run, and records each snapshot (why the scheme is built so:
+docs/methods.md).
 """
 from __future__ import annotations
 

@@ -117,8 +117,15 @@ def cavity(x, density, temperature, rho_amb, geometry, core_radius=DEFAULTS["cor
     if rho_c >= rho_amb or outside.size == 0:
         r_c = np.nan
     else:
-        i = outside[0]
-        r_c = float(x[i - 1] + (x[i] - x[i - 1]) * (level - rho[i - 1]) / (rho[i] - rho[i - 1])) if i > 0 else float(x[i])
+        # The rise to the level: from the last point below it (before the first point beyond the
+        # core at or above it) to the next. That is usually just outside the core; when the density
+        # has already risen inside the core, the cavity is smaller than the core and this finds it.
+        below = np.nonzero(rho[: outside[0]] < level)[0]
+        if below.size == 0:
+            r_c = np.nan
+        else:
+            j = below[-1]
+            r_c = float(x[j] + (x[j + 1] - x[j]) * (level - rho[j]) / (rho[j + 1] - rho[j]))
     return {"cavity_radius": r_c, "central_density": rho_c, "central_temperature": t_c}
 
 

@@ -6,6 +6,9 @@ parameter dict, or raises :class:`ParameterError` naming the key, the value and 
 from __future__ import annotations
 
 import math
+import numbers
+
+import numpy as np
 from dataclasses import dataclass
 
 
@@ -49,14 +52,14 @@ class Param:
             if value not in self.choices:
                 raise bad
             return value
-        if isinstance(value, bool):
+        if isinstance(value, (bool, np.bool_)):
             raise bad
         if isinstance(value, str):
             try:
                 value = float(value)
             except ValueError:
                 raise bad from None
-        if not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not isinstance(value, numbers.Real) or not math.isfinite(value):  # numpy scalars included
             raise bad
         if self.kind is int:
             if int(value) != value:
@@ -79,9 +82,9 @@ LIMITS = {
     p.name: p
     for p in (
         Param("energy_tol", 0.05, float,
-              "relative change of total energy beyond which a run is declared unstable. Both schemes "
-              "conserve energy up to discretisation error (measured below 1% on stable runs of the "
-              "paper scene), while a blow-up grows it exponentially, so 5% separates the two",
+              "relative change of total energy beyond which a run is declared unstable. Stable runs "
+              "drift by discretisation error only (docs/metrics.md, 'The energy bound', gives the "
+              "measured drift per scene), while a blow-up grows energy exponentially",
               minimum=0, exclusive_minimum=True),
         Param("max_steps", 5_000_000, int, "step limit of one run (an exceeded limit is 'unstable')", minimum=1),
         Param("max_wall_seconds", 900.0, float,

@@ -89,11 +89,29 @@ def closure(*names: str) -> tuple[str, ...]:
     return tuple(sorted(seen))
 
 
+def normalised_source(path) -> str:
+    """The code of a source file without its comments, docstrings and layout (its syntax tree with
+    docstrings removed): what the hashes cover, so that editing prose reruns nothing."""
+    tree = ast.parse(Path(path).read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree, include_attributes=False)
+
+
+@functools.lru_cache(maxsize=None)
+def _module_digest(mod: str) -> str:
+    return hashlib.sha256(normalised_source(module_file(mod)).encode()).hexdigest()
+
+
 def _hash(modules) -> str:
     h = hashlib.sha256(__version__.encode())
     for mod in sorted(set(modules)):
         h.update(mod.encode())
-        h.update(module_file(mod).read_bytes())
+        h.update(_module_digest(mod).encode())
     return h.hexdigest()[:16]
 
 

@@ -150,8 +150,8 @@ def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, are
     -------
     (code, zone, t, steps)
         Return code, offending zone, time reached (on failure: the end of the failing step) and
-        steps taken. ENERGY_GROWTH when total energy
-        moves more than ``energy_tol`` relative to ``e_ref``.
+        steps taken. ENERGY_GROWTH when total energy moves more than ``energy_tol`` relative to
+        ``e_ref``.
     """
     steps = 0
     while t < t_target and steps < max_steps:

@@ -55,10 +55,12 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
 
         div_i = (A_{i+1} w_{i+1} - A_i w_i) / V_i,   w_k = (theta_{k-1} + theta_k) / 2,
 
-    where A are face areas and V exact cell volumes. The printed eq. 9 differs in two ways: its face
-    velocities (theta_i + theta_{i+1}) lack the factor 1/2 of an average (so it doubles the pressure
-    work), and it divides by h r_{i-1/2}^2 instead of the exact volume h (r_{i-1/2}^2 + h^2/12)
-    (an O(h^2/r^2) difference that matters only in the first few cells).
+    where A are face areas and V the cell volumes the caller passes (the driver passes the effective
+    volumes of :func:`pictune.pic.effective_volumes`, which are the exact cell volumes except in the
+    first few cells). The printed eq. 9 differs in two ways: its face velocities
+    (theta_i + theta_{i+1}) lack the factor 1/2 of an average (so it doubles the pressure work), and
+    it divides by h r_{i-1/2}^2 instead of the exact volume h (r_{i-1/2}^2 + h^2/12) (an O(h^2/r^2)
+    difference that matters only in the first few cells).
 
     Gradient: ``paper_gradient`` true uses the printed (P_{i+1} - P_{i-1}) / 2h; false uses the
     form compatible with the divergence, (A_{i+1}(P_{i+1} - P_i) + A_i(P_i - P_{i-1})) / 2V_i, with
@@ -313,8 +315,8 @@ def advance(x, m, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph
 
     Stops at the first step that produces a non-finite value, a negative internal energy, a particle
     escaping the domain, or a total energy that differs from ``e_ref`` by more than
-    ``energy_tol * e_ref`` (the instability criterion: a stable run conserves energy to a few
-    per cent at most).
+    ``energy_tol * e_ref`` (the instability criterion; how far stable runs drift, measured per
+    scene: docs/metrics.md, "The energy bound").
 
     Parameters
     ----------

@@ -163,7 +163,8 @@ def plan(config: dict, root: Path | None = None) -> dict:
             ref = {"method": "file", "path": ref.get("path")}
         else:
             ref = {"method": "lagrangian", **{k: v for k, v in ref.items() if k != "method"}}
-        metrics = list(dict.fromkeys(sc.get("metrics") or entry.metrics_with(ref["method"])))
+        usable = entry.metrics_with(ref["method"])
+        metrics = list(dict.fromkeys(sc.get("metrics") or [m for m in entry.default_metrics if m in usable]))
         for m in metrics:
             if m not in METRICS:
                 raise _err(f"{key}.metrics", m, ", ".join(METRICS))

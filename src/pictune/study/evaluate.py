@@ -56,8 +56,8 @@ def reference_values(plan, scene, reference_file=None) -> dict:
 def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
     """One metrics-table row (values and relative errors) for run ``ds``.
 
-    A run that did not finish gets NaN everywhere except conservation up to its failure; its
-    status stays in the row so that the aggregate never drops it.
+    A run that did not finish gets NaN in every metric, conservation included (its snapshots after
+    the failure are NaN); its status stays in the row so that the aggregate never drops it.
     """
     opt = {**metrics.DEFAULTS, **options}
     row = {}

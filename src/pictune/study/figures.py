@@ -174,7 +174,11 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
             if reference_seconds is not None and np.isfinite(reference_seconds):
                 ax.axvline(reference_seconds, color="tab:blue", ls=":", lw=1.2, label="reference run")
             ax.set_xscale("log")
-            ax.set_yscale("log")
+            if len(sub):
+                ax.set_yscale("log")
+            else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
+                ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center",
+                        va="center", color="0.4")
             ax.set_xlabel("wall time per run (s)")
             ax.set_ylabel(LABELS.get(col, col))
         for ax in axes.flat[n:]:

@@ -3,7 +3,9 @@ logging to the job's log file, rebuilds the plan from the config, and calls one 
 """
 from __future__ import annotations
 
+import atexit
 import logging
+import sys
 
 from .config import plan
 
@@ -20,8 +22,15 @@ def configure_logging(path=None):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
 
 
+def _log_modules():
+    """The package modules the job loaded, last in its log: the measured side of its code hash."""
+    used = sorted(m for m in sys.modules if m == "pictune" or m.startswith("pictune."))
+    logging.getLogger("pictune.study").info("modules loaded: %s", " ".join(used))
+
+
 def _setup(smk):
     configure_logging(smk.log[0] if smk.log else None)
+    atexit.register(_log_modules)
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
     return plan(dict(smk.config))[scene]
 

@@ -116,13 +116,19 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False, sharex=True)
         for ax, col in zip(axes.flat, cols):
+            drawn = 0
             for (h, ppc), sub in df.groupby(["h", "ppc"]):
                 sub = sub.sort_values("tau_ratio")
                 sub = sub[np.isfinite(sub[col]) & (sub[col] > 0)]
                 ax.plot(sub["tau_ratio"], sub[col], styles[ppc], marker=".", color=colours[h], lw=1)
+                drawn += len(sub)
             ax.axvline(1.0, color="0.5", lw=0.8)
             ax.set_xscale("log")
-            ax.set_yscale("log")
+            if drawn:
+                ax.set_yscale("log")
+            else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
+                ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center",
+                        va="center", color="0.4")
             ax.set_xlabel(r"$\tau / \tau_{max}$")
             ax.set_ylabel(col)
         for ax in axes.flat[len(cols):]:

@@ -98,6 +98,11 @@ def validate(config: dict, root=".") -> dict:
     Raises :class:`ConfigError` naming the key, the value and what is valid.
     """
     schema = load_schema(root)
+    # A scene without a reference gets its problem's (the registry's): the exact solution where
+    # there is one, else a Lagrangian run; the schema then fills in that reference's defaults.
+    for sc in (config.get("scenes") or {}).values() if isinstance(config.get("scenes"), dict) else ():
+        if isinstance(sc, dict) and "reference" not in sc and sc.get("problem") in PROBLEMS:
+            sc["reference"] = {"method": PROBLEMS[sc["problem"]].default_reference}
     errors = sorted(_validator(schema).iter_errors(config), key=lambda e: list(map(str, e.absolute_path)))
     if errors:
         e = min(errors, key=lambda e: -len(e.absolute_path))  # the most specific error

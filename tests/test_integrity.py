@@ -1,0 +1,330 @@
+"""Study integrity: rerun triggers that cannot miss an edit, exact run ids, the run store, the
+problem registry, and table-only code that does not load the solvers."""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pictune import provenance
+from pictune.problems import METRICS, PROBLEMS
+from pictune.results import read
+from pictune.scenes import SCENES, get_scene
+from pictune.study.config import ConfigError, Point, exact_id, plan
+from pictune.study.schema import load_schema, validate
+from pictune.study.store import RunStore, damaged, stamp
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = Path(sys.executable).parent / "snakemake"
+WILDCARD = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the workflow's constraint on batch and pair ids
+
+# A study with every rule (reference, batch, metrics, maps, bisection, boundary, claim, tuning,
+# summary, Fig. 1, Fig. 2) in a few seconds: one coarse point, a short run.
+TINY = {
+    "batch_size": 4,
+    "scenes": {"tiny": {
+        "problem": "paper",
+        "reference": {"method": "lagrangian", "cells": 100},
+        "metrics": ["shock_radius", "front_speed", "cavity", "profiles"],
+        "snapshot_dt": 0.05, "boundary": {"enabled": True, "tolerance": 0.3},
+        "tuning": {"enabled": True, "budgets": [0.5]}, "paper_figures": True,
+        "sweep": {"h": [0.05], "sigma": [0.3], "ppc": [2]}}},
+}
+SOLVER_RULES = {"reference", "sweep_batch", "boundary_pair"}
+ALL_RULES = SOLVER_RULES | {"metrics", "figures_tiny", "boundary", "claim", "tuning", "summary", "fig1", "fig2"}
+
+# Which rules an edit of each module must rerun (at least), and which it must leave alone, read off
+# what each job does (not computed from the import graph, which is what is being tested): the
+# solvers feed the three solver jobs; the detectors and the evaluation feed the jobs that score
+# runs; the tables, the plan and the package root feed every job.
+EDITS = {
+    "pic.py": (SOLVER_RULES, set()),
+    "lagrangian.py": (SOLVER_RULES, set()),
+    "kernels/pic.py": (SOLVER_RULES, set()),
+    "metrics.py": ({"sweep_batch", "boundary_pair"}, set()),
+    "problems.py": ({"sweep_batch", "boundary_pair"}, set()),
+    "stability.py": ({"boundary_pair"}, {"reference", "sweep_batch"}),
+    "study/evaluate.py": ({"sweep_batch", "boundary_pair"}, set()),
+    "study/store.py": (SOLVER_RULES, set()),
+    "study/sweep.py": ({"reference", "sweep_batch"}, set()),
+    "study/boundary.py": ({"boundary_pair", "boundary"}, {"reference", "sweep_batch"}),
+    "study/tables.py": ({"sweep_batch", "metrics", "boundary_pair", "boundary", "tuning", "claim", "summary"}, set()),
+    "study/analysis.py": ({"tuning", "claim", "summary"}, {"reference", "sweep_batch", "boundary_pair"}),
+    "study/figures.py": ({"figures_tiny", "claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_pair"}),
+    "study/paper_figures.py": ({"claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_pair", "metrics"}),
+    "study/config.py": (ALL_RULES, set()),
+    "study/jobs.py": (ALL_RULES, set()),
+    # The guard and the schema run before Snakemake plans; no job executes them.
+    "study/guard.py": (set(), ALL_RULES),
+    "study/schema.py": (set(), ALL_RULES),
+}
+
+
+def _env(project):
+    env = dict(os.environ, PYTHONPATH=str(project / "src"))
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+    return env
+
+
+def _snakemake(project, *args):
+    cmd = [str(SNAKEMAKE), "-s", str(project / "Snakefile"), "-d", str(project / "work"), "-c2",
+           "--configfile", str(project / "tiny.yaml"), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env(project))
+
+
+def _planned_rules(out) -> set:
+    jobs = {}
+    for line in out.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+            jobs[parts[0]] = int(parts[1])
+    return set(jobs) - {"all"}
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    """A copy of the project whose package the workflow imports (PYTHONPATH), with the tiny study
+    run to completion in it."""
+    proj = tmp_path_factory.mktemp("project")
+    for name in ("src", "workflow", "config"):
+        shutil.copytree(ROOT / name, proj / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    shutil.copy(ROOT / "Snakefile", proj / "Snakefile")
+    (proj / "work").mkdir()
+    (proj / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    where = subprocess.run([sys.executable, "-c", "import pictune; print(pictune.__file__)"], capture_output=True,
+                           text=True, env=_env(proj))
+    assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
+    out = _snakemake(proj)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "Nothing to be done" in _snakemake(proj, "-n").stdout
+    return proj
+
+
+@pytest.mark.parametrize("module", list(EDITS))
+def test_an_edit_of_any_module_reruns_the_jobs_that_use_it(project, module):
+    must, must_not = EDITS[module]
+    path = project / "src" / "pictune" / module
+    original = path.read_text()
+    try:
+        path.write_text(original + "\n_EDITED_BY_TEST = 1  # a code change, however small\n")
+        out = _snakemake(project, "-n", "--quiet", "rules")
+    finally:
+        path.write_text(original)
+    assert out.returncode == 0, out.stderr[-2000:]
+    planned = _planned_rules(out)
+    assert must <= planned, f"editing {module} left {sorted(must - planned)} stale"
+    assert not (must_not & planned), f"editing {module} reran {sorted(must_not & planned)}, which never execute it"
+
+
+def test_an_edit_of_comments_and_docstrings_reruns_nothing(project):
+    """The hashes cover code, not prose: rewording a docstring or a comment leaves results current."""
+    path = project / "src" / "pictune" / "study" / "analysis.py"
+    original = path.read_text()
+    try:
+        path.write_text(original.replace('"""', '"""Reworded. ', 1).replace("\n", "\n# a new comment\n", 3))
+        out = _snakemake(project, "-n", "--quiet", "rules")
+    finally:
+        path.write_text(original)
+    assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr, out.stdout[-1500:]
+
+
+def test_every_module_a_job_loads_is_in_its_code_hash(project):
+    """Measured, not derived: each job logs the package modules it had loaded when it ended; every
+    one of them must be covered by the job's code hash (the import graph read statically)."""
+    logs = project / "work" / "results" / "tiny" / "logs"
+    job_of = {"batch": "batch", "boundary": "boundary_pair", "fig2": "fig2"}
+    checked = 0
+    for log in logs.glob("*.log"):
+        stem = log.stem
+        job = ("boundary_table" if stem == "boundary" else
+               job_of.get(stem.split("-")[0], stem.split("-")[0]))
+        lines = [line for line in log.read_text().splitlines() if "modules loaded:" in line]
+        assert lines, f"{log.name} has no module record"
+        loaded = set(lines[-1].split("modules loaded:")[1].split())
+        covered = set(provenance.job_modules(job))
+        assert loaded <= covered, f"job {job} loaded {sorted(loaded - covered)} outside its code hash"
+        checked += 1
+    assert checked >= 10  # every kind of job of the tiny study was checked
+
+
+def test_snakemake_sees_every_run_file(project):
+    """The run folders are declared outputs: --summary lists them, and the files in them are the
+    ones the metrics table names."""
+    out = _snakemake(project, "--summary")
+    assert out.returncode == 0, out.stderr[-2000:]
+    folders = {line.split("\t")[0] for line in out.stdout.splitlines() if "/runs/" in line}
+    metrics = (project / "work" / "results" / "tiny" / "metrics.csv").read_text()
+    assert folders and all(f.startswith("results/tiny/runs/") for f in folders)
+    for folder in folders:
+        for run in (project / "work" / folder).glob("*.nc"):
+            assert str(run.relative_to(project / "work")) in metrics or "boundary-" in folder
+
+
+def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
+    """h = 1/48 divides the domain but prints as 0.0208333; the bisection job gets the exact h
+    from the plan (its wildcard is an exact id, never a printed float) and finishes."""
+    cfg = json.loads(json.dumps(TINY))
+    cfg["scenes"]["tiny"]["sweep"]["h"] = [1 / 48]
+    proj = tmp_path
+    (proj / "work").mkdir()
+    (proj / "tiny.yaml").write_text(yaml.safe_dump(cfg))
+    p = plan(validate(yaml.safe_load((proj / "tiny.yaml").read_text()), root=ROOT))["tiny"]
+    (pair, (h, _)), = p.boundary_pairs.items()
+    assert h == 1 / 48 and WILDCARD.match(pair)
+    cmd = [str(SNAKEMAKE), f"results/tiny/boundary/{pair}.csv", "-s", str(ROOT / "Snakefile"), "-d",
+           str(proj / "work"), "-c1", "--configfile", str(proj / "tiny.yaml")]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    row = (proj / "work" / "results" / "tiny" / "boundary" / f"{pair}.csv").read_text()
+    assert "0.0208333" in row
+
+
+# ---------------------------------------------------------------- run ids
+positive = st.floats(min_value=1e-9, max_value=10.0, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(h1=positive, t1=positive, h2=positive, t2=positive, ppc1=st.integers(1, 512), ppc2=st.integers(1, 512))
+def test_point_ids_are_equal_exactly_when_the_parameters_are(h1, t1, h2, t2, ppc1, ppc2):
+    a, b = Point(h1, t1, 0.0, ppc1), Point(h2, t2, 0.0, ppc2)
+    assert (a.id == b.id) == (a.params() == b.params())
+    assert WILDCARD.match(a.id) and a.id == Point(h1, t1, 0.0, ppc1).id  # a file name, and stable
+
+
+@settings(max_examples=100, deadline=None)
+@given(tau=positive, ulps=st.integers(1, 1000))
+def test_ids_of_nearby_floats_differ(tau, ulps):
+    import numpy as np
+
+    other = float(np.nextafter(tau, np.inf)) if ulps == 1 else tau * (1 + ulps * 1e-15)
+    if other != tau:
+        assert Point(0.01, tau, 0.0, 8).id != Point(0.01, other, 0.0, 8).id
+
+
+def test_the_collision_the_old_ids_had():
+    """tau = 1e-4 and 1.0000004e-4 printed alike with %.6g and shared a file."""
+    assert Point(0.01, 1e-4, 0.0, 8).id != Point(0.01, 1.0000004e-4, 0.0, 8).id
+    assert exact_id("h0.0208", 1 / 48) != exact_id("h0.0208", 0.0208333)
+
+
+def test_solver_options_are_part_of_the_id():
+    plain = Point(0.01, 1e-3, 0.0, 8)
+    jitter = Point(0.01, 1e-3, 0.0, 8, (("jitter", 0.5), ("seed", 3)))
+    assert plain.id != jitter.id and "jitter0.5" in jitter.id and "seed3" in jitter.id
+
+
+# ---------------------------------------------------------------- the run store
+PARAMS = {"h": 0.05, "tau": 0.004, "ppc": 2}
+
+
+@pytest.fixture
+def small_scene():
+    return get_scene("paper", t_end=0.02, snapshots=[0.02])
+
+
+def test_the_store_solves_once_and_links_the_cached_run(tmp_path, small_scene):
+    cache = tmp_path / "cache"
+    first, reused = RunStore(tmp_path / "a", cache).get("p", small_scene, "pic", PARAMS)
+    assert not reused
+    second, reused = RunStore(tmp_path / "b", cache).get("p", small_scene, "pic", PARAMS)
+    assert reused and first.attrs["run_key"] == second.attrs["run_key"]
+    a, b = (tmp_path / "a" / "p.nc").stat(), (tmp_path / "b" / "p.nc").stat()
+    assert a.st_ino == b.st_ino  # one file, two names: the cache costs no copy
+    other, reused = RunStore(tmp_path / "c", cache).get("p", small_scene, "pic", {**PARAMS, "ppc": 3})
+    assert not reused and other.attrs["run_key"] != first.attrs["run_key"]
+
+
+def test_a_damaged_cache_entry_is_solved_again(tmp_path, small_scene):
+    cache = tmp_path / "cache"
+    RunStore(tmp_path / "a", cache).get("p", small_scene, "pic", PARAMS)
+    (entry,) = cache.glob("*.nc")
+    with open(entry, "r+b") as fh:
+        fh.truncate(100)
+    ds, reused = RunStore(tmp_path / "b", cache).get("p", small_scene, "pic", PARAMS)
+    assert not reused and read(tmp_path / "b" / "p.nc").attrs["status"] == ds.attrs["status"]
+
+
+def test_leftover_temporary_files_are_removed(tmp_path, small_scene):
+    folder = tmp_path / "a"
+    folder.mkdir()
+    leftover = folder / ".p.nc.abc123.tmp"
+    leftover.write_bytes(b"half a file")
+    RunStore(folder, tmp_path / "cache").get("p", small_scene, "pic", PARAMS)
+    assert not leftover.exists()
+
+
+def test_damaged_names_changed_and_missing_runs(tmp_path, small_scene):
+    store = RunStore(tmp_path / "runs", tmp_path / "cache")
+    rows = []
+    for name, ppc in (("one", 2), ("two", 3)):
+        store.get(name, small_scene, "pic", {**PARAMS, "ppc": ppc})
+        rows.append(stamp(store.path(name)))
+    manifest = tmp_path / "manifest.csv"
+    import pandas as pd
+
+    pd.DataFrame(rows).to_csv(manifest, index=False)
+    assert damaged(manifest) == []
+    os.utime(store.path("one"), ns=(0, 0))
+    store.path("two").unlink()
+    assert damaged(manifest) == [str(store.path("one")), str(store.path("two"))]
+    assert damaged(tmp_path / "no-such-manifest.csv") == []
+
+
+# ---------------------------------------------------------------- the problem registry
+def test_the_schema_lists_the_registry():
+    scene = load_schema(ROOT)["$defs"]["scene"]["properties"]
+    assert scene["problem"]["enum"] == list(PROBLEMS) and set(PROBLEMS) == set(SCENES)
+    assert scene["metrics"]["items"]["enum"] == list(METRICS)
+
+
+def test_the_registry_is_consistent():
+    for name, p in PROBLEMS.items():
+        assert set(p.default_metrics) <= set(p.metrics_with(p.default_reference)), name
+        assert p.exact_metrics <= set(METRICS)
+        assert (p.exact is None) == (not p.exact_metrics)
+        assert p.shock or "shock_radius" not in p.metrics_with("lagrangian")
+
+
+def test_a_scene_without_reference_or_metrics_gets_its_problems_defaults():
+    cfg = {"scenes": {"pulse": {"problem": "acoustic", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}},
+                      "blast": {"problem": "paper", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}}}}
+    plans = plan(validate(cfg, root=ROOT))
+    assert plans["pulse"].reference == {"method": "exact"}
+    assert plans["pulse"].metrics == list(PROBLEMS["acoustic"].default_metrics)
+    assert plans["pulse"].error_columns == ["front_speed_err", "l1_pressure"]  # the exact pulse gives P only
+    assert plans["blast"].reference["method"] == "lagrangian" and plans["blast"].reference["cells"] == 2000
+    assert "shock_radius" in plans["blast"].metrics
+
+
+def test_defaults_live_in_the_parameter_table():
+    from pictune.params import LAGRANGIAN, LIMITS
+
+    cfg = validate({"scenes": {"s": {"problem": "paper", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]},
+                                     "reference": {"cells": 300}}}}, root=ROOT)
+    assert cfg["limits"] == {k: p.default for k, p in LIMITS.items()}
+    assert cfg["scenes"]["s"]["reference"]["c_quad"] == LAGRANGIAN["c_quad"].default
+    assert "energy_tol:" not in (ROOT / "config" / "config.yaml").read_text()
+    assert "energy_tol:" not in (ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text()
+
+
+def test_an_exact_reference_without_the_metric_is_refused():
+    cfg = {"scenes": {"s": {"problem": "sedov", "reference": {"method": "exact"}, "metrics": ["cavity"],
+                            "sweep": {"h": [0.02], "tau": [1e-4], "ppc": [4]}}}}
+    with pytest.raises(ConfigError, match="scenes.s.metrics.*cavity.*density_jump, shock_radius"):
+        plan(validate(cfg, root=ROOT))
+
+
+# ---------------------------------------------------------------- light table jobs
+@pytest.mark.parametrize("module", ["pictune.study.analysis", "pictune.study.tables", "pictune.study.boundary",
+                                    "pictune.study.config", "pictune.study.schema"])
+def test_table_code_does_not_load_the_solvers(module):
+    code = f"import sys, {module}; print(any(m.startswith('numba') for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr[-1000:]
