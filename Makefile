@@ -14,7 +14,7 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: study test bench install clean report
+.PHONY: study test lint bench install clean report
 
 install: $(STAMP)
 
@@ -42,6 +42,12 @@ reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The same checks run inside `make test` (tests/test_lint.py); this target shows them plainly.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/snakemake --lint --configfile config/test.yaml
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks

@@ -4,6 +4,7 @@ Every figure is the median over repeats (``REPEATS``), measured on this machine 
 (or in fresh subprocesses where start-up is the subject), beside the core count and the package
 versions. Targets are ratios measured in the same run (see docs/performance.md).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,9 +46,9 @@ def pic_case(cells, ppc):
 
 def bench_pic(cases, target_particle_steps=2e7):
     """Particle-steps per second of the full step against the streaming bound and plain numpy."""
+    from benchmarks.kernels import streaming_bound
     from pictune.kernels import numpy_step
     from pictune.kernels import pic as k
-    from benchmarks.kernels import streaming_bound
 
     rows = []
     for cells, ppc in cases:
@@ -55,10 +56,50 @@ def bench_pic(cases, target_particle_steps=2e7):
         npart = s.x.size
         steps = max(2, int(target_particle_steps / npart))
         work = s.work()
-        k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph, True, 1,
-                  1.0, 1e9, *work)  # compile / load outside the timing
-        t_pic = median_time(lambda: k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
-                                              scene.gamma, s.sph, True, steps, 1.0, 1e9, *work))
+        k.advance(
+            s.x,
+            s.m,
+            s.cell,
+            s.frac,
+            s.rho,
+            s.v,
+            s.eps,
+            s.area,
+            s.vol,
+            s.h,
+            s.length,
+            tau,
+            scene.gamma,
+            s.sph,
+            True,
+            1,
+            1.0,
+            1e9,
+            *work,
+        )  # compile / load outside the timing
+        t_pic = median_time(
+            lambda: k.advance(
+                s.x,
+                s.m,
+                s.cell,
+                s.frac,
+                s.rho,
+                s.v,
+                s.eps,
+                s.area,
+                s.vol,
+                s.h,
+                s.length,
+                tau,
+                scene.gamma,
+                s.sph,
+                True,
+                steps,
+                1.0,
+                1e9,
+                *work,
+            )
+        )
         xs = s.x.copy()
         streaming_bound(xs, s.m, 1, 0.0)
         t_stream = median_time(lambda: streaming_bound(xs, s.m, steps, 0.0))
@@ -68,17 +109,25 @@ def bench_pic(cases, target_particle_steps=2e7):
         def numpy_run():
             x, rho, v, eps = state
             for _ in range(np_steps):
-                x, rho, v, eps = numpy_step.step(x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau,
-                                                 scene.gamma, s.sph)
+                x, rho, v, eps = numpy_step.step(
+                    x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph
+                )
 
         t_numpy = median_time(numpy_run, repeats=3)
         pic_rate = npart * steps / t_pic
-        rows.append({"cells": cells, "ppc": ppc, "particles": npart, "steps": steps,
-                     "pic_particle_steps_per_second": pic_rate,
-                     "streaming_particle_steps_per_second": npart * steps / t_stream,
-                     "numpy_particle_steps_per_second": npart * np_steps / t_numpy,
-                     "pic_vs_streaming_ratio": (npart * steps / t_stream) / pic_rate,
-                     "pic_vs_numpy_speedup": pic_rate / (npart * np_steps / t_numpy)})
+        rows.append(
+            {
+                "cells": cells,
+                "ppc": ppc,
+                "particles": npart,
+                "steps": steps,
+                "pic_particle_steps_per_second": pic_rate,
+                "streaming_particle_steps_per_second": npart * steps / t_stream,
+                "numpy_particle_steps_per_second": npart * np_steps / t_numpy,
+                "pic_vs_streaming_ratio": (npart * steps / t_stream) / pic_rate,
+                "pic_vs_numpy_speedup": pic_rate / (npart * np_steps / t_numpy),
+            }
+        )
     return rows
 
 
@@ -98,8 +147,9 @@ def bench_lagrangian(sizes, target_zone_steps=2e7):
         u, rho, eps = np.zeros(n + 1), init.density.copy(), init.specific_internal_energy.copy()
         work = (np.empty(n + 1), np.empty(n + 1), np.empty(n), np.empty(n), np.empty(n + 1))
         steps = max(10, int(target_zone_steps / n))
-        call = lambda st: k.advance_to(0.0, 1e9, R, u, m, node_mass, rho, eps, area, vol, *work, scene.gamma,
-                                       True, 1.0, 0.1, 0.4, st, 1.0, 1e9)
+        call = lambda st: k.advance_to(
+            0.0, 1e9, R, u, m, node_mass, rho, eps, area, vol, *work, scene.gamma, True, 1.0, 0.1, 0.4, st, 1.0, 1e9
+        )
         call(1)
         t = median_time(lambda: call(steps))
         rows.append({"zones": n, "steps": steps, "lagrangian_zone_steps_per_second": n * steps / t})
@@ -113,8 +163,27 @@ def bench_scaling():
     def cost(cells, ppc, steps):
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
-        run = lambda: k.advance(s.x, s.m, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau, scene.gamma,
-                                s.sph, True, steps, 1.0, 1e9, *work)
+        run = lambda: k.advance(
+            s.x,
+            s.m,
+            s.cell,
+            s.frac,
+            s.rho,
+            s.v,
+            s.eps,
+            s.area,
+            s.vol,
+            s.h,
+            s.length,
+            tau,
+            scene.gamma,
+            s.sph,
+            True,
+            steps,
+            1.0,
+            1e9,
+            *work,
+        )
         run()
         return median_time(run)
 
@@ -124,20 +193,24 @@ def bench_scaling():
     steps = [10, 20, 40, 80, 160]
     ts = [cost(5000, 8, n) for n in steps]
     return {
-        "particles": nparts, "seconds_at_20_steps": tp,
+        "particles": nparts,
+        "seconds_at_20_steps": tp,
         "scaling_exponent_particles": float(np.polyfit(np.log(nparts), np.log(tp), 1)[0]),
-        "steps": steps, "seconds_at_40000_particles": ts,
+        "steps": steps,
+        "seconds_at_40000_particles": ts,
         "scaling_exponent_steps": float(np.polyfit(np.log(steps), np.log(ts), 1)[0]),
     }
 
 
-STARTUP = ("import time; t = time.perf_counter(); from pictune.run import run; "
-           "run('paper', 'pic', h=0.1, tau=0.01, ppc=1)")
+STARTUP = (
+    "import time; t = time.perf_counter(); from pictune.run import run; run('paper', 'pic', h=0.1, tau=0.01, ppc=1)"
+)
 
 
 def bench_startup(repeats=3):
     """Wall time of a fresh process that imports the package and runs the smallest case, with
     numba's cache cold (an empty cache folder) and warm (the same folder, second use)."""
+
     def once(cache):
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         t0 = time.perf_counter()
@@ -152,8 +225,12 @@ def bench_startup(repeats=3):
             warm.append(once(cache))
         finally:
             shutil.rmtree(cache, ignore_errors=True)
-    return {"cold_start_seconds": float(np.median(cold)), "warm_start_seconds": float(np.median(warm)),
-            "cold_runs": cold, "warm_runs": warm}
+    return {
+        "cold_start_seconds": float(np.median(cold)),
+        "warm_start_seconds": float(np.median(warm)),
+        "cold_runs": cold,
+        "warm_runs": warm,
+    }
 
 
 MEMORY = """
@@ -196,9 +273,23 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
     work = Path(tempfile.mkdtemp(prefix="pictune-study-"))
     try:
         t0 = time.perf_counter()
-        subprocess.run([str(Path(sys.executable).parent / "snakemake"), "-s", str(ROOT / "Snakefile"), "-d", str(work),
-                        "--configfile", str(config), "-c", str(cores), "--quiet", "all"], check=True,
-                       capture_output=True)
+        subprocess.run(
+            [
+                str(Path(sys.executable).parent / "snakemake"),
+                "-s",
+                str(ROOT / "Snakefile"),
+                "-d",
+                str(work),
+                "--configfile",
+                str(config),
+                "-c",
+                str(cores),
+                "--quiet",
+                "all",
+            ],
+            check=True,
+            capture_output=True,
+        )
         wall = time.perf_counter() - t0
         solver = 0.0
         for f in (work / "results").glob("*/metrics.csv"):
@@ -216,10 +307,15 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
         for f in (work / "results").glob("*/benchmarks/*.tsv"):
             jobs += float(pd.read_csv(f, sep="\t")["s"].iloc[0])
             njobs += 1
-        return {"study_wall_seconds": wall, "study_solver_seconds": solver, "study_job_seconds": jobs,
-                "study_jobs": njobs, "cores": cores,
-                "study_outside_solver_fraction": 1.0 - solver / (wall * cores),
-                "core_utilisation": jobs / (wall * cores)}
+        return {
+            "study_wall_seconds": wall,
+            "study_solver_seconds": solver,
+            "study_job_seconds": jobs,
+            "study_jobs": njobs,
+            "cores": cores,
+            "study_outside_solver_fraction": 1.0 - solver / (wall * cores),
+            "core_utilisation": jobs / (wall * cores),
+        }
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -249,14 +345,25 @@ def main(argv=None):
     ap.add_argument("--skip-study", action="store_true", help="do not run the default study (saves ~2 min)")
     args = ap.parse_args(argv)
     import numba
-    import pictune
     import xarray
 
-    out = {"machine": {"cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
-                       "numba_threads": numba.config.NUMBA_NUM_THREADS},
-           "versions": {"pictune": pictune.__version__, "numpy": np.__version__, "numba": numba.__version__,
-                        "xarray": xarray.__version__},
-           "repeats": REPEATS}
+    import pictune
+
+    out = {
+        "machine": {
+            "cores": os.cpu_count(),
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        },
+        "versions": {
+            "pictune": pictune.__version__,
+            "numpy": np.__version__,
+            "numba": numba.__version__,
+            "xarray": xarray.__version__,
+        },
+        "repeats": REPEATS,
+    }
     print("PIC step throughput ...", flush=True)
     pic = bench_pic([(200, 4), (200, 32), (2000, 4), (2000, 32), (20000, 4), (20000, 32)])
     print("Lagrangian step throughput ...", flush=True)
@@ -269,29 +376,44 @@ def main(argv=None):
     memory = bench_memory()
     study = {} if args.skip_study else (print("the default study ...", flush=True) or bench_study())
     largest = pic[-1]
-    out.update({
-        "pic_vs_streaming_ratio": largest["pic_vs_streaming_ratio"],
-        "pic_vs_numpy_speedup": largest["pic_vs_numpy_speedup"],
-        "scaling_exponent_particles": scaling["scaling_exponent_particles"],
-        "warm_start_seconds": startup["warm_start_seconds"],
-        "cold_start_seconds": startup["cold_start_seconds"],
-        "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
-        "core_utilisation": study.get("core_utilisation", float("nan")),
-        "peak_memory_ratio": memory["peak_memory_ratio"],
-        "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
-        "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
-        "pic": pic, "lagrangian": lag, "scaling": scaling, "startup": startup, "memory": memory, "study": study,
-    })
-    out["targets"] = {key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
-                      for key in TARGETS if np.isfinite(out[key])}
+    out.update(
+        {
+            "pic_vs_streaming_ratio": largest["pic_vs_streaming_ratio"],
+            "pic_vs_numpy_speedup": largest["pic_vs_numpy_speedup"],
+            "scaling_exponent_particles": scaling["scaling_exponent_particles"],
+            "warm_start_seconds": startup["warm_start_seconds"],
+            "cold_start_seconds": startup["cold_start_seconds"],
+            "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
+            "core_utilisation": study.get("core_utilisation", float("nan")),
+            "peak_memory_ratio": memory["peak_memory_ratio"],
+            "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
+            "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
+            "pic": pic,
+            "lagrangian": lag,
+            "scaling": scaling,
+            "startup": startup,
+            "memory": memory,
+            "study": study,
+        }
+    )
+    out["targets"] = {
+        key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
+        for key in TARGETS
+        if np.isfinite(out[key])
+    }
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2))
-    print(f"\n{'cells':>6} {'ppc':>4} {'PIC p-steps/s':>14} {'stream':>11} {'numpy':>11} {'PIC/stream':>10} {'vs numpy':>9}")
+    print(
+        f"\n{'cells':>6} {'ppc':>4} {'PIC p-steps/s':>14} {'stream':>11} {'numpy':>11} "
+        f"{'PIC/stream':>10} {'vs numpy':>9}"
+    )
     for r in pic:
-        print(f"{r['cells']:>6} {r['ppc']:>4} {r['pic_particle_steps_per_second']:>14.3g} "
-              f"{r['streaming_particle_steps_per_second']:>11.3g} {r['numpy_particle_steps_per_second']:>11.3g} "
-              f"{r['pic_vs_streaming_ratio']:>10.2f} {r['pic_vs_numpy_speedup']:>9.1f}")
+        print(
+            f"{r['cells']:>6} {r['ppc']:>4} {r['pic_particle_steps_per_second']:>14.3g} "
+            f"{r['streaming_particle_steps_per_second']:>11.3g} {r['numpy_particle_steps_per_second']:>11.3g} "
+            f"{r['pic_vs_streaming_ratio']:>10.2f} {r['pic_vs_numpy_speedup']:>9.1f}"
+        )
     print(f"\n{'zones':>7} {'zone-steps/s':>13}")
     for r in lag:
         print(f"{r['zones']:>7} {r['lagrangian_zone_steps_per_second']:>13.3g}")

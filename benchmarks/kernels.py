@@ -1,4 +1,5 @@
 """Baseline kernels of the benchmarks (importable, so numba caches them like the solver's)."""
+
 from numba import njit
 
 

@@ -1,4 +1,5 @@
 """Shared fixtures: solver runs reused by several tests (each run is a fraction of a second)."""
+
 import os
 from pathlib import Path
 

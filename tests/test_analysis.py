@@ -1,4 +1,5 @@
 """The paper's question: the bisected boundary, the von Neumann estimate, tuning and the figures."""
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -77,17 +78,35 @@ def test_von_neumann_estimate_predicts_the_acoustic_boundary():
 
 
 def _plan(**tuning):
-    return ScenePlan(name="t", problem="paper", overrides={}, reference={"method": "lagrangian", "cells": 10},
-                     metrics=["shock_radius", "front_speed"], options={}, snapshots=(0.0, 0.35), limits={},
-                     tuning={"combine": [], "budget_metric": "shock_radius_err", "budgets": [0.05, 0.01], **tuning})
+    return ScenePlan(
+        name="t",
+        problem="paper",
+        overrides={},
+        reference={"method": "lagrangian", "cells": 10},
+        metrics=["shock_radius", "front_speed"],
+        options={},
+        snapshots=(0.0, 0.35),
+        limits={},
+        tuning={"combine": [], "budget_metric": "shock_radius_err", "budgets": [0.05, 0.01], **tuning},
+    )
 
 
 def _table(tmp_path):
-    df = pd.DataFrame({
-        "scene": "t", "method": "pic", "h": [0.01, 0.01, 0.005, 0.005], "tau": [1e-3, 2e-3, 5e-4, 1e-3],
-        "sigma": 0.2, "ppc": 4, "status": ["ok", "ok", "ok", "unstable"], "wall_seconds": [1.0, 0.5, 4.0, 0.1],
-        "shock_radius_err": [0.03, 0.04, 0.005, np.nan], "front_speed_err": [0.02, 0.01, 0.004, np.nan],
-        "run_file": ["a", "b", "c", "d"]})
+    df = pd.DataFrame(
+        {
+            "scene": "t",
+            "method": "pic",
+            "h": [0.01, 0.01, 0.005, 0.005],
+            "tau": [1e-3, 2e-3, 5e-4, 1e-3],
+            "sigma": 0.2,
+            "ppc": 4,
+            "status": ["ok", "ok", "ok", "unstable"],
+            "wall_seconds": [1.0, 0.5, 4.0, 0.1],
+            "shock_radius_err": [0.03, 0.04, 0.005, np.nan],
+            "front_speed_err": [0.02, 0.01, 0.004, np.nan],
+            "run_file": ["a", "b", "c", "d"],
+        }
+    )
     path = tmp_path / "metrics.csv"
     df.to_csv(path, index=False)
     return df, path
@@ -110,18 +129,40 @@ def test_tuning_follows_the_metrics_table(tmp_path):
 
 def test_summary_numbers_come_from_the_tables(tmp_path):
     df, path = _table(tmp_path)
-    b = pd.DataFrame({"scene": "t", "h": [0.01], "ppc": [4], "tau_max": [2e-3], "tau_unstable": [2.04e-3],
-                      "sigma_max": [0.33], "courant_max": [1.1], "runs": [7], "tau_cfl": [1.9e-3],
-                      "tau_von_neumann": [1.5e-3], "tolerance": [0.02], "shock_radius_err": [0.002],
-                      "front_speed_err": [0.003], "wall_seconds": [0.4], "run_file": ["e"]})
+    b = pd.DataFrame(
+        {
+            "scene": "t",
+            "h": [0.01],
+            "ppc": [4],
+            "tau_max": [2e-3],
+            "tau_unstable": [2.04e-3],
+            "sigma_max": [0.33],
+            "courant_max": [1.1],
+            "runs": [7],
+            "tau_cfl": [1.9e-3],
+            "tau_von_neumann": [1.5e-3],
+            "tolerance": [0.02],
+            "shock_radius_err": [0.002],
+            "front_speed_err": [0.003],
+            "wall_seconds": [0.4],
+            "run_file": ["e"],
+        }
+    )
     b.to_csv(tmp_path / "boundary.csv", index=False)
     plan = _plan()
     analysis.tuning(plan, path, tmp_path / "tuning.csv", tmp_path / "boundary.csv")
     c = analysis.claim(plan, path, tmp_path / "boundary.csv", tmp_path / "claim.csv")
     # error at the smallest tau (0.03) over the error at tau_max (0.002)
     assert c.loc[c["metric"] == "shock_radius_err", "improvement"].iloc[0] == pytest.approx(15)
-    text = analysis.summary(plan, path, tmp_path / "boundary.csv", tmp_path / "tuning.csv",
-                            tmp_path / "claim.csv", tmp_path / "s.md", tmp_path / "s.html")
+    text = analysis.summary(
+        plan,
+        path,
+        tmp_path / "boundary.csv",
+        tmp_path / "tuning.csv",
+        tmp_path / "claim.csv",
+        tmp_path / "s.md",
+        tmp_path / "s.html",
+    )
     assert "in 2 of 2 comparisons" in text and "| 0.01 | 4 | 0.002 |" in text
     assert "<table>" in (tmp_path / "s.html").read_text()
 

@@ -1,5 +1,6 @@
 """The command line: a run writes a complete file; every invalid option gives a one-line error
 naming the option, exit status 2, and leaves no file behind."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -16,8 +17,23 @@ def test_pic_run_writes_a_complete_result(tmp_path, capsys):
     out = tmp_path / "run.nc"
     assert main([*PIC, "--h", "0.05", "--tau", "0.005", "--ppc", "2", "--out", str(out)]) == 0
     ds = read(out)
-    for key in ("scene", "method", "h", "tau", "ppc", "package_version", "git_commit", "wall_seconds",
-                "steps", "particles", "status", "failure_time", "failure_reason", "scene_A", "gamma"):
+    for key in (
+        "scene",
+        "method",
+        "h",
+        "tau",
+        "ppc",
+        "package_version",
+        "git_commit",
+        "wall_seconds",
+        "steps",
+        "particles",
+        "status",
+        "failure_time",
+        "failure_reason",
+        "scene_A",
+        "gamma",
+    ):
         assert key in ds.attrs, key
     assert ds.attrs["status"] == "ok" and ds.attrs["particles"] == 40
     for name in ("density", "velocity", "pressure", "specific_internal_energy", "temperature"):
@@ -28,26 +44,47 @@ def test_pic_run_writes_a_complete_result(tmp_path, capsys):
 
 def test_lagrangian_run_with_scene_override(tmp_path):
     out = tmp_path / "ref.nc"
-    assert main(["run", "--scene", "paper", "--method", "lagrangian", "--cells", "100",
-                 "--set", "A=20", "--set", "t_end=0.1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--scene",
+                "paper",
+                "--method",
+                "lagrangian",
+                "--cells",
+                "100",
+                "--set",
+                "A=20",
+                "--set",
+                "t_end=0.1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     ds = read(out)
     assert ds.attrs["scene_A"] == 20 and ds.attrs["t_end"] == 0.1
     assert ds["position"].dims == ("time", "r")
 
 
-@pytest.mark.parametrize("args, option", [
-    (["--h", "-0.01", "--tau", "0.001", "--ppc", "4"], "--h"),
-    (["--h", "0", "--tau", "0.001", "--ppc", "4"], "--h"),
-    (["--h", "0.01", "--tau", "0", "--ppc", "4"], "--tau"),
-    (["--h", "0.01", "--tau", "-1", "--ppc", "4"], "--tau"),
-    (["--h", "0.01", "--tau", "0.001", "--ppc", "0"], "--ppc"),
-    (["--h", "0.01", "--tau", "0.001", "--ppc", "2.5"], "--ppc"),
-    (["--h", "0.003", "--tau", "0.001", "--ppc", "2"], "--h"),
-    (["--h", "abc", "--tau", "0.001", "--ppc", "2"], "--h"),
-    (["--h", "0.01", "--tau", "0.001"], "--ppc"),
-    (["--h", "0.01", "--tau", "0.001", "--ppc", "2", "--cells", "10"], "--cells"),
-    (["--h", "0.01", "--tau", "0.001", "--ppc", "2", "--gradient", "upwind"], "--gradient"),
-])
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["--h", "-0.01", "--tau", "0.001", "--ppc", "4"], "--h"),
+        (["--h", "0", "--tau", "0.001", "--ppc", "4"], "--h"),
+        (["--h", "0.01", "--tau", "0", "--ppc", "4"], "--tau"),
+        (["--h", "0.01", "--tau", "-1", "--ppc", "4"], "--tau"),
+        (["--h", "0.01", "--tau", "0.001", "--ppc", "0"], "--ppc"),
+        (["--h", "0.01", "--tau", "0.001", "--ppc", "2.5"], "--ppc"),
+        (["--h", "0.003", "--tau", "0.001", "--ppc", "2"], "--h"),
+        (["--h", "abc", "--tau", "0.001", "--ppc", "2"], "--h"),
+        (["--h", "0.01", "--tau", "0.001"], "--ppc"),
+        (["--h", "0.01", "--tau", "0.001", "--ppc", "2", "--cells", "10"], "--cells"),
+        (["--h", "0.01", "--tau", "0.001", "--ppc", "2", "--gradient", "upwind"], "--gradient"),
+    ],
+)
 def test_invalid_pic_options(tmp_path, capsys, args, option):
     out = tmp_path / "x.nc"
     assert main([*PIC, *args, "--out", str(out)]) == 2
@@ -57,13 +94,32 @@ def test_invalid_pic_options(tmp_path, capsys, args, option):
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["run", "--scene", "nope", "--method", "pic", "--h", "0.1", "--tau", "0.01", "--ppc", "1"], "--scene"),
-    (["run", "--scene", "paper", "--method", "euler", "--h", "0.1", "--tau", "0.01", "--ppc", "1"], "--method"),
-    (["run", "--scene", "paper", "--method", "lagrangian", "--cells", "1"], "--cells"),
-    (["run", "--scene", "paper", "--method", "pic", "--h", "0.1", "--tau", "0.01", "--ppc", "1",
-      "--set", "A=-3"], "A"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["run", "--scene", "nope", "--method", "pic", "--h", "0.1", "--tau", "0.01", "--ppc", "1"], "--scene"),
+        (["run", "--scene", "paper", "--method", "euler", "--h", "0.1", "--tau", "0.01", "--ppc", "1"], "--method"),
+        (["run", "--scene", "paper", "--method", "lagrangian", "--cells", "1"], "--cells"),
+        (
+            [
+                "run",
+                "--scene",
+                "paper",
+                "--method",
+                "pic",
+                "--h",
+                "0.1",
+                "--tau",
+                "0.01",
+                "--ppc",
+                "1",
+                "--set",
+                "A=-3",
+            ],
+            "A",
+        ),
+    ],
+)
 def test_invalid_scene_method_cells(tmp_path, capsys, argv, needle):
     out = tmp_path / "x.nc"
     assert main([*argv, "--out", str(out)]) == 2
@@ -97,8 +153,13 @@ def test_installed_console_script_lists_scenes_and_runs(tmp_path):
     for name in ("paper", "acoustic", "stiff", "sod", "sedov"):
         assert name in listing.stdout
     out = tmp_path / "run.nc"
-    done = subprocess.run([str(CONSOLE), *PIC, "--h", "0.05", "--tau", "0.005", "--ppc", "2", "--out", str(out)],
-                          check=False, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [str(CONSOLE), *PIC, "--h", "0.05", "--tau", "0.005", "--ppc", "2", "--out", str(out)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     ds = read(out)
     assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "pic" and ds.attrs["particles"] == 40
@@ -109,8 +170,13 @@ def test_installed_console_script_lists_scenes_and_runs(tmp_path):
 
 def test_installed_console_script_refuses_an_invalid_value(tmp_path):
     out = tmp_path / "x.nc"
-    bad = subprocess.run([str(CONSOLE), *PIC, "--h", "0.05", "--tau", "-1", "--ppc", "2", "--out", str(out)],
-                         check=False, capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [str(CONSOLE), *PIC, "--h", "0.05", "--tau", "-1", "--ppc", "2", "--out", str(out)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2
     err = bad.stderr.strip()
     assert err.count("\n") == 0 and err.startswith("pictune: error: --tau")

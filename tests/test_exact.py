@@ -1,4 +1,5 @@
 """Physics checks of the exact reference solutions in :mod:`pictune.exact`."""
+
 import numpy as np
 import pytest
 
@@ -30,7 +31,7 @@ def within_printed(got, printed):
     """
     decimals = len(printed.split(".")[1]) if "." in printed else 0
     want = float(printed)
-    return abs(got - want) <= 0.5 * 10.0 ** -decimals + 1e-5 * abs(want)
+    return abs(got - want) <= 0.5 * 10.0**-decimals + 1e-5 * abs(want)
 
 
 def star_densities(left, right, gamma, t=1.0, x0=0.5):
@@ -45,6 +46,7 @@ def star_densities(left, right, gamma, t=1.0, x0=0.5):
 
 def locate_jump(left, right, gamma, t, lo, hi, x0=0.5):
     """Bisect for the position of a density jump known to lie in (lo, hi)."""
+
     def rho(x):
         return riemann(np.array([x]), t, left, right, gamma, x0=x0)["density"][0]
 
@@ -80,24 +82,22 @@ def test_sod_star_densities_and_shock_position():
     x_shock = x0 + 1.75216 * t
     # The speed is printed to 5 decimals, so the jump is within 0.5e-5 * t = 1e-6 of x_shock;
     # probing 1e-5 either side brackets it, and the contact (at x ~ 0.69) is far away.
-    rho = riemann(np.array([x_shock - 1e-5, x_shock + 1e-5]), t, SOD_LEFT, SOD_RIGHT,
-                  SOD_GAMMA, x0=x0)["density"]
+    rho = riemann(np.array([x_shock - 1e-5, x_shock + 1e-5]), t, SOD_LEFT, SOD_RIGHT, SOD_GAMMA, x0=x0)["density"]
     assert rho[0] == pytest.approx(rho_star_r, rel=1e-15)  # both are the same star value
     assert rho[1] == SOD_RIGHT["density"]  # ahead of the shock the gas is untouched
 
 
 # Toro (2009) Table 4.1 initial data and Table 4.2 exact star values (p*, u*, rho*L, rho*R).
 TORO_TESTS = {
-    "test1": (state(1.0, 0.0, 1.0), state(0.125, 0.0, 0.1),
-              ("0.30313", "0.92745", "0.42632", "0.26557")),
-    "test2": (state(1.0, -2.0, 0.4), state(1.0, 2.0, 0.4),
-              ("0.00189", "0.00000", "0.02185", "0.02185")),
-    "test3": (state(1.0, 0.0, 1000.0), state(1.0, 0.0, 0.01),
-              ("460.894", "19.5975", "0.57506", "5.99924")),
-    "test4": (state(1.0, 0.0, 0.01), state(1.0, 0.0, 100.0),
-              ("46.0950", "-6.19633", "5.99242", "0.57511")),
-    "test5": (state(5.99924, 19.5975, 460.894), state(5.99242, -6.19633, 46.0950),
-              ("1691.64", "8.68975", "14.2823", "31.0426")),
+    "test1": (state(1.0, 0.0, 1.0), state(0.125, 0.0, 0.1), ("0.30313", "0.92745", "0.42632", "0.26557")),
+    "test2": (state(1.0, -2.0, 0.4), state(1.0, 2.0, 0.4), ("0.00189", "0.00000", "0.02185", "0.02185")),
+    "test3": (state(1.0, 0.0, 1000.0), state(1.0, 0.0, 0.01), ("460.894", "19.5975", "0.57506", "5.99924")),
+    "test4": (state(1.0, 0.0, 0.01), state(1.0, 0.0, 100.0), ("46.0950", "-6.19633", "5.99242", "0.57511")),
+    "test5": (
+        state(5.99924, 19.5975, 460.894),
+        state(5.99242, -6.19633, 46.0950),
+        ("1691.64", "8.68975", "14.2823", "31.0426"),
+    ),
 }
 
 
@@ -122,8 +122,7 @@ def test_strong_two_shock_collision():
 
 
 # (problem, which side's shock)
-SHOCKS = [("test1", "right"), ("test3", "right"), ("test4", "left"), ("test5", "left"),
-          ("test5", "right")]
+SHOCKS = [("test1", "right"), ("test3", "right"), ("test4", "left"), ("test5", "left"), ("test5", "right")]
 
 
 @pytest.mark.parametrize(("name", "side"), SHOCKS)
@@ -142,8 +141,8 @@ def test_rankine_hugoniot_across_shock(name, side):
     rho, u, p = sol["density"], sol["velocity"], sol["pressure"]
     w = u - speed  # velocity relative to the shock
     mass = rho * w
-    momentum = rho * w ** 2 + p
-    enthalpy = GAMMA / (GAMMA - 1.0) * p / rho + 0.5 * w ** 2  # energy flux per unit mass flux
+    momentum = rho * w**2 + p
+    enthalpy = GAMMA / (GAMMA - 1.0) * p / rho + 0.5 * w**2  # energy flux per unit mass flux
     assert p.max() == pytest.approx(p_star, rel=1e-15)  # the shocked side is the star state
     # Round-off in the states and in the bisected position is ~1e-15 relative; 1e-10 leaves ample
     # room while any error in the shock formulae would show at O(1).
@@ -153,8 +152,7 @@ def test_rankine_hugoniot_across_shock(name, side):
 
 
 # (problem, side of the fan)
-FANS = [("test1", "left"), ("test2", "left"), ("test2", "right"), ("test3", "left"),
-        ("test4", "right")]
+FANS = [("test1", "left"), ("test2", "left"), ("test2", "right"), ("test3", "left"), ("test4", "right")]
 
 
 @pytest.mark.parametrize(("name", "side"), FANS)
@@ -218,8 +216,7 @@ def test_initial_time_returns_initial_states_and_consistent_energy():
     np.testing.assert_array_equal(sol["pressure"], [[1.0, 1.0], [0.1, 0.1]])
     np.testing.assert_array_equal(sol["velocity"], np.zeros((2, 2)))
     # eps = 1 / 0.4 = 2.5 and 0.1 / (0.4 * 0.125) = 2; one division each, so 1 ulp.
-    np.testing.assert_allclose(sol["specific_internal_energy"], [[2.5, 2.5], [2.0, 2.0]],
-                               rtol=1e-15)
+    np.testing.assert_allclose(sol["specific_internal_energy"], [[2.5, 2.5], [2.0, 2.0]], rtol=1e-15)
 
 
 def test_unphysical_input_raises():
@@ -258,6 +255,7 @@ def _sedov_xi0_by_integration(gamma, steps=1400):
     so xi0 = (4 pi J)^(-1/5). J is integrated as a fourth ODE component; below lambda = e^-7
     the integrand is < 1e-9 of its peak.
     """
+
     def rhs(s, y):
         u, g, h, _ = y
         w, a = h / g, u - 0.4
@@ -266,8 +264,7 @@ def _sedov_xi0_by_integration(gamma, steps=1400):
         dh = h * (gamma * dg / g - 2.0 * (u - 1.0) / a)
         return np.array([du, dg, dh, -np.exp(5.0 * s) * (g * u * u / 2.0 + h / (gamma - 1.0))])
 
-    y = np.array([4.0 / (5.0 * (gamma + 1.0)), (gamma + 1.0) / (gamma - 1.0),
-                  8.0 / (25.0 * (gamma + 1.0)), 0.0])
+    y = np.array([4.0 / (5.0 * (gamma + 1.0)), (gamma + 1.0) / (gamma - 1.0), 8.0 / (25.0 * (gamma + 1.0)), 0.0])
     step = -7.0 / steps
     for i in range(steps):
         s = i * step
@@ -285,8 +282,7 @@ def test_sedov_constant_matches_similarity_solution(gamma):
     # The table is rounded to six figures (<= 5e-6); RK4 with 1400 steps is within 2e-7 of its
     # converged value (halving the step changes it by less than that), so 6e-6 in all. The
     # 1.03275 sometimes quoted for gamma = 1.4 is 2.7e-5 off and would fail.
-    assert sedov_shock_radius(1.0, 1.0, 1.0, gamma) == pytest.approx(
-        _sedov_xi0_by_integration(gamma), abs=6e-6)
+    assert sedov_shock_radius(1.0, 1.0, 1.0, gamma) == pytest.approx(_sedov_xi0_by_integration(gamma), abs=6e-6)
 
 
 def test_sedov_density_jump_strong_shock_limit():
@@ -311,7 +307,7 @@ AMPLITUDE = 1e-3
 
 
 def gaussian(r):
-    return AMPLITUDE * np.exp(-(r / WIDTH) ** 2)
+    return AMPLITUDE * np.exp(-((r / WIDTH) ** 2))
 
 
 def test_acoustic_initial_condition():
@@ -352,10 +348,10 @@ def _wave_equation_residual(spacing):
     r = np.arange(0.2, 2.0, spacing)
     in_r = [spherical_acoustic_pressure(r + k * spacing, t, gaussian, C0) for k in (-1, 0, 1)]
     in_t = [spherical_acoustic_pressure(r, t + k * dt, gaussian, C0) for k in (-1, 0, 1)]
-    p_tt = (in_t[0] - 2.0 * in_t[1] + in_t[2]) / dt ** 2
-    p_rr = (in_r[0] - 2.0 * in_r[1] + in_r[2]) / spacing ** 2
+    p_tt = (in_t[0] - 2.0 * in_t[1] + in_t[2]) / dt**2
+    p_rr = (in_r[0] - 2.0 * in_r[1] + in_r[2]) / spacing**2
     p_r = (in_r[2] - in_r[0]) / (2.0 * spacing)
-    return np.abs(p_tt - C0 ** 2 * (p_rr + 2.0 * p_r / r)).max(), np.abs(p_tt).max()
+    return np.abs(p_tt - C0**2 * (p_rr + 2.0 * p_r / r)).max(), np.abs(p_tt).max()
 
 
 def test_acoustic_solution_satisfies_spherical_wave_equation():
@@ -374,10 +370,9 @@ def test_acoustic_centre_value_is_the_symmetric_limit():
     """At r = 0 the pressure equals the limit p1(c0 t) + c0 t p1'(c0 t)."""
     t = 0.05 / C0
     s = C0 * t
-    exact = gaussian(s) * (1.0 - 2.0 * s ** 2 / WIDTH ** 2)  # (s p1(s))' for the Gaussian
+    exact = gaussian(s) * (1.0 - 2.0 * s**2 / WIDTH**2)  # (s p1(s))' for the Gaussian
     # The offset evaluation is documented as accurate to ~4e-11 relative; allow 1e-9.
-    assert spherical_acoustic_pressure(np.array([0.0]), t, gaussian, C0)[0] == pytest.approx(
-        exact, rel=1e-9)
+    assert spherical_acoustic_pressure(np.array([0.0]), t, gaussian, C0)[0] == pytest.approx(exact, rel=1e-9)
 
 
 @pytest.mark.parametrize("front", [0.05, 0.2, 1.0])
@@ -387,8 +382,8 @@ def test_acoustic_volume_integral_is_conserved(front):
     # beyond the pulse, which is zero, so the integral keeps its t = 0 value.
     t = front / C0
     r = np.linspace(0.0, front + 1.0, 40001)
-    initial = np.trapezoid(r ** 2 * gaussian(r), r)
-    later = np.trapezoid(r ** 2 * spherical_acoustic_pressure(r, t, gaussian, C0), r)
+    initial = np.trapezoid(r**2 * gaussian(r), r)
+    later = np.trapezoid(r**2 * spherical_acoustic_pressure(r, t, gaussian, C0), r)
     # r^2 p is smooth and even in r and negligible at the outer end (10 widths past the front),
     # so the trapezoid rule is spectrally accurate (Euler-Maclaurin end terms vanish), and the
     # r = 0 offset is weighted by r^2 = 0: only round-off in the 4e4-term sum is left (1e-15

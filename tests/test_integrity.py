@@ -1,5 +1,6 @@
 """Study integrity: rerun triggers that cannot miss an edit, exact run ids, the run store, the
 problem registry, and table-only code that does not load the solvers."""
+
 import json
 import os
 import re
@@ -29,13 +30,18 @@ WILDCARD = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the workflow's constraint on bat
 # summary, Fig. 1, Fig. 2) in a few seconds: one coarse point, a short run.
 TINY = {
     "batch_size": 4,
-    "scenes": {"tiny": {
-        "problem": "paper",
-        "reference": {"method": "lagrangian", "cells": 100},
-        "metrics": ["shock_radius", "front_speed", "cavity", "profiles"],
-        "snapshot_dt": 0.05, "boundary": {"enabled": True, "tolerance": 0.3},
-        "tuning": {"enabled": True, "budgets": [0.5]}, "paper_figures": True,
-        "sweep": {"h": [0.05], "sigma": [0.3], "ppc": [2]}}},
+    "scenes": {
+        "tiny": {
+            "problem": "paper",
+            "reference": {"method": "lagrangian", "cells": 100},
+            "metrics": ["shock_radius", "front_speed", "cavity", "profiles"],
+            "snapshot_dt": 0.05,
+            "boundary": {"enabled": True, "tolerance": 0.3},
+            "tuning": {"enabled": True, "budgets": [0.5]},
+            "paper_figures": True,
+            "sweep": {"h": [0.05], "sigma": [0.3], "ppc": [2]},
+        }
+    },
 }
 SOLVER_RULES = {"reference", "sweep_batch", "boundary_pair"}
 ALL_RULES = SOLVER_RULES | {"metrics", "figures_tiny", "boundary", "claim", "tuning", "summary", "fig1", "fig2"}
@@ -74,8 +80,17 @@ def _env(project):
 
 
 def _snakemake(project, *args):
-    cmd = [str(SNAKEMAKE), "-s", str(project / "Snakefile"), "-d", str(project / "work"), "-c2",
-           "--configfile", str(project / "tiny.yaml"), *args]
+    cmd = [
+        str(SNAKEMAKE),
+        "-s",
+        str(project / "Snakefile"),
+        "-d",
+        str(project / "work"),
+        "-c2",
+        "--configfile",
+        str(project / "tiny.yaml"),
+        *args,
+    ]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env(project))
 
 
@@ -98,8 +113,12 @@ def project(tmp_path_factory):
     shutil.copy(ROOT / "Snakefile", proj / "Snakefile")
     (proj / "work").mkdir()
     (proj / "tiny.yaml").write_text(yaml.safe_dump(TINY))
-    where = subprocess.run([sys.executable, "-c", "import pictune; print(pictune.__file__)"], capture_output=True,
-                           text=True, env=_env(proj))
+    where = subprocess.run(
+        [sys.executable, "-c", "import pictune; print(pictune.__file__)"],
+        capture_output=True,
+        text=True,
+        env=_env(proj),
+    )
     assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
     out = _snakemake(proj)
     assert out.returncode == 0, out.stderr[-3000:]
@@ -143,8 +162,7 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
     checked = 0
     for log in logs.glob("*.log"):
         stem = log.stem
-        job = ("boundary_table" if stem == "boundary" else
-               job_of.get(stem.split("-")[0], stem.split("-")[0]))
+        job = "boundary_table" if stem == "boundary" else job_of.get(stem.split("-")[0], stem.split("-")[0])
         lines = [line for line in log.read_text().splitlines() if "modules loaded:" in line]
         assert lines, f"{log.name} has no module record"
         loaded = set(lines[-1].split("modules loaded:")[1].split())
@@ -176,10 +194,19 @@ def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
     (proj / "work").mkdir()
     (proj / "tiny.yaml").write_text(yaml.safe_dump(cfg))
     p = plan(validate(yaml.safe_load((proj / "tiny.yaml").read_text()), root=ROOT))["tiny"]
-    (pair, (h, _)), = p.boundary_pairs.items()
+    ((pair, (h, _)),) = p.boundary_pairs.items()
     assert h == 1 / 48 and WILDCARD.match(pair)
-    cmd = [str(SNAKEMAKE), f"results/tiny/boundary/{pair}.csv", "-s", str(ROOT / "Snakefile"), "-d",
-           str(proj / "work"), "-c1", "--configfile", str(proj / "tiny.yaml")]
+    cmd = [
+        str(SNAKEMAKE),
+        f"results/tiny/boundary/{pair}.csv",
+        "-s",
+        str(ROOT / "Snakefile"),
+        "-d",
+        str(proj / "work"),
+        "-c1",
+        "--configfile",
+        str(proj / "tiny.yaml"),
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     row = (proj / "work" / "results" / "tiny" / "boundary" / f"{pair}.csv").read_text()
@@ -293,8 +320,12 @@ def test_the_registry_is_consistent():
 
 
 def test_a_scene_without_reference_or_metrics_gets_its_problems_defaults():
-    cfg = {"scenes": {"pulse": {"problem": "acoustic", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}},
-                      "blast": {"problem": "paper", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}}}}
+    cfg = {
+        "scenes": {
+            "pulse": {"problem": "acoustic", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}},
+            "blast": {"problem": "paper", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]}},
+        }
+    }
     plans = plan(validate(cfg, root=ROOT))
     assert plans["pulse"].reference == {"method": "exact"}
     assert plans["pulse"].metrics == list(PROBLEMS["acoustic"].default_metrics)
@@ -306,8 +337,18 @@ def test_a_scene_without_reference_or_metrics_gets_its_problems_defaults():
 def test_defaults_live_in_the_parameter_table():
     from pictune.params import LAGRANGIAN, LIMITS
 
-    cfg = validate({"scenes": {"s": {"problem": "paper", "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]},
-                                     "reference": {"cells": 300}}}}, root=ROOT)
+    cfg = validate(
+        {
+            "scenes": {
+                "s": {
+                    "problem": "paper",
+                    "sweep": {"h": [0.01], "sigma": [0.5], "ppc": [4]},
+                    "reference": {"cells": 300},
+                }
+            }
+        },
+        root=ROOT,
+    )
     assert cfg["limits"] == {k: p.default for k, p in LIMITS.items()}
     assert cfg["scenes"]["s"]["reference"]["c_quad"] == LAGRANGIAN["c_quad"].default
     assert "energy_tol:" not in (ROOT / "config" / "config.yaml").read_text()
@@ -315,16 +356,46 @@ def test_defaults_live_in_the_parameter_table():
 
 
 def test_an_exact_reference_without_the_metric_is_refused():
-    cfg = {"scenes": {"s": {"problem": "sedov", "reference": {"method": "exact"}, "metrics": ["cavity"],
-                            "sweep": {"h": [0.02], "tau": [1e-4], "ppc": [4]}}}}
+    cfg = {
+        "scenes": {
+            "s": {
+                "problem": "sedov",
+                "reference": {"method": "exact"},
+                "metrics": ["cavity"],
+                "sweep": {"h": [0.02], "tau": [1e-4], "ppc": [4]},
+            }
+        }
+    }
     with pytest.raises(ConfigError, match="scenes.s.metrics.*cavity.*density_jump, shock_radius"):
         plan(validate(cfg, root=ROOT))
 
 
 # ---------------------------------------------------------------- light table jobs
-@pytest.mark.parametrize("module", ["pictune.study.analysis", "pictune.study.tables", "pictune.study.boundary",
-                                    "pictune.study.config", "pictune.study.schema"])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "pictune.study.analysis",
+        "pictune.study.tables",
+        "pictune.study.boundary",
+        "pictune.study.config",
+        "pictune.study.schema",
+    ],
+)
 def test_table_code_does_not_load_the_solvers(module):
     code = f"import sys, {module}; print(any(m.startswith('numba') for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr[-1000:]
+
+
+# Last in this file: it empties the study folder that the tests above share.
+def test_delete_all_output_removes_every_run_file(project):
+    """Snakemake owns every output, run files included: --delete-all-output leaves no result file
+    (only the run cache, which is not an output, and logs)."""
+    work = project / "work"
+    assert list((work / "results" / "tiny" / "runs").rglob("*.nc"))
+    out = _snakemake(project, "--delete-all-output")
+    assert out.returncode == 0, out.stderr[-2000:]
+    left = [p for p in (work / "results" / "tiny").rglob("*") if p.is_file() and p.suffix in (".nc", ".csv")]
+    assert left == []
+    assert not list((work / "reports").rglob("*.png"))
+    assert list((work / "results" / ".run-cache").glob("*.nc"))  # a rerun would be cheap

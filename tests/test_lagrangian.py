@@ -1,4 +1,5 @@
 """The Lagrangian reference: conservation, exact solutions, convergence on the paper scene."""
+
 import numpy as np
 import pytest
 

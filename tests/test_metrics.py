@@ -3,6 +3,7 @@
 Grid used throughout unless stated: cell centres x_i = (i + 1/2) dx on [0, 1], dx = 0.01, so a
 step placed on a cell edge k dx lies exactly halfway between two centres.
 """
+
 import math
 import warnings
 from pathlib import Path
@@ -26,6 +27,7 @@ def step(x, radius, height, base=P_AMB):
 
 
 # --- shock radius -------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("geometry", ["spherical", "planar"])
 @pytest.mark.parametrize("k", [10, 37, 84])
@@ -177,7 +179,9 @@ def test_front_of_a_rarefaction_is_found_like_a_compression():
     """|P - P_amb|: a negative pulse has the same front as the positive one (exactly: the same
     numbers up to sign)."""
     g = 0.2 * np.exp(-(((FINE - 0.5) / W) ** 2))
-    assert metrics.front_radius(FINE, P_AMB - g, P_AMB, "planar") == metrics.front_radius(FINE, P_AMB + g, P_AMB, "planar")
+    assert metrics.front_radius(FINE, P_AMB - g, P_AMB, "planar") == metrics.front_radius(
+        FINE, P_AMB + g, P_AMB, "planar"
+    )
 
 
 @pytest.mark.parametrize("fraction", [0.05, 0.5, 0.9])
@@ -252,6 +256,7 @@ def test_front_speed_needs_three_finite_points_in_the_window():
 
 
 # --- cavity, central density and temperature -------------------------------------------------
+
 
 @pytest.mark.parametrize("geometry", ["spherical", "planar"])
 def test_uniform_fields_give_their_value_and_no_cavity(geometry):
@@ -340,6 +345,7 @@ def test_empty_core_gives_nan():
 
 # --- profile L1 ---------------------------------------------------------------------------------
 
+
 def test_l1_of_a_profile_with_itself_is_zero():
     f = np.sin(7 * X) + 2
     assert metrics.l1_error(X, f, X, f, 1.0) == 0.0
@@ -374,6 +380,7 @@ def test_l1_normalises_by_the_reference_and_is_nan_for_a_zero_reference():
 
 # --- time series on a run ---------------------------------------------------------------------
 
+
 def _synthetic_run(radii, times, nan_from=None):
     """A PIC-like dataset of the paper scene: a pressure step (height 2) at each radius, a cavity
     (density 0.25 out to 0.1, linear to 1 at 0.2), temperature P / rho."""
@@ -381,12 +388,18 @@ def _synthetic_run(radii, times, nan_from=None):
     rho = np.interp(X, [0.0, 0.1, 0.2, 1.0], [0.25, 0.25, 1.0, 1.0])
     for j, r in enumerate(radii):
         p = step(X, r, 2.0)
-        fields = {"density": rho, "velocity": np.zeros(X.size), "pressure": p,
-                  "specific_internal_energy": 1.5 * p / rho, "temperature": p / rho}
+        fields = {
+            "density": rho,
+            "velocity": np.zeros(X.size),
+            "pressure": p,
+            "specific_internal_energy": 1.5 * p / rho,
+            "temperature": p / rho,
+        }
         for name, f in fields.items():
             rows[name].append(np.full(X.size, np.nan) if nan_from is not None and j >= nan_from else f)
-    return xr.Dataset({k: (("time", "r"), np.array(v)) for k, v in rows.items()},
-                      coords={"time": np.asarray(times), "r": X})
+    return xr.Dataset(
+        {k: (("time", "r"), np.array(v)) for k, v in rows.items()}, coords={"time": np.asarray(times), "r": X}
+    )
 
 
 def test_time_series_applies_the_detectors_to_every_snapshot():
@@ -424,12 +437,20 @@ def test_time_series_passes_its_options_on():
 
 # --- defaults -----------------------------------------------------------------------------------
 
+
 def test_defaults_are_the_documented_thresholds():
     """README and module docstring: 10% front level, fit window [0.3, 0.85] L, core 0.05 L, 400
     points; and the config schema documents the same defaults for metric_options."""
-    assert metrics.DEFAULTS == {"front_fraction": 0.1, "fit_min_radius": 0.3, "fit_max_radius": 0.85,
-                                "core_radius": 0.05, "grid_points": 400}
-    schema = yaml.safe_load((Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    assert metrics.DEFAULTS == {
+        "front_fraction": 0.1,
+        "fit_min_radius": 0.3,
+        "fit_max_radius": 0.85,
+        "core_radius": 0.05,
+        "grid_points": 400,
+    }
+    schema = yaml.safe_load(
+        (Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml").read_text()
+    )
     documented = schema["$defs"]["metric_options"]["properties"]
     for key, value in metrics.DEFAULTS.items():
         assert documented[key]["default"] == value, key

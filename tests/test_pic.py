@@ -1,4 +1,5 @@
 """The PIC solver: conservation, symmetry, verdicts, and physics against exact solutions."""
+
 import numpy as np
 import pytest
 
@@ -86,14 +87,16 @@ def test_particles_never_cross_the_centre_or_the_wall():
     steps = int(np.rint(scene.t_end / tau))
     through_centre = through_wall = 0
     for _ in range(steps):
-        assert k.eulerian_stage(s.rho, s.v, s.eps, s.area, s.vol, h, tau, scene.gamma, True, v_new, theta,
-                                e_new) == k.OK
+        assert (
+            k.eulerian_stage(s.rho, s.v, s.eps, s.area, s.vol, h, tau, scene.gamma, True, v_new, theta, e_new) == k.OK
+        )
         e_new += 0.5 * v_new**2  # the particles carry specific total energy (as in k.advance)
         # where the push x + tau u(x) would take each particle, u from the kernel weights at x
         right = np.minimum(s.cell + 1, n - 1)
         pushed = s.x + tau * (s.frac * theta[s.cell] + (1.0 - s.frac) * theta[right])
-        code, ordered = k.lagrangian_stage(s.x, s.m, s.cell, s.frac, v_new, theta, e_new, h, length, tau, s.sph,
-                                           mass, mom, etot)
+        code, ordered = k.lagrangian_stage(
+            s.x, s.m, s.cell, s.frac, v_new, theta, e_new, h, length, tau, s.sph, mass, mom, etot
+        )
         assert code == k.OK
         assert np.all((s.x >= 0.0) & (s.x <= length))
         below, above = pushed < 0.0, pushed > length
@@ -187,8 +190,27 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
     a = initial_state(scene, h, 4, jitter=0.3, seed=1)
     b = initial_state(scene, h, 4, jitter=0.3, seed=1)
     x, rho, v, eps = b.x.copy(), b.rho.copy(), b.v.copy(), b.eps.copy()
-    code, done = k.advance(a.x, a.m, a.cell, a.frac, a.rho, a.v, a.eps, a.area, a.vol, h, scene.length, tau, scene.gamma,
-                           a.sph, True, 20, 1.0, 1e9, *a.work())
+    code, done = k.advance(
+        a.x,
+        a.m,
+        a.cell,
+        a.frac,
+        a.rho,
+        a.v,
+        a.eps,
+        a.area,
+        a.vol,
+        h,
+        scene.length,
+        tau,
+        scene.gamma,
+        a.sph,
+        True,
+        20,
+        1.0,
+        1e9,
+        *a.work(),
+    )
     for _ in range(20):
         x, rho, v, eps = numpy_step.step(x, b.m, rho, v, eps, b.area, b.vol, h, scene.length, tau, scene.gamma, b.sph)
     assert code == k.OK and done == 20

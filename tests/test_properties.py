@@ -3,6 +3,7 @@
 Every property holds for all inputs the strategies draw; the tolerances are those of the
 deterministic tests in test_metrics.py, whose comments give the measurements behind them.
 """
+
 import math
 
 import numpy as np
@@ -36,9 +37,14 @@ def pulse(centre, amplitude=0.2, geometry="planar"):
 
 # --- detectors ----------------------------------------------------------------------------------
 
+
 @SETTINGS
-@given(centre=st.floats(0.2, 0.6), shift=st.floats(-0.1, 0.2),
-       geometry=st.sampled_from(["planar", "spherical"]), fraction=st.sampled_from([0.05, 0.1, 0.5]))
+@given(
+    centre=st.floats(0.2, 0.6),
+    shift=st.floats(-0.1, 0.2),
+    geometry=st.sampled_from(["planar", "spherical"]),
+    fraction=st.sampled_from([0.05, 0.1, 0.5]),
+)
 def test_shifting_a_pulse_shifts_its_front(centre, shift, geometry, fraction):
     """front(pulse at c + d) - front(pulse at c) = d: the detector has no preferred position."""
     a = metrics.front_radius(FINE, pulse(centre, geometry=geometry), P_AMB, geometry, fraction)
@@ -62,8 +68,12 @@ X = (np.arange(100) + 0.5) * 0.01  # coarse grid for steps, dx = 0.01
 
 
 @SETTINGS
-@given(radius=st.floats(0.05, 0.6), shift=st.floats(-0.04, 0.35), height=st.floats(0.01, 1e3),
-       geometry=st.sampled_from(["planar", "spherical"]))
+@given(
+    radius=st.floats(0.05, 0.6),
+    shift=st.floats(-0.04, 0.35),
+    height=st.floats(0.01, 1e3),
+    geometry=st.sampled_from(["planar", "spherical"]),
+)
 def test_shifting_a_step_shifts_its_shock_to_the_grid_resolution(radius, shift, height, geometry):
     """A step anywhere between two centres is reported at their midpoint (within half a cell of
     the step), so moving the step by d moves the detected shock by d to within one cell."""
@@ -75,8 +85,12 @@ def test_shifting_a_step_shifts_its_shock_to_the_grid_resolution(radius, shift, 
 
 
 @SETTINGS
-@given(edge=st.integers(5, 60), cells=st.integers(-4, 35), height=st.floats(0.01, 1e3),
-       geometry=st.sampled_from(["planar", "spherical"]))
+@given(
+    edge=st.integers(5, 60),
+    cells=st.integers(-4, 35),
+    height=st.floats(0.01, 1e3),
+    geometry=st.sampled_from(["planar", "spherical"]),
+)
 def test_shifting_a_step_by_whole_cells_shifts_its_shock_exactly(edge, cells, height, geometry):
     """A step on a cell edge is found exactly on it; moved by whole cells, it is found there."""
     step = lambda k: np.where(X < k * 0.01, P_AMB + height, P_AMB)
@@ -87,8 +101,12 @@ def test_shifting_a_step_by_whole_cells_shifts_its_shock_exactly(edge, cells, he
 
 
 @SETTINGS
-@given(centre=st.floats(0.2, 0.7), log_amp=st.floats(-4, 4), sign=st.sampled_from([1.0, -1.0]),
-       geometry=st.sampled_from(["planar", "spherical"]))
+@given(
+    centre=st.floats(0.2, 0.7),
+    log_amp=st.floats(-4, 4),
+    sign=st.sampled_from([1.0, -1.0]),
+    geometry=st.sampled_from(["planar", "spherical"]),
+)
 def test_front_radius_does_not_depend_on_the_amplitude(centre, log_amp, sign, geometry):
     """Scaling P - P_amb by any factor (of either sign) leaves the front where it is: the level
     is a fraction of the profile's own peak. The only change is the rounding of P_amb + a g,
@@ -133,8 +151,9 @@ def test_l1_of_any_profile_with_itself_is_zero(f, length):
 
 
 @SETTINGS
-@given(f=st.lists(normal, min_size=2, max_size=30), g=st.lists(normal, min_size=2, max_size=30),
-       power=st.integers(-10, 10))
+@given(
+    f=st.lists(normal, min_size=2, max_size=30), g=st.lists(normal, min_size=2, max_size=30), power=st.integers(-10, 10)
+)
 def test_l1_is_non_negative_and_scale_free(f, g, power):
     """A relative error: scaling both profiles by 2^k leaves it unchanged, to the last bit (a
     power of two scales every interpolation, difference and sum exactly)."""
@@ -150,6 +169,7 @@ def test_l1_is_non_negative_and_scale_free(f, g, power):
 
 
 # --- bisection of the stability boundary ---------------------------------------------------------
+
 
 @SETTINGS
 @given(log_t=st.floats(-6, 2), log2_ratio=st.floats(-12, 12), tolerance=st.floats(1e-3, 0.5))
@@ -234,6 +254,7 @@ def test_pareto_front_of_nothing_is_empty():
 
 # --- parameter checks ---------------------------------------------------------------------------
 
+
 def refused(name, value):
     """The ParameterError of PIC[name].check(value), which must name the parameter and the value."""
     with pytest.raises(ParameterError) as exc:
@@ -245,8 +266,7 @@ def refused(name, value):
 
 
 positive = st.floats(min_value=5e-324, max_value=1e300)
-not_positive = st.one_of(st.floats(max_value=0.0, allow_nan=False, allow_infinity=False),
-                         st.integers(max_value=0))
+not_positive = st.one_of(st.floats(max_value=0.0, allow_nan=False, allow_infinity=False), st.integers(max_value=0))
 non_finite = st.sampled_from([math.inf, -math.inf, math.nan, "inf", "-inf", "nan", "Infinity"])
 
 
@@ -277,9 +297,18 @@ def test_h_and_tau_accept_integers_as_floats(name, value):
 
 
 @SETTINGS
-@given(name=st.sampled_from(["h", "tau", "ppc"]),
-       value=st.one_of(not_positive, non_finite, st.booleans(), non_numeric,
-                       not_positive.map(repr), st.none(), st.lists(st.integers(1, 5), max_size=2)))
+@given(
+    name=st.sampled_from(["h", "tau", "ppc"]),
+    value=st.one_of(
+        not_positive,
+        non_finite,
+        st.booleans(),
+        non_numeric,
+        not_positive.map(repr),
+        st.none(),
+        st.lists(st.integers(1, 5), max_size=2),
+    ),
+)
 def test_invalid_values_are_refused_naming_parameter_and_value(name, value):
     refused(name, value)
 

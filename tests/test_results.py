@@ -1,4 +1,5 @@
 """Result files: atomic writes, damaged files detected and named."""
+
 import os
 
 import numpy as np
@@ -23,8 +24,10 @@ def test_round_trip(tmp_path, small):
 
 def test_a_failed_write_leaves_no_file(tmp_path, small, monkeypatch):
     """A crash during writing (here: the encoder raises) leaves neither the target nor a temporary."""
+
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
+
     monkeypatch.setattr(type(small), "to_netcdf", boom)
     with pytest.raises(RuntimeError):
         write(small, tmp_path / "b.nc")

@@ -1,4 +1,5 @@
 """Stiff and extreme cases, verdicts, limits, bad input and faults."""
+
 import copy
 import os
 import signal
@@ -46,14 +47,17 @@ def test_pic_on_the_strongest_explosion_ends_with_a_verdict():
     assert ds.attrs["status"] == "nonphysical" and 0 < ds.attrs["failure_time"] <= 0.03
 
 
-@pytest.mark.parametrize("kwargs, status, reason", [
-    # 10 cells, one particle each, sigma = 0.01: coarse but stable to the end.
-    (dict(h=0.1, tau=0.0006, ppc=1), "ok", ""),
-    # tau = 0.12 is sigma = 2, six times the CFL step of the hot spot (max(c + |v|) = 5.3).
-    (dict(h=0.1, tau=0.12, ppc=1), "nonphysical", "negative internal energy"),
-    # 2000 cells with one particle each: the rarefied centre runs out of particles within steps.
-    (dict(h=0.0005, tau=0.0002, ppc=1), "nonphysical", "negative internal energy"),
-])
+@pytest.mark.parametrize(
+    "kwargs, status, reason",
+    [
+        # 10 cells, one particle each, sigma = 0.01: coarse but stable to the end.
+        (dict(h=0.1, tau=0.0006, ppc=1), "ok", ""),
+        # tau = 0.12 is sigma = 2, six times the CFL step of the hot spot (max(c + |v|) = 5.3).
+        (dict(h=0.1, tau=0.12, ppc=1), "nonphysical", "negative internal energy"),
+        # 2000 cells with one particle each: the rarefied centre runs out of particles within steps.
+        (dict(h=0.0005, tau=0.0002, ppc=1), "nonphysical", "negative internal energy"),
+    ],
+)
 def test_extreme_discretisations_end_with_the_measured_verdict(kwargs, status, reason):
     """10 cells, 2000 cells, one particle per cell, tau far beyond the CFL limit: each run ends
     with the verdict measured for it (never an exception), finite fields when it is ok, and a
@@ -115,14 +119,28 @@ BAD = [
     ("unknown metric", lambda c: c["scenes"]["paper"].__setitem__("metrics", ["entropy"]), "entropy"),
     ("unknown method", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "euler"}), "euler"),
     ("empty sweep list", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("ppc", []), "ppc"),
-    ("snapshot after the end", lambda c: c["scenes"]["paper"].__setitem__("snapshots", [0.1, 0.5]), "scenes.paper.snapshots"),
-    ("path outside the project", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "file", "path": "../../etc/passwd"}),
-     "inside the project"),
-    ("missing reference file", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "file", "path": "results/none.nc"}),
-     "results/none.nc"),
+    (
+        "snapshot after the end",
+        lambda c: c["scenes"]["paper"].__setitem__("snapshots", [0.1, 0.5]),
+        "scenes.paper.snapshots",
+    ),
+    (
+        "path outside the project",
+        lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "file", "path": "../../etc/passwd"}),
+        "inside the project",
+    ),
+    (
+        "missing reference file",
+        lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "file", "path": "results/none.nc"}),
+        "results/none.nc",
+    ),
     ("tau and sigma", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("tau", [0.001]), "both 'tau' and 'sigma'"),
     ("batch size", lambda c: c.__setitem__("batch_size", 0), "batch_size"),
-    ("exact without solution", lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "exact"}), "exact solution"),
+    (
+        "exact without solution",
+        lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "exact"}),
+        "exact solution",
+    ),
 ]
 
 
@@ -145,10 +163,15 @@ def test_config_is_never_evaluated_as_code(tmp_path):
     evil = tmp_path / "evil.yaml"
     marker = tmp_path / "pwned"
     evil.write_text(f'batch_size: !!python/object/apply:os.system ["touch {marker}"]\nscenes: {{}}\n')
-    out = subprocess.run([str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "-n",
-                          "--configfile", str(evil)], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "-n", "--configfile", str(evil)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode != 0 and not marker.exists()
     from pictune.study.config import load
+
     with pytest.raises(yaml.YAMLError):
         load(evil)
     assert not marker.exists()
@@ -157,17 +180,32 @@ def test_config_is_never_evaluated_as_code(tmp_path):
 # ---------------------------------------------------------------- faults
 SLOW = {
     "batch_size": 3,
-    "scenes": {"paper": {
-        "problem": "paper", "reference": {"method": "lagrangian", "cells": 200}, "metrics": ["cavity"],
-        # Each point takes about half a second, so the kill lands inside the batch job.
-        "sweep": {"h": [0.002], "sigma": [0.02, 0.025, 0.03], "ppc": [8]}}},
+    "scenes": {
+        "paper": {
+            "problem": "paper",
+            "reference": {"method": "lagrangian", "cells": 200},
+            "metrics": ["cavity"],
+            # Each point takes about half a second, so the kill lands inside the batch job.
+            "sweep": {"h": [0.002], "sigma": [0.02, 0.025, 0.03], "ppc": [8]},
+        }
+    },
 }
 
 
 def _study(workdir, *extra):
     """The study as `make study` runs it: through the guard, in the study folder."""
-    return [sys.executable, "-m", "pictune.study.guard", "-s", str(ROOT / "Snakefile"), "-c1", "--configfile",
-            str(workdir / "slow.yaml"), "--rerun-incomplete", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "pictune.study.guard",
+        "-s",
+        str(ROOT / "Snakefile"),
+        "-c1",
+        "--configfile",
+        str(workdir / "slow.yaml"),
+        "--rerun-incomplete",
+        *extra,
+    ]
 
 
 def test_kill_mid_sweep_then_resume(tmp_path):
@@ -177,8 +215,9 @@ def test_kill_mid_sweep_then_resume(tmp_path):
     run file damaged afterwards is detected, solved again, and the metrics are unchanged."""
     (tmp_path / "slow.yaml").write_text(yaml.safe_dump(SLOW))
     runs = tmp_path / "results" / "paper" / "runs"
-    proc = subprocess.Popen(_study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        _study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.time() + 240
     while time.time() < deadline and not list(runs.rglob("*.nc")):
         time.sleep(0.05)
@@ -201,6 +240,7 @@ def test_kill_mid_sweep_then_resume(tmp_path):
     for p in after.values():
         read(p)  # every stored run reads back completely
     import pandas as pd
+
     before = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
     assert len(before) == 3
     # Damage one stored run: the next study names it, solves it again, and the metrics are unchanged.
@@ -220,8 +260,9 @@ def test_a_second_study_in_the_same_folder_refuses(tmp_path):
     """While a study holds the folder, a second one exits at once with status 75 and a message
     naming the running one, and touches nothing; after the first ends, the folder is free again."""
     (tmp_path / "slow.yaml").write_text(yaml.safe_dump(SLOW))
-    first = subprocess.Popen(_study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
+    first = subprocess.Popen(
+        _study(tmp_path), cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     lock = tmp_path / ".snakemake" / "pictune-study.lock"
     deadline = time.time() + 60
     while time.time() < deadline and not (lock.exists() and "pid" in lock.read_text()):
@@ -232,7 +273,20 @@ def test_a_second_study_in_the_same_folder_refuses(tmp_path):
     assert second.returncode == 75
     assert "another study is running" in second.stderr and f"pid {first.pid}" in second.stderr
     # The kill released the folder lock (the kernel drops it with the process): a new study may start.
-    third = subprocess.run([sys.executable, "-m", "pictune.study.guard", "-s", str(ROOT / "Snakefile"), "-n",
-                            "--configfile", str(tmp_path / "slow.yaml")], cwd=tmp_path, capture_output=True,
-                           text=True, timeout=120)
+    third = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pictune.study.guard",
+            "-s",
+            str(ROOT / "Snakefile"),
+            "-n",
+            "--configfile",
+            str(tmp_path / "slow.yaml"),
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert third.returncode == 0, third.stderr[-2000:]

@@ -1,4 +1,5 @@
 """Scenes are data: initial states and parameter checks."""
+
 import numpy as np
 import pytest
 
@@ -54,10 +55,18 @@ def test_sod_states():
     assert init.specific_internal_energy[0] == pytest.approx(1 / 0.4 / 1.0)
 
 
-@pytest.mark.parametrize("kwargs, key", [
-    ({"A": -1}, "A"), ({"r_h": 0}, "r_h"), ({"gamma": 1.0}, "gamma"), ({"t_end": -1}, "t_end"),
-    ({"bogus": 1}, "bogus"), ({"snapshots": [0.5]}, "snapshots"), ({"A": float("nan")}, "A"),
-])
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        ({"A": -1}, "A"),
+        ({"r_h": 0}, "r_h"),
+        ({"gamma": 1.0}, "gamma"),
+        ({"t_end": -1}, "t_end"),
+        ({"bogus": 1}, "bogus"),
+        ({"snapshots": [0.5]}, "snapshots"),
+        ({"A": float("nan")}, "A"),
+    ],
+)
 def test_invalid_overrides_name_the_key(kwargs, key):
     with pytest.raises(SceneError, match=key):
         get_scene("paper", **kwargs)

@@ -1,5 +1,6 @@
 """The Snakemake workflow: DAGs of the shipped configs, an end-to-end run of config/test.yaml in a
 temporary folder, and configs that must be refused before any job runs."""
+
 import shutil
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from pictune.study.config import load, plan
+from pictune.study.config import load
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).parent / "snakemake"
@@ -23,32 +24,55 @@ def snakemake(workdir, *args, config=None):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
-def expected_jobs(config_path):
-    """Jobs a config implies: per scene its batches, a reference if Lagrangian, the metrics
-    table, one job for all its maps; with a
-    boundary one bisection per (h, ppc), the boundary table and the claim; with tuning its table
-    (and the summary when both); the paper's figures (two jobs); plus the target rule."""
-    schema_defaults = {"batch_size": 16, "limits": {}, "metric_options": {}}
-    cfg = {**schema_defaults, **load(config_path)}
-    for sc in cfg["scenes"].values():
-        sc.setdefault("reference", {"method": "lagrangian", "cells": 2000})
-        if "tuning" in sc:
-            sc["tuning"] = {"budget_metric": "shock_radius_err", "budgets": [0.05], **sc["tuning"]}
-    total = 1
-    for p in plan(cfg).values():
-        total += len(p.batches) + (p.reference["method"] == "lagrangian") + 2
-        if p.boundary:
-            total += len(p.boundary_pairs) + 2 + (1 if p.tuning else 0)
-        total += (1 if p.tuning else 0) + (2 if p.paper_figures else 0)
-    return total
+# The jobs of config/test.yaml, counted by hand from that file (batch_size 4):
+TEST_YAML_JOBS = {
+    "reference": 3,  # paper, stiff, extremes; acoustic and sedov are judged by their exact solutions
+    "sweep_batch": 6,  # paper: one per h (2 points each); acoustic 3, stiff 2, sedov 2, extremes 2 points
+    "metrics": 5,  # one per scene
+    **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes")},
+    "boundary_pair": 2,  # paper: (h, ppc) = (0.02, 4) and (0.01, 4)
+    "boundary": 1,
+    "claim": 1,
+    "tuning": 1,
+    "summary": 1,
+    "fig1": 1,
+    "fig2": 1,
+    "all": 1,
+}
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml", "test.yaml"])
-def test_dry_run_builds_the_dag(tmp_path, name):
+def planned_jobs(out) -> dict:
+    """{rule: jobs} from the table `snakemake -n --quiet rules` prints."""
+    jobs = {}
+    for line in out.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+            jobs[parts[0]] = int(parts[1])
+    return jobs
+
+
+def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(tmp_path):
+    out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / "test.yaml")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert planned_jobs(out) == TEST_YAML_JOBS
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml"])
+def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
+    """The shipped studies plan; their batch jobs are as many as the sweep's points need: per scene
+    and h, the tau (or sigma) values times the ppc values, in chunks of batch_size (arithmetic on
+    the YAML file itself, not on the plan)."""
     out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / name)
     assert out.returncode == 0, out.stderr[-2000:]
-    total = [line for line in out.stdout.splitlines() if line.startswith("total")]
-    assert total and int(total[0].split()[1]) == expected_jobs(ROOT / "config" / name)
+    cfg = load(ROOT / "config" / name)
+    size = cfg.get("batch_size", 16)
+    batches = 0
+    for sc in cfg["scenes"].values():
+        if sc.get("enabled", True):
+            sweep = sc["sweep"]
+            per_h = len(set(sweep.get("tau") or sweep["sigma"])) * len(set(sweep["ppc"]))
+            batches += len(set(sweep["h"])) * -(-per_h // size)
+    assert planned_jobs(out)["sweep_batch"] == batches
 
 
 @pytest.fixture(scope="module")
@@ -63,10 +87,28 @@ def study(tmp_path_factory):
 
 def test_metrics_table(study):
     df = pd.read_csv(study / "results" / "paper" / "metrics.csv")
-    for col in ("scene", "method", "h", "tau", "sigma", "ppc", "status", "failure_time", "wall_seconds",
-                "shock_radius", "shock_radius_err", "front_speed_err", "cavity_radius_err",
-                "central_density_err", "central_temperature_err", "l1_density", "l1_velocity",
-                "l1_pressure", "mass_err", "energy_err"):
+    for col in (
+        "scene",
+        "method",
+        "h",
+        "tau",
+        "sigma",
+        "ppc",
+        "status",
+        "failure_time",
+        "wall_seconds",
+        "shock_radius",
+        "shock_radius_err",
+        "front_speed_err",
+        "cavity_radius_err",
+        "central_density_err",
+        "central_temperature_err",
+        "l1_density",
+        "l1_velocity",
+        "l1_pressure",
+        "mass_err",
+        "energy_err",
+    ):
         assert col in df, col
     assert len(df) == 4  # every planned run has its row, failed ones included
     ok = df[df["status"] == "ok"]
@@ -106,8 +148,11 @@ def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
     changed.write_text(yaml.safe_dump(cfg))
     out = snakemake(study, "-n", "--quiet", "rules", config=changed)
     assert out.returncode == 0, out.stderr[-2000:]
-    jobs = {line.split()[0]: int(line.split()[1]) for line in out.stdout.splitlines()
-            if len(line.split()) == 2 and line.split()[1].isdigit()}
+    jobs = {
+        line.split()[0]: int(line.split()[1])
+        for line in out.stdout.splitlines()
+        if len(line.split()) == 2 and line.split()[1].isdigit()
+    }
     assert jobs["sweep_batch"] == 1 and "reference" not in jobs
     assert "acoustic" not in out.stdout
 

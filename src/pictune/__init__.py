@@ -2,7 +2,9 @@
 
 The public entry point is :func:`pictune.run.run`; scenes live in :mod:`pictune.scenes`.
 """
-from importlib.metadata import PackageNotFoundError, version as _version
+
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
     __version__ = _version("pictune")

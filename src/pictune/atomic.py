@@ -4,6 +4,7 @@ A crash or a kill at any point leaves either the old file or the new one, never 
 file; the temporary file is removed on any error. Temporary names start with a dot and end in
 ``.tmp`` (``.{name}.XXXX.tmp``), so :func:`remove_leftovers` can clear those a killed process left.
 """
+
 from __future__ import annotations
 
 import os

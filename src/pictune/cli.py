@@ -7,6 +7,7 @@
 Invalid input gives a one-line error naming the option and what is valid, exit status 2, and no
 file is written. The result file is written atomically.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,8 +32,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--scene", required=True, help=f"one of: {', '.join(scene_names())}")
     r.add_argument("--method", required=True, help=f"one of: {', '.join(METHODS)}")
     r.add_argument("--out", required=True, help="result file (netCDF4); written atomically")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scene parameter, e.g. --set A=100 --set t_end=0.2 (repeatable)")
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scene parameter, e.g. --set A=100 --set t_end=0.2 (repeatable)",
+    )
     seen = {}
     for table in METHODS.values():
         for name, p in table.items():
@@ -79,17 +85,24 @@ def _run(args) -> int:
     except SceneError as exc:
         raise CLIError(f"--scene: {exc}") from None
     given = {name: getattr(args, name) for name in METHODS[args.method] if getattr(args, name) is not None}
-    stray = [name for table in METHODS.values() for name in table
-             if name not in METHODS[args.method] and getattr(args, name, None) is not None]
+    stray = [
+        name
+        for table in METHODS.values()
+        for name in table
+        if name not in METHODS[args.method] and getattr(args, name, None) is not None
+    ]
     if stray:
-        raise CLIError(f"--{stray[0].replace('_', '-')} does not apply to --method {args.method}; "
-                       f"valid options: {', '.join('--' + n.replace('_', '-') for n in METHODS[args.method])}")
+        raise CLIError(
+            f"--{stray[0].replace('_', '-')} does not apply to --method {args.method}; "
+            f"valid options: {', '.join('--' + n.replace('_', '-') for n in METHODS[args.method])}"
+        )
     try:
         params = resolve(args.method, given)
     except ParameterError as exc:
         raise CLIError(f"--{exc.key.replace('_', '-')}: {exc}") from None
     if args.method == "pic":
         from .pic import mesh
+
         try:
             mesh(scene, params["h"])
         except ValueError as exc:
@@ -97,8 +110,10 @@ def _run(args) -> int:
     out = _check_out(args.out)
     ds = run(scene, args.method, out=out, **params)
     a = ds.attrs
-    print(f"{out}: {a['status']}{' (' + a['failure_reason'] + ')' if a['failure_reason'] else ''}, "
-          f"{a['steps']} steps, {a['wall_seconds']:.3f} s")
+    print(
+        f"{out}: {a['status']}{' (' + a['failure_reason'] + ')' if a['failure_reason'] else ''}, "
+        f"{a['steps']} steps, {a['wall_seconds']:.3f} s"
+    )
     return 0
 
 
@@ -106,8 +121,14 @@ def _scenes() -> int:
     for name in scene_names():
         s = get_scene(name)
         print(f"{name:10s} {s.description}")
-        print(f"{'':10s} parameters: " + ", ".join(f"{k}={getattr(s, k, s.params.get(k))}"
-                                                   for k in valid_overrides(name) if k not in ("snapshots", "snapshot_dt")))
+        print(
+            f"{'':10s} parameters: "
+            + ", ".join(
+                f"{k}={getattr(s, k, s.params.get(k))}"
+                for k in valid_overrides(name)
+                if k not in ("snapshots", "snapshot_dt")
+            )
+        )
     return 0
 
 

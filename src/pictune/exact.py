@@ -17,6 +17,7 @@ sedov_shock_radius, sedov_density_jump
 spherical_acoustic_pressure
     Linear acoustics of a spherically symmetric pulse released from rest.
 """
+
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -61,11 +62,9 @@ def _primitive(state, side, gamma):
     try:
         rho, u, p = (float(state[key]) for key in ("density", "velocity", "pressure"))
     except KeyError as missing:
-        raise ValueError(f"{side} state has no {missing} entry; it needs density, velocity and "
-                         "pressure") from None
+        raise ValueError(f"{side} state has no {missing} entry; it needs density, velocity and pressure") from None
     if not (rho > 0.0 and p > 0.0):
-        raise ValueError(f"{side} state must have positive density and pressure, got "
-                         f"density={rho}, pressure={p}")
+        raise ValueError(f"{side} state must have positive density and pressure, got density={rho}, pressure={p}")
     return rho, u, p, np.sqrt(gamma * p / rho)
 
 
@@ -99,7 +98,7 @@ def _initial_guess(left, right, gamma):
         # Both waves are likely rarefactions, for which the two-rarefaction formula is exact.
         z = (gamma - 1.0) / (2.0 * gamma)
         numerator = c_l + c_r - 0.5 * (gamma - 1.0) * (u_r - u_l)
-        return (numerator / (c_l / p_l ** z + c_r / p_r ** z)) ** (1.0 / z)
+        return (numerator / (c_l / p_l**z + c_r / p_r**z)) ** (1.0 / z)
     # Both waves are likely shocks: the two-shock approximation linearised about the PVRS value.
     g_l = np.sqrt(2.0 / ((gamma + 1.0) * rho_l) / (p_pvrs + (gamma - 1.0) / (gamma + 1.0) * p_l))
     g_r = np.sqrt(2.0 / ((gamma + 1.0) * rho_r) / (p_pvrs + (gamma - 1.0) / (gamma + 1.0) * p_r))
@@ -115,9 +114,11 @@ def _solve_star(left, right, gamma):
     # rarefactions cannot meet and a vacuum opens between them.
     du_crit = 2.0 * (c_l + c_r) / (gamma - 1.0)
     if du >= du_crit:
-        raise ValueError(f"the initial states generate a vacuum: u_R - u_L = {du:.6g} is not below "
-                         f"the pressure-positivity limit 2 (c_L + c_R) / (gamma - 1) = "
-                         f"{du_crit:.6g}; this solver does not treat vacuum")
+        raise ValueError(
+            f"the initial states generate a vacuum: u_R - u_L = {du:.6g} is not below "
+            f"the pressure-positivity limit 2 (c_L + c_R) / (gamma - 1) = "
+            f"{du_crit:.6g}; this solver does not treat vacuum"
+        )
     p = _initial_guess(left, right, gamma)
     for _ in range(_NEWTON_MAX_ITER):
         f_l, df_l = _wave_curve(p, rho_l, p_l, c_l, gamma)
@@ -134,15 +135,16 @@ def _solve_star(left, right, gamma):
             break
         p = p_new
     else:
-        raise RuntimeError(f"star-pressure Newton iteration did not converge in "
-                           f"{_NEWTON_MAX_ITER} steps (last p = {p:.17g})")
-    u = 0.5 * (u_l + u_r) + 0.5 * (_wave_curve(p, rho_r, p_r, c_r, gamma)[0]
-                                   - _wave_curve(p, rho_l, p_l, c_l, gamma)[0])
+        raise RuntimeError(
+            f"star-pressure Newton iteration did not converge in {_NEWTON_MAX_ITER} steps (last p = {p:.17g})"
+        )
+    u = 0.5 * (u_l + u_r) + 0.5 * (
+        _wave_curve(p, rho_r, p_r, c_r, gamma)[0] - _wave_curve(p, rho_l, p_l, c_l, gamma)[0]
+    )
     return float(p), float(u)
 
 
-def riemann_star(left: Mapping[str, float], right: Mapping[str, float],
-                 gamma: float) -> tuple[float, float]:
+def riemann_star(left: Mapping[str, float], right: Mapping[str, float], gamma: float) -> tuple[float, float]:
     """Pressure and velocity of the star region between the left and right waves.
 
     Parameters
@@ -182,8 +184,7 @@ def _sample_left(xi, state, p_star, u_star, gamma):
     p = np.full(xi.shape, p_k)
     ratio = p_star / p_k
     if p_star > p_k:  # shock
-        speed = u_k - c_k * np.sqrt((gamma + 1.0) / (2.0 * gamma) * ratio
-                                    + (gamma - 1.0) / (2.0 * gamma))
+        speed = u_k - c_k * np.sqrt((gamma + 1.0) / (2.0 * gamma) * ratio + (gamma - 1.0) / (2.0 * gamma))
         star = xi > speed
         g = (gamma - 1.0) / (gamma + 1.0)
         rho_star = rho_k * (ratio + g) / (g * ratio + 1.0)
@@ -205,8 +206,9 @@ def _sample_left(xi, state, p_star, u_star, gamma):
     return rho, u, p
 
 
-def riemann(x, t: float, left: Mapping[str, float], right: Mapping[str, float], gamma: float,
-            x0: float = 0.5) -> dict[str, np.ndarray]:
+def riemann(
+    x, t: float, left: Mapping[str, float], right: Mapping[str, float], gamma: float, x0: float = 0.5
+) -> dict[str, np.ndarray]:
     """Exact solution of the planar Riemann problem for an ideal gas.
 
     The initial data are ``left`` for x < x0 and ``right`` for x >= x0. Each side develops a
@@ -255,13 +257,13 @@ def riemann(x, t: float, left: Mapping[str, float], right: Mapping[str, float], 
         xi = (x - x0) / t
         on_left = xi <= u_star
         rho, u, p = (np.empty(x.shape) for _ in range(3))
-        rho[on_left], u[on_left], p[on_left] = _sample_left(xi[on_left], state_l, p_star,
-                                                            u_star, gamma)
+        rho[on_left], u[on_left], p[on_left] = _sample_left(xi[on_left], state_l, p_star, u_star, gamma)
         # Mirror x -> -x, u -> -u turns the right wave into a left one with the same p*.
         rho_k, u_k, p_k, c_k = state_r
         on_right = ~on_left
-        rho[on_right], u_mirror, p[on_right] = _sample_left(-xi[on_right], (rho_k, -u_k, p_k, c_k),
-                                                            p_star, -u_star, gamma)
+        rho[on_right], u_mirror, p[on_right] = _sample_left(
+            -xi[on_right], (rho_k, -u_k, p_k, c_k), p_star, -u_star, gamma
+        )
         u[on_right] = -u_mirror
     return {
         "density": rho,
@@ -279,11 +281,10 @@ def _sedov_xi0(gamma):
         if abs(gamma - tabulated) <= _SEDOV_GAMMA_RTOL * tabulated:
             return xi0
     valid = ", ".join(f"{g:.6g}" for g in _SEDOV_XI0)
-    raise ValueError(f"no Sedov constant tabulated for gamma = {gamma}; valid values are {valid} "
-                     "(5/3 and 1.4)")
+    raise ValueError(f"no Sedov constant tabulated for gamma = {gamma}; valid values are {valid} (5/3 and 1.4)")
 
 
-def sedov_shock_radius(t, energy: float, rho0: float, gamma: float = 5.0 / 3.0):
+def sedov_shock_radius(t, energy: float, rho0: float, gamma: float = 5.0 / 3.0) -> np.ndarray | float:
     """Shock radius of a spherical point blast, R(t) = xi0 (E t^2 / rho0)^(1/5).
 
     Strong-shock (Sedov-Taylor) similarity solution: the ambient gas is uniform and its pressure
@@ -316,7 +317,7 @@ def sedov_shock_radius(t, energy: float, rho0: float, gamma: float = 5.0 / 3.0):
     t = np.asarray(t, dtype=float)
     if np.any(t < 0.0):
         raise ValueError("t must be >= 0")
-    return xi0 * (energy * t ** 2 / rho0) ** 0.2
+    return xi0 * (energy * t**2 / rho0) ** 0.2
 
 
 def sedov_density_jump(gamma: float) -> float:
@@ -339,8 +340,7 @@ def sedov_density_jump(gamma: float) -> float:
 # --------------------------------------------------------------------------------------------
 # Spherical linear acoustics
 # --------------------------------------------------------------------------------------------
-def spherical_acoustic_pressure(r, t: float, p1: Callable[[np.ndarray], np.ndarray],
-                                c0: float) -> np.ndarray:
+def spherical_acoustic_pressure(r, t: float, p1: Callable[[np.ndarray], np.ndarray], c0: float) -> np.ndarray:
     """Pressure perturbation of a spherically symmetric acoustic pulse released from rest.
 
     In linear acoustics r p obeys the 1-D wave equation, so with p(r, 0) = p1(r) and zero initial

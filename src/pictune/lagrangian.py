@@ -7,6 +7,7 @@ and the node masses, calls :func:`pictune.kernels.lagrangian.advance_to` in chun
 step and wall-time limits can stop a run, and records each snapshot (why the scheme is built so:
 docs/methods.md).
 """
+
 from __future__ import annotations
 
 import time as _time
@@ -60,8 +61,30 @@ def solve(scene: Scene, p: dict) -> dict:
                 code = st.WALL_LIMIT
                 break
             code, zone, t, done = k.advance_to(
-                t, target, R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half, acc, gamma, sph,
-                p["c_quad"], p["c_lin"], p["cfl"], min(chunk, p["max_steps"] - steps), e0, p["energy_tol"])
+                t,
+                target,
+                R,
+                u,
+                m,
+                node_mass,
+                rho,
+                eps,
+                area,
+                vol,
+                r_half,
+                area_half,
+                vol_half,
+                pi_half,
+                acc,
+                gamma,
+                sph,
+                p["c_quad"],
+                p["c_lin"],
+                p["cfl"],
+                min(chunk, p["max_steps"] - steps),
+                e0,
+                p["energy_tol"],
+            )
             steps += done
         if code != k.OK:
             break
@@ -75,6 +98,15 @@ def solve(scene: Scene, p: dict) -> dict:
     verdict = st.verdict(code, t, detail)
     fields["pressure"] = pressure(fields["density"], fields["specific_internal_energy"], gamma)
     fields["temperature"] = temperature(fields["density"], fields["pressure"])
-    return dict(r=r0, fields=fields, total_mass=total_mass, total_energy=total_energy,
-                time_actual=np.where(np.isnan(total_mass), np.nan, snaps), position=position,
-                verdict=verdict, steps=steps, particles=0, wall_seconds=_time.perf_counter() - t_start)
+    return dict(
+        r=r0,
+        fields=fields,
+        total_mass=total_mass,
+        total_energy=total_energy,
+        time_actual=np.where(np.isnan(total_mass), np.nan, snaps),
+        position=position,
+        verdict=verdict,
+        steps=steps,
+        particles=0,
+        wall_seconds=_time.perf_counter() - t_start,
+    )

@@ -38,9 +38,11 @@ profile L1
 conservation
     (total(t_end) - total(0)) / total(0) for mass and energy.
 """
+
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .results import profile
 
@@ -66,7 +68,9 @@ def _outermost_crossing(x, y, level):
     return float(x[i] + (x[i + 1] - x[i]) * (y0 - level) / (y0 - y1))
 
 
-def front_radius(x, pressure, p_amb, geometry, fraction=DEFAULTS["front_fraction"]):
+def front_radius(
+    x: ArrayLike, pressure: ArrayLike, p_amb: float, geometry: str, fraction: float = DEFAULTS["front_fraction"]
+) -> float:
     """Radius of the leading disturbance front (see module docstring)."""
     x = np.asarray(x, float)
     d = np.abs(np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
@@ -76,7 +80,7 @@ def front_radius(x, pressure, p_amb, geometry, fraction=DEFAULTS["front_fraction
     return _outermost_crossing(x, d, fraction * peak)
 
 
-def shock_radius(x, pressure, p_amb, geometry):
+def shock_radius(x: ArrayLike, pressure: ArrayLike, p_amb: float, geometry: str) -> float:
     """Radius of the leading shock: the outermost half-height crossing of the (r-weighted) overpressure."""
     x = np.asarray(x, float)
     d = (np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
@@ -98,7 +102,14 @@ def _core(x, geometry, core_radius):
     return w
 
 
-def cavity(x, density, temperature, rho_amb, geometry, core_radius=DEFAULTS["core_radius"]):
+def cavity(
+    x: ArrayLike,
+    density: ArrayLike,
+    temperature: ArrayLike,
+    rho_amb: float,
+    geometry: str,
+    core_radius: float = DEFAULTS["core_radius"],
+) -> dict:
     """Cavity radius, central density and central temperature (see module docstring).
 
     Returns
@@ -129,7 +140,13 @@ def cavity(x, density, temperature, rho_amb, geometry, core_radius=DEFAULTS["cor
     return {"cavity_radius": r_c, "central_density": rho_c, "central_temperature": t_c}
 
 
-def front_speed(times, radii, length, fit_min=DEFAULTS["fit_min_radius"], fit_max=DEFAULTS["fit_max_radius"]):
+def front_speed(
+    times: ArrayLike,
+    radii: ArrayLike,
+    length: float,
+    fit_min: float = DEFAULTS["fit_min_radius"],
+    fit_max: float = DEFAULTS["fit_max_radius"],
+) -> float:
     """Least-squares speed of the front over the snapshots whose front lies in [fit_min, fit_max] L."""
     t, r = np.asarray(times, float), np.asarray(radii, float)
     ok = np.isfinite(r) & (r >= fit_min * length) & (r <= fit_max * length)
@@ -138,7 +155,9 @@ def front_speed(times, radii, length, fit_min=DEFAULTS["fit_min_radius"], fit_ma
     return float(np.polyfit(t[ok], r[ok], 1)[0])
 
 
-def l1_error(x, f, x_ref, f_ref, length, points=DEFAULTS["grid_points"]):
+def l1_error(
+    x: ArrayLike, f: ArrayLike, x_ref: ArrayLike, f_ref: ArrayLike, length: float, points: int = DEFAULTS["grid_points"]
+) -> float:
     """Relative L1 distance sum|f - f_ref| / sum|f_ref| on a uniform grid of the domain."""
     grid = (np.arange(points) + 0.5) * (length / points)
     a = np.interp(grid, x, f)

@@ -3,13 +3,14 @@
 :func:`resolve` turns user values (from Python, the CLI or a config) into a complete, checked
 parameter dict, or raises :class:`ParameterError` naming the key, the value and what is valid.
 """
+
 from __future__ import annotations
 
 import math
 import numbers
+from dataclasses import dataclass
 
 import numpy as np
-from dataclasses import dataclass
 
 
 class ParameterError(ValueError):
@@ -81,15 +82,25 @@ def _pos(name, description, kind=float, default=REQUIRED):
 LIMITS = {
     p.name: p
     for p in (
-        Param("energy_tol", 0.05, float,
-              "relative change of total energy beyond which a run is declared unstable. Stable runs "
-              "drift by discretisation error only (docs/metrics.md, 'The energy bound', gives the "
-              "measured drift per scene), while a blow-up grows energy exponentially",
-              minimum=0, exclusive_minimum=True),
+        Param(
+            "energy_tol",
+            0.05,
+            float,
+            "relative change of total energy beyond which a run is declared unstable. Stable runs "
+            "drift by discretisation error only (docs/metrics.md, 'The energy bound', gives the "
+            "measured drift per scene), while a blow-up grows energy exponentially",
+            minimum=0,
+            exclusive_minimum=True,
+        ),
         Param("max_steps", 5_000_000, int, "step limit of one run (an exceeded limit is 'unstable')", minimum=1),
-        Param("max_wall_seconds", 900.0, float,
-              "wall-time limit of one run in seconds (an exceeded limit is 'unstable')",
-              minimum=0, exclusive_minimum=True),
+        Param(
+            "max_wall_seconds",
+            900.0,
+            float,
+            "wall-time limit of one run in seconds (an exceeded limit is 'unstable')",
+            minimum=0,
+            exclusive_minimum=True,
+        ),
     )
 }
 
@@ -99,14 +110,24 @@ PIC = {
         _pos("h", "cell size; must divide the domain length"),
         _pos("tau", "time step, fixed for the whole run (a study parameter: never adapted)"),
         Param("ppc", REQUIRED, int, "particles per cell at t = 0", minimum=1),
-        Param("jitter", 0.0, float,
-              "random displacement of the initial particles, as a fraction of their spacing "
-              "(0: the deterministic, evenly spaced layout)", minimum=0, maximum=1),
+        Param(
+            "jitter",
+            0.0,
+            float,
+            "random displacement of the initial particles, as a fraction of their spacing "
+            "(0: the deterministic, evenly spaced layout)",
+            minimum=0,
+            maximum=1,
+        ),
         Param("seed", 0, int, "seed of the jitter", minimum=0),
-        Param("gradient", "paper", str,
-              "pressure gradient of stage one: 'paper' (the printed central difference, eq. 9) or "
-              "'compatible' (the adjoint of the divergence: stage one conserves energy to round-off)",
-              choices=("paper", "compatible")),
+        Param(
+            "gradient",
+            "paper",
+            str,
+            "pressure gradient of stage one: 'paper' (the printed central difference, eq. 9) or "
+            "'compatible' (the adjoint of the divergence: stage one conserves energy to round-off)",
+            choices=("paper", "compatible"),
+        ),
     )
 }
 PIC.update(LIMITS)
@@ -115,16 +136,23 @@ LAGRANGIAN = {
     p.name: p
     for p in (
         Param("cells", REQUIRED, int, "number of zones of the Lagrangian mesh", minimum=2),
-        Param("viscosity", "vnr", str,
-              "'vnr': von Neumann-Richtmyer artificial viscosity (the reference default); "
-              "'none': the paper's dissipationless scheme", choices=("vnr", "none")),
-        Param("c_quad", 1.0, float,
-              "quadratic viscosity coefficient (spreads a shock over about 3 zones)", minimum=0),
-        Param("c_lin", 0.1, float,
-              "linear viscosity coefficient (damps the post-shock ringing the quadratic term leaves)",
-              minimum=0),
-        Param("cfl", 0.4, float, "Courant number of the adaptive step", minimum=0,
-              exclusive_minimum=True, maximum=1),
+        Param(
+            "viscosity",
+            "vnr",
+            str,
+            "'vnr': von Neumann-Richtmyer artificial viscosity (the reference default); "
+            "'none': the paper's dissipationless scheme",
+            choices=("vnr", "none"),
+        ),
+        Param("c_quad", 1.0, float, "quadratic viscosity coefficient (spreads a shock over about 3 zones)", minimum=0),
+        Param(
+            "c_lin",
+            0.1,
+            float,
+            "linear viscosity coefficient (damps the post-shock ringing the quadratic term leaves)",
+            minimum=0,
+        ),
+        Param("cfl", 0.4, float, "Courant number of the adaptive step", minimum=0, exclusive_minimum=True, maximum=1),
     )
 }
 LAGRANGIAN.update(LIMITS)
@@ -140,14 +168,16 @@ def resolve(method: str, params: dict) -> dict:
     unknown = sorted(set(params) - set(table))
     if unknown:
         raise ParameterError(
-            unknown[0], f"unknown parameter {unknown[0]!r} for method {method!r}; valid: {', '.join(table)}")
+            unknown[0], f"unknown parameter {unknown[0]!r} for method {method!r}; valid: {', '.join(table)}"
+        )
     out = {}
     for name, p in table.items():
         if name in params and params[name] is not None:
             out[name] = p.check(params[name])
         elif p.default is REQUIRED:
-            raise ParameterError(name, f"missing parameter {name!r} for method {method!r} ({p.description}); "
-                                       f"valid: {p.valid()}")
+            raise ParameterError(
+                name, f"missing parameter {name!r} for method {method!r} ({p.description}); valid: {p.valid()}"
+            )
         else:
             out[name] = p.default
     if method == "lagrangian" and out["viscosity"] == "none":

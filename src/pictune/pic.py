@@ -4,6 +4,7 @@ The two-stage step itself is in :mod:`pictune.kernels.pic`. This module allocate
 and calls :func:`pictune.kernels.pic.advance` in chunks between snapshots, so that a wall-time limit
 can stop a run that would take too long.
 """
+
 from __future__ import annotations
 
 import time as _time
@@ -29,8 +30,10 @@ def mesh(scene: Scene, h: float):
     """
     n = scene.length / h
     if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
-        raise ValueError(f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g}); "
-                         f"valid: L / n for a whole number n of cells")
+        raise ValueError(
+            f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g}); "
+            f"valid: L / n for a whole number n of cells"
+        )
     n = int(round(n))
     edges = np.linspace(0.0, scene.length, n + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
@@ -78,14 +81,24 @@ def effective_volumes(scene: Scene, edges, ppc: int):
     mass that a uniform unit density of evenly laid-out particles deposits (instead of the geometric
     volume) makes the density estimate exact for uniform density, at every r, and leaves the mass
     untouched. Stage one uses the same volumes, so that with the compatible gradient it still
-    conserves energy to round-off; the sum of the effective volumes is the domain's volume. (J. P. Verboncoeur, J. Comput. Phys. 174 (2001) 421.)
+    conserves energy to round-off; the sum of the effective volumes is the domain's volume.
+    (J. P. Verboncoeur, J. Comput. Phys. 174 (2001) 421.)
     """
     n, h = len(edges) - 1, edges[1] - edges[0]
     sub = _sub_edges(edges, ppc)
     x = 0.5 * (sub[1:] + sub[:-1])
     vol_eff, dummy = np.empty(n), np.empty(n)
-    k.deposit(x, cell_volumes(sub, scene.geometry), np.zeros(x.size), h, scene.length, n,
-              scene.geometry == "spherical", vol_eff, dummy)
+    k.deposit(
+        x,
+        cell_volumes(sub, scene.geometry),
+        np.zeros(x.size),
+        h,
+        scene.length,
+        n,
+        scene.geometry == "spherical",
+        vol_eff,
+        dummy,
+    )
     return vol_eff
 
 
@@ -123,11 +136,13 @@ def initial_state(scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: i
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
     k.deposit(x, m, init.velocity[cell], h, scene.length, n, sph, mass, mom)
-    k.deposit(x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h,
-              scene.length, n, sph, mass, etot)
+    k.deposit(
+        x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h, scene.length, n, sph, mass, etot
+    )
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps)
-    return State(x, m, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h,
-                 scene.length, sph)
+    return State(
+        x, m, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h, scene.length, sph
+    )
 
 
 def solve(scene: Scene, p: dict) -> dict:
@@ -158,8 +173,27 @@ def solve(scene: Scene, p: dict) -> dict:
                 code = st.WALL_LIMIT
                 break
             nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
-            code, done = k.advance(x, m, s.cell, s.frac, rho, v, eps, area, vol_eff, h, scene.length, tau, scene.gamma, sph,
-                                   p["gradient"] == "paper", nstep, e0, p["energy_tol"], *work)
+            code, done = k.advance(
+                x,
+                m,
+                s.cell,
+                s.frac,
+                rho,
+                v,
+                eps,
+                area,
+                vol_eff,
+                h,
+                scene.length,
+                tau,
+                scene.gamma,
+                sph,
+                p["gradient"] == "paper",
+                nstep,
+                e0,
+                p["energy_tol"],
+                *work,
+            )
             steps += done
         if code != k.OK:
             break
@@ -171,6 +205,14 @@ def solve(scene: Scene, p: dict) -> dict:
     verdict = st.verdict(code, (steps + failed_in_step) * tau)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature(out["density"], out["pressure"])
-    return dict(r=centres, fields=out, total_mass=total_mass, total_energy=total_energy,
-                time_actual=snap_steps * tau, verdict=verdict, steps=steps, particles=int(x.size),
-                wall_seconds=_time.perf_counter() - t_start)
+    return dict(
+        r=centres,
+        fields=out,
+        total_mass=total_mass,
+        total_energy=total_energy,
+        time_actual=snap_steps * tau,
+        verdict=verdict,
+        steps=steps,
+        particles=int(x.size),
+        wall_seconds=_time.perf_counter() - t_start,
+    )

@@ -9,6 +9,7 @@ here (and its scene in :mod:`pictune.scenes`) plus its tests.
 
 Metric names are those of :data:`METRICS`.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -97,10 +98,13 @@ def _sod(scene: Scene, times, x, options) -> dict:
             shock.append(np.nan)
             front.append(np.nan)
     final = exact.riemann(x, scene.t_end, left, right, scene.gamma, p["x0"])
-    return {"shock_radius": np.array(shock),
-            "front_speed": metrics.front_speed(times, np.array(front), scene.length, opt["fit_min_radius"],
-                                               opt["fit_max_radius"]),
-            "profile": (x, {k: final[k] for k in PROFILE_FIELDS})}
+    return {
+        "shock_radius": np.array(shock),
+        "front_speed": metrics.front_speed(
+            times, np.array(front), scene.length, opt["fit_min_radius"], opt["fit_max_radius"]
+        ),
+        "profile": (x, {k: final[k] for k in PROFILE_FIELDS}),
+    }
 
 
 def _sedov(scene: Scene, times, x, options) -> dict:
@@ -116,13 +120,30 @@ PROBLEMS = {
     p.name: p
     for p in (
         Problem("paper", shock=True, default_metrics=_ALL),
-        Problem("acoustic", shock=False, default_metrics=("front_speed", "profiles"), exact=_acoustic,
-                exact_metrics=frozenset({"front_speed", "profiles"}), exact_fields=("pressure",)),
+        Problem(
+            "acoustic",
+            shock=False,
+            default_metrics=("front_speed", "profiles"),
+            exact=_acoustic,
+            exact_metrics=frozenset({"front_speed", "profiles"}),
+            exact_fields=("pressure",),
+        ),
         Problem("stiff", shock=True, default_metrics=("shock_radius", "cavity")),
-        Problem("sod", shock=True, default_metrics=("shock_radius", "front_speed", "profiles"), exact=_sod,
-                exact_metrics=frozenset({"shock_radius", "front_speed", "profiles"}), exact_fields=PROFILE_FIELDS),
-        Problem("sedov", shock=True, default_metrics=("shock_radius", "density_jump"), exact=_sedov,
-                exact_metrics=frozenset({"shock_radius", "density_jump"})),
+        Problem(
+            "sod",
+            shock=True,
+            default_metrics=("shock_radius", "front_speed", "profiles"),
+            exact=_sod,
+            exact_metrics=frozenset({"shock_radius", "front_speed", "profiles"}),
+            exact_fields=PROFILE_FIELDS,
+        ),
+        Problem(
+            "sedov",
+            shock=True,
+            default_metrics=("shock_radius", "density_jump"),
+            exact=_sedov,
+            exact_metrics=frozenset({"shock_radius", "density_jump"}),
+        ),
     )
 }
 if set(PROBLEMS) != set(SCENES):  # every scene is a problem of the study, and nothing else is

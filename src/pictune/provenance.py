@@ -8,6 +8,7 @@ edit of any module changes the hash of every job that can execute it, and of no 
 Only modules of this package are followed; third-party libraries are pinned by requirements.lock
 and recorded by their version in the package metadata.
 """
+
 from __future__ import annotations
 
 import ast
@@ -75,7 +76,7 @@ def imports_of(name: str, tree: ast.AST | None = None) -> set[str]:
     return {m for m in found if _is_module(m)}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def closure(*names: str) -> tuple[str, ...]:
     """Every package module that importing ``names`` can execute, sorted (the names included)."""
     seen: set[str] = set()
@@ -95,14 +96,18 @@ def normalised_source(path) -> str:
     tree = ast.parse(Path(path).read_text())
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
-        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
-                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
-                and isinstance(body[0].value.value, str)):
+        if (
+            isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
             node.body = body[1:] or [ast.Pass()]
     return ast.dump(tree, include_attributes=False)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _module_digest(mod: str) -> str:
     return hashlib.sha256(normalised_source(module_file(mod)).encode()).hexdigest()
 
@@ -115,7 +120,7 @@ def _hash(modules) -> str:
     return h.hexdigest()[:16]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def source_hash(*names: str) -> str:
     """sha256 (16 hex digits) of the package version and the source of :func:`closure` (names)."""
     return _hash(closure(*names))
@@ -139,8 +144,11 @@ def function_imports(module: str, function: str) -> tuple[str, ...]:
             continue
         seen.add(fn)
         found |= imports_of(module, functions[fn])
-        todo += [n.func.id for n in ast.walk(functions[fn]) if isinstance(n, ast.Call)
-                 and isinstance(n.func, ast.Name) and n.func.id in functions]
+        todo += [
+            n.func.id
+            for n in ast.walk(functions[fn])
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id in functions
+        ]
     return tuple(sorted(found))
 
 
@@ -152,7 +160,7 @@ def job_modules(function: str, module: str = "pictune.study.jobs") -> tuple[str,
     return tuple(sorted({module, *_parents(module), *closure(*used)}))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def job_hash(function: str, module: str = "pictune.study.jobs") -> str:
     """Code hash of the workflow job whose script calls ``module.function``."""
     return _hash(job_modules(function, module))
@@ -161,8 +169,14 @@ def job_hash(function: str, module: str = "pictune.study.jobs") -> str:
 def script_job(script) -> str:
     """The name of the :mod:`pictune.study.jobs` function that a workflow script calls."""
     tree = ast.parse(Path(script).read_text())
-    calls = [n.func.attr for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
-             and isinstance(n.func.value, ast.Name) and n.func.value.id == "jobs"]
+    calls = [
+        n.func.attr
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and isinstance(n.func, ast.Attribute)
+        and isinstance(n.func.value, ast.Name)
+        and n.func.value.id == "jobs"
+    ]
     if len(calls) != 1:
         raise ValueError(f"{script}: expected one call of a pictune.study.jobs function, found {calls}")
     return calls[0]
@@ -184,4 +198,14 @@ def git_commit() -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
-__all__ = ["closure", "source_hash", "function_imports", "job_modules", "job_hash", "script_job", "solver_hash", "git_commit", "module_file"]
+__all__ = [
+    "closure",
+    "source_hash",
+    "function_imports",
+    "job_modules",
+    "job_hash",
+    "script_job",
+    "solver_hash",
+    "git_commit",
+    "module_file",
+]

@@ -14,6 +14,7 @@ method, every resolved parameter, the package version, git commit and ``code_has
 solver sources, :func:`pictune.provenance.solver_hash`), ``wall_seconds``, ``steps``,
 ``particles``, ``status``, ``failure_time`` and ``failure_reason``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -47,23 +48,31 @@ def _attr(value):
     return value
 
 
-def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, position=None,
-                 attrs) -> xr.Dataset:
+def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, position=None, attrs) -> xr.Dataset:
     """Assemble a run's Dataset. ``fields`` maps each name of :data:`FIELDS` to a (time, r) array."""
     data = {}
     for name, (units, long_name) in FIELDS.items():
         data[name] = (("time", "r"), fields[name], {"units": units, "long_name": long_name})
     data["total_mass"] = ("time", total_mass, {"units": "mass", "long_name": "total mass"})
-    data["total_energy"] = ("time", total_energy,
-                            {"units": "mass length^2 / time^2", "long_name": "total energy (kinetic + internal)"})
-    data["time_actual"] = ("time", time_actual,
-                           {"units": "time", "long_name": "time the snapshot was taken (nearest step)"})
+    data["total_energy"] = (
+        "time",
+        total_energy,
+        {"units": "mass length^2 / time^2", "long_name": "total energy (kinetic + internal)"},
+    )
+    data["time_actual"] = (
+        "time",
+        time_actual,
+        {"units": "time", "long_name": "time the snapshot was taken (nearest step)"},
+    )
     if position is not None:
         data["position"] = (("time", "r"), position, {"units": "length", "long_name": "zone centre position"})
     coords = {
         "time": ("time", np.asarray(times, float), {"units": "time", "long_name": "snapshot time"}),
-        "r": ("r", np.asarray(r, float),
-              {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"}),
+        "r": (
+            "r",
+            np.asarray(r, float),
+            {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"},
+        ),
     }
     full = {"package_version": __version__, "git_commit": git_commit(), "code_hash": solver_hash()}
     full.update(attrs)

@@ -1,4 +1,5 @@
 """``run(scene, method, **params)``: the one entry point used by the CLI, the workflow and the tests."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -39,14 +40,29 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
         pic.mesh(scene, resolved["h"])  # refuse an h that does not divide the domain before any work
     raw = SOLVERS[method](scene, resolved)
     verdict = raw["verdict"]
-    attrs = {"method": method, **scene.resolved(), **resolved,
-             "wall_seconds": raw["wall_seconds"], "steps": raw["steps"], "particles": raw["particles"],
-             "status": verdict.status, "failure_time": verdict.failure_time, "failure_reason": verdict.reason}
+    attrs = {
+        "method": method,
+        **scene.resolved(),
+        **resolved,
+        "wall_seconds": raw["wall_seconds"],
+        "steps": raw["steps"],
+        "particles": raw["particles"],
+        "status": verdict.status,
+        "failure_time": verdict.failure_time,
+        "failure_reason": verdict.reason,
+    }
     if method == "pic":
         attrs["cells"] = raw["r"].size
-    ds = make_dataset(times=scene.snapshots, time_actual=raw["time_actual"], r=raw["r"], fields=raw["fields"],
-                      total_mass=raw["total_mass"], total_energy=raw["total_energy"],
-                      position=raw.get("position"), attrs=attrs)
+    ds = make_dataset(
+        times=scene.snapshots,
+        time_actual=raw["time_actual"],
+        r=raw["r"],
+        fields=raw["fields"],
+        total_mass=raw["total_mass"],
+        total_energy=raw["total_energy"],
+        position=raw.get("position"),
+        attrs=attrs,
+    )
     if out is not None:
         write(ds, out)
     return ds

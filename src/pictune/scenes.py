@@ -31,10 +31,11 @@ sedov
     solver's own mesh, ambient rho0 = 1 and P0 = 1e-6 (at least six orders below the blast pressure
     on any mesh up to 1e5 cells). Shock radius R(t) = xi0 (E t^2 / rho0)^(1/5).
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -50,12 +51,12 @@ class SceneError(ValueError):
     """An unknown scene or an invalid scene parameter."""
 
 
-def volume_weights(x, geometry):
+def volume_weights(x, geometry: str) -> np.ndarray:
     """Volume element per unit x: r^2 in spherical geometry (4 pi dropped), 1 in planar."""
     return x * x if geometry == "spherical" else np.ones_like(x)
 
 
-def cell_volumes(edges, geometry):
+def cell_volumes(edges, geometry: str) -> np.ndarray:
     """Cell volumes between consecutive edges (4 pi r^2 dr in spherical, dx in planar)."""
     edges = np.asarray(edges, dtype=float)
     if geometry == "spherical":
@@ -63,7 +64,7 @@ def cell_volumes(edges, geometry):
     return np.diff(edges)
 
 
-def cell_average(func, edges, geometry):
+def cell_average(func: Callable, edges, geometry: str) -> np.ndarray:
     """Volume average of ``func(x)`` over each cell, by Gauss-Legendre quadrature in the volume measure."""
     edges = np.asarray(edges, dtype=float)
     lo, hi = edges[:-1, None], edges[1:, None]
@@ -168,8 +169,13 @@ class Scene:
 
     def resolved(self) -> dict:
         """Every parameter of the scene, flat, for output attributes."""
-        out = {"scene": self.name, "geometry": self.geometry, "length": self.length,
-               "t_end": self.t_end, "gamma": self.gamma}
+        out = {
+            "scene": self.name,
+            "geometry": self.geometry,
+            "length": self.length,
+            "t_end": self.t_end,
+            "gamma": self.gamma,
+        }
         out.update({f"scene_{k}": v for k, v in self.params.items()})
         return out
 
@@ -186,8 +192,13 @@ def _snapshots(t_end, dt):
 def _hot_spot_scene(name, description, amplitude, snapshot_dt=0.01):
     t0 = 5.0 / 3.0
     return dict(
-        name=name, description=description, geometry="spherical", length=1.0, t_end=0.35,
-        snapshot_dt=snapshot_dt, gamma=MONATOMIC_GAMMA,
+        name=name,
+        description=description,
+        geometry="spherical",
+        length=1.0,
+        t_end=0.35,
+        snapshot_dt=snapshot_dt,
+        gamma=MONATOMIC_GAMMA,
         params={"A": amplitude, "r_h": 0.1, "T0": t0, "rho0": 1.0},
         init=_hot_spot,
         ambient=lambda p: {"density": p["rho0"], "pressure": p["rho0"] * p["T0"]},
@@ -199,23 +210,41 @@ def _hot_spot_scene(name, description, amplitude, snapshot_dt=0.01):
 # leading wave from the problem parameters.
 SCENES = {
     "paper": _hot_spot_scene(
-        "paper", "the paper's explosion: Gaussian hot spot T0 (1 + 9 exp(-(r/0.1)^2)), t = 0.35", 9.0),
+        "paper", "the paper's explosion: Gaussian hot spot T0 (1 + 9 exp(-(r/0.1)^2)), t = 0.35", 9.0
+    ),
     "acoustic": _hot_spot_scene(
-        "acoustic", "linear sound pulse: the paper's hot spot with A = 1e-3, front speed c0 = 5/3", 1e-3),
-    "stiff": _hot_spot_scene(
-        "stiff", "strong explosion: the paper's hot spot with A = 1e3 (cavity near vacuum)", 1e3),
+        "acoustic", "linear sound pulse: the paper's hot spot with A = 1e-3, front speed c0 = 5/3", 1e-3
+    ),
+    "stiff": _hot_spot_scene("stiff", "strong explosion: the paper's hot spot with A = 1e3 (cavity near vacuum)", 1e3),
     "sod": dict(
-        name="sod", description="planar Sod shock tube, gamma = 1.4, diaphragm at 0.5, t = 0.2",
-        geometry="planar", length=1.0, t_end=0.2, snapshot_dt=0.05, gamma=1.4,
-        params={"x0": 0.5, "rho_left": 1.0, "v_left": 0.0, "p_left": 1.0,
-                "rho_right": 0.125, "v_right": 0.0, "p_right": 0.1},
+        name="sod",
+        description="planar Sod shock tube, gamma = 1.4, diaphragm at 0.5, t = 0.2",
+        geometry="planar",
+        length=1.0,
+        t_end=0.2,
+        snapshot_dt=0.05,
+        gamma=1.4,
+        params={
+            "x0": 0.5,
+            "rho_left": 1.0,
+            "v_left": 0.0,
+            "p_left": 1.0,
+            "rho_right": 0.125,
+            "v_right": 0.0,
+            "p_right": 0.1,
+        },
         init=_riemann,
         # The leading wave (the shock) runs into the right state.
         ambient=lambda p: {"density": p["rho_right"], "pressure": p["p_right"]},
     ),
     "sedov": dict(
-        name="sedov", description="spherical point blast E = 1 in 3 central cells, P0 = 1e-6, t = 0.3",
-        geometry="spherical", length=1.0, t_end=0.3, snapshot_dt=0.05, gamma=MONATOMIC_GAMMA,
+        name="sedov",
+        description="spherical point blast E = 1 in 3 central cells, P0 = 1e-6, t = 0.3",
+        geometry="spherical",
+        length=1.0,
+        t_end=0.3,
+        snapshot_dt=0.05,
+        gamma=MONATOMIC_GAMMA,
         params={"energy": 1.0, "rho0": 1.0, "p0": 1e-6, "blast_cells": 3},
         init=_point_blast,
         ambient=lambda p: {"density": p["rho0"], "pressure": p["p0"]},
@@ -225,11 +254,11 @@ SCENES = {
 _TOP_LEVEL = ("gamma", "t_end", "length", "snapshots", "snapshot_dt")
 
 
-def scene_names():
+def scene_names() -> tuple[str, ...]:
     return tuple(SCENES)
 
 
-def valid_overrides(name):
+def valid_overrides(name: str) -> tuple[str, ...]:
     """Keys that :func:`get_scene` accepts for scene ``name``."""
     return _TOP_LEVEL + tuple(SCENES[name]["params"])
 
@@ -271,9 +300,16 @@ def get_scene(name: str, **overrides) -> Scene:
         snapshots = _snapshots(t_end, float(spec["snapshot_dt"]))
     ambient = spec["ambient"](params)
     return Scene(
-        name=name, description=spec["description"], geometry=spec["geometry"],
-        length=float(spec["length"]), t_end=t_end, snapshots=snapshots, gamma=float(spec["gamma"]),
-        params=params, ambient=ambient, init=spec["init"],
+        name=name,
+        description=spec["description"],
+        geometry=spec["geometry"],
+        length=float(spec["length"]),
+        t_end=t_end,
+        snapshots=snapshots,
+        gamma=float(spec["gamma"]),
+        params=params,
+        ambient=ambient,
+        init=spec["init"],
     )
 
 
@@ -290,6 +326,14 @@ def _positive_or_finite(scene, key, value, default):
     return float(value)
 
 
-__all__ = ["Scene", "SceneError", "InitialState", "SCENES", "get_scene", "scene_names", "valid_overrides",
-           "cell_volumes", "cell_average"]
-
+__all__ = [
+    "Scene",
+    "SceneError",
+    "InitialState",
+    "SCENES",
+    "get_scene",
+    "scene_names",
+    "valid_overrides",
+    "cell_volumes",
+    "cell_average",
+]

@@ -21,6 +21,7 @@ damps stage one's growth. The estimate ignores the particles' motion (which adds
 spherical terms and the nonlinearity; it is a local criterion to be applied with the largest
 sound speed of the flow.
 """
+
 from __future__ import annotations
 
 import numpy as np

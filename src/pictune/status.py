@@ -6,6 +6,7 @@
 - ``nonphysical``: the solution stayed finite but left the physical states: a negative internal
   energy (or density), or a tangled Lagrangian mesh (a zone of negative volume).
 """
+
 from dataclasses import dataclass
 
 from .kernels import codes as _codes

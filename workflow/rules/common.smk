@@ -24,7 +24,7 @@ except ConfigError as exc:
 
 
 def code(script):
-    """Rerun trigger of the rule whose script is workflow/scripts/<script>.py: a hash of every
+    """Rerun trigger of the step whose script is workflow/scripts/<script>.py: a hash of every
     package module the pictune.study.jobs function that script calls can execute
     (pictune.provenance), so any edit of one of them reruns the rule. (Snakemake's own code trigger
     sees the one-line script only.)"""
@@ -42,13 +42,6 @@ if not workflow.remote_exec:
     for _manifest, _bad in _DAMAGED.items():
         logger.warning(f"{', '.join(_bad)}: changed or missing since {_manifest} recorded it; its job must "
                        f"rerun: `make study`, or add `--forcerun {_manifest}`")
-
-
-wildcard_constraints:
-    scene="|".join(PLANS),
-    batch=r"[A-Za-z0-9_.\-]+",
-    pair=r"[A-Za-z0-9_.\-]+",
-    stamp=r"[0-9]+",
 
 
 def needs_reference(scene):

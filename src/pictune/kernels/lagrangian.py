@@ -23,6 +23,7 @@ variable CFL step (see :func:`step`): total energy is conserved to round-off, an
 mode keeps each zone's entropy to second order. Velocities are synchronous with positions at every
 step, so a snapshot needs no averaging.
 """
+
 import numpy as np
 from numba import njit
 
@@ -81,8 +82,9 @@ def total_energy(u, m, node_mass, eps):
 
 
 @njit(cache=True)
-def step(R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half, acc, dt, gamma,
-         sph, c_quad, c_lin):
+def step(
+    R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half, acc, dt, gamma, sph, c_quad, c_lin
+):
     """One predictor-corrector step of size dt (Caramana et al., J. Comput. Phys. 146 (1998) 227).
 
     Predictor: the mesh at t^{n+1/2} (nodes moved by dt/2 u^n), the zones' eps there from the work
@@ -141,8 +143,31 @@ def step(R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, p
 
 
 @njit(cache=True)
-def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half,
-               acc, gamma, sph, c_quad, c_lin, cfl, max_steps, e_ref, energy_tol):
+def advance_to(
+    t,
+    t_target,
+    R,
+    u,
+    m,
+    node_mass,
+    rho,
+    eps,
+    area,
+    vol,
+    r_half,
+    area_half,
+    vol_half,
+    pi_half,
+    acc,
+    gamma,
+    sph,
+    c_quad,
+    c_lin,
+    cfl,
+    max_steps,
+    e_ref,
+    energy_tol,
+):
     """Step from t to exactly t_target (the last step is shortened to land on it), at most
     ``max_steps`` steps.
 
@@ -159,8 +184,26 @@ def advance_to(t, t_target, R, u, m, node_mass, rho, eps, area, vol, r_half, are
         if t + dt >= t_target or t + 1.5 * dt > t_target:
             # Land on the target, halving the remainder when it is only a little above one step.
             dt = t_target - t if t + dt >= t_target else 0.5 * (t_target - t)
-        code, zone = step(R, u, m, node_mass, rho, eps, area, vol, r_half, area_half, vol_half, pi_half,
-                          acc, dt, gamma, sph, c_quad, c_lin)
+        code, zone = step(
+            R,
+            u,
+            m,
+            node_mass,
+            rho,
+            eps,
+            area,
+            vol,
+            r_half,
+            area_half,
+            vol_half,
+            pi_half,
+            acc,
+            dt,
+            gamma,
+            sph,
+            c_quad,
+            c_lin,
+        )
         steps += 1
         if code != OK:
             return code, zone, t + dt, steps

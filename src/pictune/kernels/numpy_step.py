@@ -4,6 +4,7 @@ A second, independent implementation of :func:`pictune.kernels.pic.advance` (one
 gradient), used as the baseline of ``make bench`` and by the tests as a cross-check of the numba
 kernels: both must agree to round-off.
 """
+
 from __future__ import annotations
 
 import numpy as np

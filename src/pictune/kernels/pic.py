@@ -10,6 +10,7 @@ Geometry flag ``sph``: 1 for spherical (volumes 4 pi r^2 dr), 0 for planar.
 Every kernel works on preallocated arrays and allocates nothing, so the time loop in
 :func:`advance` allocates nothing per step.
 """
+
 import numpy as np
 from numba import njit
 
@@ -309,8 +310,32 @@ def total_energy(rho, v, eps, vol):
 
 
 @njit(cache=True)
-def advance(x, m, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-            nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot):
+def advance(
+    x,
+    m,
+    cell,
+    frac,
+    rho,
+    v,
+    eps,
+    area,
+    vol,
+    h,
+    length,
+    tau,
+    gamma,
+    sph,
+    paper_gradient,
+    nsteps,
+    e_ref,
+    energy_tol,
+    v_new,
+    theta,
+    eps_new,
+    mass,
+    mom,
+    etot,
+):
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
     Stops at the first step that produces a non-finite value, a negative internal energy, a particle

@@ -1,5 +1,6 @@
 """The paper's question answered from the tables: error against tau / tau_max, tuned parameters,
 and the summary. Everything here reads results tables only (metrics.csv, boundary.csv)."""
+
 from __future__ import annotations
 
 import html
@@ -18,16 +19,18 @@ def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
     df = pd.read_csv(metrics_csv).assign(source="sweep")
     if boundary_csv:
         b = pd.read_csv(boundary_csv)
-        at = b[np.isfinite(b["tau_max"])].assign(source="boundary", status="ok", tau=lambda d: d["tau_max"],
-                                                  sigma=lambda d: d["sigma_max"])
-        df = pd.concat([df, at.drop(columns=[c for c in at if c not in df and c not in ("source",)])],
-                       ignore_index=True)
+        at = b[np.isfinite(b["tau_max"])].assign(
+            source="boundary", status="ok", tau=lambda d: d["tau_max"], sigma=lambda d: d["sigma_max"]
+        )
+        df = pd.concat(
+            [df, at.drop(columns=[c for c in at if c not in df and c not in ("source",)])], ignore_index=True
+        )
         df = df.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"], how="left")
         df["tau_ratio"] = df["tau"] / df["tau_max"]
     return df[df["status"] == "ok"].reset_index(drop=True)
 
 
-def pareto_front(cost, err):
+def pareto_front(cost: np.ndarray, err: np.ndarray) -> np.ndarray:
     """Indices of the runs no other run beats in both cost and error, by increasing cost."""
     order = np.lexsort((err, cost))
     front, best = [], np.inf
@@ -50,10 +53,13 @@ def tuning(plan: ScenePlan, metrics_csv, out_csv, boundary_csv=None) -> pd.DataF
     columns = cfg.get("combine") or plan.error_columns
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, columns)
-    keep = ["ppc", "h", "tau", "sigma"] + (["tau_ratio"] if "tau_ratio" in df else []) + [
-        "combined_error", *columns, "wall_seconds", "source", "run_file"]
+    keep = (
+        ["ppc", "h", "tau", "sigma"]
+        + (["tau_ratio"] if "tau_ratio" in df else [])
+        + ["combined_error", *columns, "wall_seconds", "source", "run_file"]
+    )
     rows = []
-    for ppc, sub in df.groupby("ppc"):
+    for _, sub in df.groupby("ppc"):
         sub = sub[np.isfinite(sub["combined_error"])]
         if len(sub):
             rows.append({"kind": "best_for_ppc", "budget": np.nan, **sub.loc[sub["combined_error"].idxmin(), keep]})
@@ -82,10 +88,19 @@ def claim(plan: ScenePlan, metrics_csv, boundary_csv, out_csv) -> pd.DataFrame:
             continue
         for col in plan.error_columns:
             e_small, e_edge = float(small[col].iloc[0]), float(edge[col].iloc[0])
-            rows.append({"h": h, "ppc": ppc, "metric": col, "tau_small": float(small["tau"].iloc[0]),
-                         "tau_ratio_small": float(small["tau_ratio"].iloc[0]), "error_small_tau": e_small,
-                         "tau_max": float(edge["tau"].iloc[0]), "error_at_tau_max": e_edge,
-                         "improvement": e_small / e_edge if e_edge > 0 else np.nan})
+            rows.append(
+                {
+                    "h": h,
+                    "ppc": ppc,
+                    "metric": col,
+                    "tau_small": float(small["tau"].iloc[0]),
+                    "tau_ratio_small": float(small["tau_ratio"].iloc[0]),
+                    "error_small_tau": e_small,
+                    "tau_max": float(edge["tau"].iloc[0]),
+                    "error_at_tau_max": e_edge,
+                    "improvement": e_small / e_edge if e_edge > 0 else np.nan,
+                }
+            )
     out = pd.DataFrame(rows)
     write_csv(out, out_csv)
     return out
@@ -95,8 +110,12 @@ def _md_table(df: pd.DataFrame, fmt="{:.3g}") -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, r in df.iterrows():
-        cells = [fmt.format(v) if isinstance(v, (float, np.floating)) and np.isfinite(v) else
-                 ("" if isinstance(v, float) else str(v)) for v in r]
+        cells = [
+            fmt.format(v)
+            if isinstance(v, (float, np.floating)) and np.isfinite(v)
+            else ("" if isinstance(v, float) else str(v))
+            for v in r
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -108,48 +127,85 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
     t = pd.read_csv(tuning_csv)
     c = pd.read_csv(claim_csv)
     counts = m["status"].value_counts().to_dict()
-    lines = [f"# Scene {plan.name}: tuning PIC against the reference", "",
-             "**The paper's question.** Can the discretisation (h, tau, particles per cell) of the PIC method be "
-             "chosen so that its scheme viscosity does not distort adiabatic dynamics? The paper's answer: at the "
-             "stability boundary of the full scheme, PIC and the Lagrangian solution agree in detail.", "",
-             f"**This run.** {len(m)} sweep runs ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))}) and "
-             f"{int(b['runs'].sum())} bisection runs for {len(b)} (h, ppc) pairs; reference: {plan.reference}.", "",
-             "## The stability boundary", "",
-             "tau_max is the largest stable tau, bisected to a bracket of "
-             f"{100 * float(b['tolerance'].iloc[0]):.0f}%; sigma_max = c0 tau_max / h; courant_max = "
-             "max(c + |v|) tau_max / h on the initial state; tau_cfl = h / max(c + |v|); tau_von_neumann is the "
-             "linear estimate (docs/stability.md).", "",
-             _md_table(b[["h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]), ""]
+    lines = [
+        f"# Scene {plan.name}: tuning PIC against the reference",
+        "",
+        "**The paper's question.** Can the discretisation (h, tau, particles per cell) of the PIC method be "
+        "chosen so that its scheme viscosity does not distort adiabatic dynamics? The paper's answer: at the "
+        "stability boundary of the full scheme, PIC and the Lagrangian solution agree in detail.",
+        "",
+        f"**This run.** {len(m)} sweep runs ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))}) and "
+        f"{int(b['runs'].sum())} bisection runs for {len(b)} (h, ppc) pairs; reference: {plan.reference}.",
+        "",
+        "## The stability boundary",
+        "",
+        "tau_max is the largest stable tau, bisected to a bracket of "
+        f"{100 * float(b['tolerance'].iloc[0]):.0f}%; sigma_max = c0 tau_max / h; courant_max = "
+        "max(c + |v|) tau_max / h on the initial state; tau_cfl = h / max(c + |v|); tau_von_neumann is the "
+        "linear estimate (docs/stability.md).",
+        "",
+        _md_table(b[["h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]),
+        "",
+    ]
     r_cfl = b["tau_max"] / b["tau_cfl"]
     r_vn = b["tau_max"] / b["tau_von_neumann"]
-    lines += [f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
-              f"tau_max / tau_von_neumann: median {r_vn.median():.3g} (range {r_vn.min():.3g} to {r_vn.max():.3g}).", ""]
+    lines += [
+        f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
+        f"tau_max / tau_von_neumann: median {r_vn.median():.3g} (range {r_vn.min():.3g} to {r_vn.max():.3g}).",
+        "",
+    ]
     merged = m.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"])
     above = merged[merged["tau"] > merged["tau_max"] * (1 + b["tolerance"].max())]
-    lines += [f"Sweep runs above tau_max (by more than the bracket): {len(above)}, of which stable: "
-              f"{int((above['status'] == 'ok').sum())} (stability is not monotonic in tau near the boundary "
-              f"when this is above zero).", ""]
-    lines += ["## The paper's claim, measured", "",
-              "For each (h, ppc), the error of the sweep's smallest tau against the error at tau_max "
-              "(improvement = error at the smallest tau / error at tau_max; above 1 means the boundary run is the "
-              "more accurate).", ""]
+    lines += [
+        f"Sweep runs above tau_max (by more than the bracket): {len(above)}, of which stable: "
+        f"{int((above['status'] == 'ok').sum())} (stability is not monotonic in tau near the boundary "
+        f"when this is above zero).",
+        "",
+    ]
+    lines += [
+        "## The paper's claim, measured",
+        "",
+        "For each (h, ppc), the error of the sweep's smallest tau against the error at tau_max "
+        "(improvement = error at the smallest tau / error at tau_max; above 1 means the boundary run is the "
+        "more accurate).",
+        "",
+    ]
     if len(c):
-        agg = c.groupby("metric").agg(pairs=("improvement", "size"),
-                                      boundary_better=("improvement", lambda s: int((s > 1).sum())),
-                                      median_improvement=("improvement", "median"),
-                                      median_error_at_tau_max=("error_at_tau_max", "median"),
-                                      median_error_small_tau=("error_small_tau", "median")).reset_index()
+        agg = (
+            c.groupby("metric")
+            .agg(
+                pairs=("improvement", "size"),
+                boundary_better=("improvement", lambda s: int((s > 1).sum())),
+                median_improvement=("improvement", "median"),
+                median_error_at_tau_max=("error_at_tau_max", "median"),
+                median_error_small_tau=("error_small_tau", "median"),
+            )
+            .reset_index()
+        )
         lines += [_md_table(agg), ""]
         better = int(agg["boundary_better"].sum())
         total = int(agg["pairs"].sum())
-        lines += [f"Over all metrics and pairs, the run at tau_max is the more accurate in {better} of {total} "
-                  f"comparisons.", ""]
-    lines += ["## Tuned parameters", "",
-              "best_for_ppc: the smallest combined error (root mean square of the relative errors) for each ppc; "
-              f"cheapest_*: the cheapest run whose {plan.tuning['budget_metric']} is within the budget.", "",
-              _md_table(t.drop(columns=["run_file"], errors="ignore")), ""]
-    lines += ["## Figures", "", "stability_map, accuracy_<metric>, error_vs_runtime, error_vs_tau_ratio"
-              + (", fig1_initial, fig2, time_series" if plan.paper_figures else "") + " (PNG and PDF, beside this file).", ""]
+        lines += [
+            f"Over all metrics and pairs, the run at tau_max is the more accurate in {better} of {total} comparisons.",
+            "",
+        ]
+    lines += [
+        "## Tuned parameters",
+        "",
+        "best_for_ppc: the smallest combined error (root mean square of the relative errors) for each ppc; "
+        f"cheapest_*: the cheapest run whose {plan.tuning['budget_metric']} is within the budget.",
+        "",
+        _md_table(t.drop(columns=["run_file"], errors="ignore")),
+        "",
+    ]
+    lines += [
+        "## Figures",
+        "",
+        "stability_map, accuracy_<metric>, error_vs_runtime, error_vs_tau_ratio"
+        + (", fig1_initial, fig2, time_series" if plan.paper_figures else "")
+        + " (PNG and PDF, beside this file).",
+        "",
+    ]
     text = "\n".join(lines)
     Path(out_md).write_text(text)
     Path(out_html).write_text(markdown_to_html(text))
@@ -169,9 +225,13 @@ def markdown_to_html(text: str) -> str:
         if table:
             rows = [r for r in table if not set(r.replace("|", "").strip()) <= {"-"}]
             cells = [[inline(x.strip()) for x in r.strip().strip("|").split("|")] for r in rows]
-            out.append("<table><tr>" + "".join(f"<th>{x}</th>" for x in cells[0]) + "</tr>"
-                       + "".join("<tr>" + "".join(f"<td>{x}</td>" for x in r) + "</tr>" for r in cells[1:])
-                       + "</table>")
+            out.append(
+                "<table><tr>"
+                + "".join(f"<th>{x}</th>" for x in cells[0])
+                + "</tr>"
+                + "".join("<tr>" + "".join(f"<td>{x}</td>" for x in r) + "</tr>" for r in cells[1:])
+                + "</table>"
+            )
             table.clear()
 
     for line in text.splitlines():

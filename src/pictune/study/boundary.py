@@ -10,10 +10,12 @@ unstable end is within ``tolerance`` (relative) of the stable one. The stable en
 ends' runs are stored like sweep points and evaluated against the reference, so the runs at the
 boundary are in the metrics too.
 """
+
 from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 
 import pandas as pd
 
@@ -29,7 +31,9 @@ log = logging.getLogger("pictune.study")
 _MAX_BRACKET_STEPS = 10
 
 
-def find_tau_max(stable, tau_start: float, tolerance: float):
+def find_tau_max(
+    stable: Callable[[float], bool], tau_start: float, tolerance: float
+) -> tuple[float, float, list[tuple[float, bool]]]:
     """Bisect for the largest tau with ``stable(tau)`` true.
 
     Parameters
@@ -101,12 +105,21 @@ def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=
 
     tolerance = plan.boundary["tolerance"]
     lo, hi, probes = find_tau_max(stable, h / cmax, tolerance)
-    row = {"scene": plan.name, "h": h, "ppc": ppc, "tau_max": lo, "tau_unstable": hi,
-           "sigma_max": c0 * lo / h, "courant_max": cmax * lo / h, "runs": len(probes),
-           "tau_cfl": h / cmax, "tau_von_neumann": tau_max_estimate(h, ppc, cmax),
-           "sigma_von_neumann": sigma_max(ppc) * c0 / cmax,
-           "failure_reason_above": results[hi][1].attrs["failure_reason"] if hi in results else "",
-           "tolerance": tolerance}
+    row = {
+        "scene": plan.name,
+        "h": h,
+        "ppc": ppc,
+        "tau_max": lo,
+        "tau_unstable": hi,
+        "sigma_max": c0 * lo / h,
+        "courant_max": cmax * lo / h,
+        "runs": len(probes),
+        "tau_cfl": h / cmax,
+        "tau_von_neumann": tau_max_estimate(h, ppc, cmax),
+        "sigma_von_neumann": sigma_max(ppc) * c0 / cmax,
+        "failure_reason_above": results[hi][1].attrs["failure_reason"] if hi in results else "",
+        "tolerance": tolerance,
+    }
     if lo in results:
         point, ds = results[lo]
         row.update({"wall_seconds": ds.attrs["wall_seconds"], **stamp(store.path(point.id))})

@@ -10,6 +10,7 @@ an h value touches only that h's batches; changing a tau, sigma or ppc touches e
 but each batch reuses the stored runs it already has (see :mod:`pictune.study.sweep`), so only the
 new points are solved.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -113,8 +114,11 @@ class ScenePlan:
 
     def fingerprint(self) -> str:
         """Hash of everything but the sweep that a batch's numbers depend on."""
-        blob = json.dumps([self.problem, self.overrides, self.reference, self.metrics, self.options,
-                           self.snapshots, self.limits], sort_keys=True, default=str)
+        blob = json.dumps(
+            [self.problem, self.overrides, self.reference, self.metrics, self.options, self.snapshots, self.limits],
+            sort_keys=True,
+            default=str,
+        )
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -175,12 +179,19 @@ def plan(config: dict, root: Path | None = None) -> dict:
         elif ref["method"] == "exact":
             if entry.exact is None:
                 with_exact = [n for n, p in PROBLEMS.items() if p.exact]
-                raise _err(f"{key}.reference", ref, f"a Lagrangian reference ({problem!r} has no exact solution; "
-                           f"exact solutions exist for {', '.join(with_exact)})")
+                raise _err(
+                    f"{key}.reference",
+                    ref,
+                    f"a Lagrangian reference ({problem!r} has no exact solution; "
+                    f"exact solutions exist for {', '.join(with_exact)})",
+                )
             missing = [m for m in metrics if m not in entry.exact_metrics]
             if missing:
-                raise _err(f"{key}.metrics", missing[0],
-                           f"with the exact reference of {problem!r}: {', '.join(sorted(entry.exact_metrics))}")
+                raise _err(
+                    f"{key}.metrics",
+                    missing[0],
+                    f"with the exact reference of {problem!r}: {', '.join(sorted(entry.exact_metrics))}",
+                )
         else:
             ref = {k: v for k, v in ref.items() if k != "path"}
             try:
@@ -199,8 +210,16 @@ def plan(config: dict, root: Path | None = None) -> dict:
         options = {**config.get("metric_options", {}), **sc.get("metric_options", {})}
         if options.get("shock_from", 0.0) > t_end:
             raise _err(f"{key}.metric_options.shock_from", options["shock_from"], f"a time in [0, t_end = {t_end}]")
-        sp = ScenePlan(name=name, problem=problem, overrides=dict(sc.get("overrides", {})), reference=dict(ref),
-                       metrics=metrics, options=options, snapshots=snapshots, limits=dict(limits))
+        sp = ScenePlan(
+            name=name,
+            problem=problem,
+            overrides=dict(sc.get("overrides", {})),
+            reference=dict(ref),
+            metrics=metrics,
+            options=options,
+            snapshots=snapshots,
+            limits=dict(limits),
+        )
         sp.batches = _batches(key, scene, sc["sweep"], batch_size)
         if sc.get("boundary", {}).get("enabled"):
             sp.boundary = {**sc["boundary"], "pic": dict(sc["sweep"].get("pic", {}))}
@@ -259,9 +278,12 @@ def _batches(key, scene, sweep, batch_size):
             if has_tau:
                 pts += [Point(h, float(t), c0 * t / h, ppc, tuple(extra)) for t in sorted(set(sweep["tau"]))]
             else:
-                pts += [Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra)) for s in sorted(set(sweep["sigma"]))]
+                pts += [
+                    Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra))
+                    for s in sorted(set(sweep["sigma"]))
+                ]
         for i in range(0, len(pts), batch_size):
-            batches[exact_id(f"h{_short(h)}", h) + f"-{i // batch_size}"] = pts[i:i + batch_size]
+            batches[exact_id(f"h{_short(h)}", h) + f"-{i // batch_size}"] = pts[i : i + batch_size]
     return batches
 
 

@@ -4,6 +4,7 @@ The reference is either a Lagrangian run (every metric, measured by the same det
 runs) or an exact solution (the metrics it provides, see the problem registry :mod:`pictune.problems`).
 Definitions of the detectors are in :mod:`pictune.metrics`.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,7 +35,9 @@ def lagrangian_reference(ds, scene, options) -> dict:
     return {
         "times": times,
         "shock_radius": ts["shock_radius"],
-        "front_speed": metrics.front_speed(times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]),
+        "front_speed": metrics.front_speed(
+            times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]
+        ),
         "cavity_radius": ts["cavity_radius"][-1],
         "central_density": ts["central_density"][-1],
         "central_temperature": ts["central_temperature"][-1],
@@ -80,8 +83,13 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
                 err = float(np.max(np.where(np.isfinite(rel), rel, np.inf))) if rel.size else np.nan
             row["shock_radius"], row["shock_radius_err"] = val, err
         elif name == "front_speed":
-            val = metrics.front_speed(times, ts["front_radius"], scene.length, opt["fit_min_radius"],
-                                      opt["fit_max_radius"]) if ok else np.nan
+            val = (
+                metrics.front_speed(
+                    times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]
+                )
+                if ok
+                else np.nan
+            )
             row["front_speed"], row["front_speed_err"] = val, _rel(val, ref["front_speed"])
         elif name == "cavity":
             for key in ("cavity_radius", "central_density", "central_temperature"):
@@ -92,8 +100,11 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
             x, f = profile(ds, scene.t_end) if ok else (None, None)
             for field in PROFILE_FIELDS:
                 if field in f_ref:
-                    row[f"l1_{field}"] = metrics.l1_error(x, f[field], x_ref, f_ref[field], scene.length,
-                                                          opt["grid_points"]) if ok else np.nan
+                    row[f"l1_{field}"] = (
+                        metrics.l1_error(x, f[field], x_ref, f_ref[field], scene.length, opt["grid_points"])
+                        if ok
+                        else np.nan
+                    )
         elif name == "density_jump":
             val = float(np.nanmax(profile(ds, scene.t_end)[1]["density"]) / scene.ambient["density"]) if ok else np.nan
             row["density_jump"], row["density_jump_err"] = val, _rel(val, ref["density_jump"])

@@ -4,6 +4,7 @@ Figures never run a solver: they read ``results/{scene}/metrics.csv`` (and the r
 from the reference file's attributes). Each is written as PNG (for the report) and PDF (vector, for
 papers), with the same deterministic content.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,15 +17,24 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
+
 from .analysis import pareto_front  # noqa: E402
 
-
 STYLE = {
-    "font.size": 9, "axes.labelsize": 9, "axes.titlesize": 9, "legend.fontsize": 8,
-    "xtick.labelsize": 8, "ytick.labelsize": 8, "figure.dpi": 150, "savefig.dpi": 150,
-    "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.2,
+    "font.size": 9,
+    "axes.labelsize": 9,
+    "axes.titlesize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "figure.dpi": 150,
+    "savefig.dpi": 150,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "lines.linewidth": 1.2,
     # Fixed metadata so that two renderings of the same data give the same PDF bytes.
-    "pdf.compression": 6, "svg.hashsalt": "pictune",
+    "pdf.compression": 6,
+    "svg.hashsalt": "pictune",
 }
 STATUS_STYLE = {
     "ok": dict(marker="o", color="tab:green", label="ok"),
@@ -58,8 +68,9 @@ def save(fig, out_png, out_pdf=None):
 def _panels(df, width=3.2, height=2.8):
     ppcs = sorted(df["ppc"].unique())
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(1, len(ppcs), figsize=(width * len(ppcs), height), squeeze=False,
-                                 sharex=True, sharey=True)
+        fig, axes = plt.subplots(
+            1, len(ppcs), figsize=(width * len(ppcs), height), squeeze=False, sharex=True, sharey=True
+        )
     return fig, axes[0], ppcs
 
 
@@ -79,8 +90,9 @@ def _legend_below(fig, axes):
         for handle, label in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(label.split(" (")[0], (handle, label))
     handles, labels = zip(*seen.values()) if seen else ((), ())
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.45, -0.1), ncol=min(len(labels), 4),
-               frameon=False)
+    fig.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.45, -0.1), ncol=min(len(labels), 4), frameon=False
+    )
 
 
 def _axes_labels(ax, first, ppc, hs):
@@ -109,9 +121,15 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
             for status, st in STATUS_STYLE.items():
                 pts = sub[sub["status"] == status]
                 if len(pts):
-                    ax.scatter(pts["h"], pts["tau"], s=28, marker=st["marker"], color=st["color"],
-                               label=f"{st['label']} ({int((df['status'] == status).sum())} in all panels)",
-                               zorder=3)
+                    ax.scatter(
+                        pts["h"],
+                        pts["tau"],
+                        s=28,
+                        marker=st["marker"],
+                        color=st["color"],
+                        label=f"{st['label']} ({int((df['status'] == status).sum())} in all panels)",
+                        zorder=3,
+                    )
             _cfl_line(ax, df, cmax, boundary, ppc)
             _axes_labels(ax, i == 0, ppc, df["h"].unique())
         _legend_below(fig, axes)
@@ -136,11 +154,22 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         sc = None
         for i, (ax, ppc) in enumerate(zip(axes, ppcs)):
             sub = good[good["ppc"] == ppc]
-            sc = ax.scatter(sub["h"], sub["tau"], c=sub[column], norm=norm, cmap="viridis", s=70, marker="s",
-                            edgecolors="none", zorder=3)
+            sc = ax.scatter(
+                sub["h"],
+                sub["tau"],
+                c=sub[column],
+                norm=norm,
+                cmap="viridis",
+                s=70,
+                marker="s",
+                edgecolors="none",
+                zorder=3,
+            )
             bad = df[(df["ppc"] == ppc) & (df["status"] != "ok")]
             if len(bad):
-                ax.scatter(bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2)
+                ax.scatter(
+                    bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2
+                )
             _cfl_line(ax, df, cmax, boundary, ppc)
             _axes_labels(ax, i == 0, ppc, df["h"].unique())
         _legend_below(fig, axes)
@@ -169,16 +198,29 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
                 ax.scatter(s["wall_seconds"], s[col], s=14, color=colours[ppc], label=f"ppc = {ppc}", zorder=3)
             if len(sub):
                 idx = pareto_front(sub["wall_seconds"].values, sub[col].values)
-                ax.step(sub["wall_seconds"].values[idx], sub[col].values[idx], where="post", color="k", lw=1,
-                        label="Pareto front")
+                ax.step(
+                    sub["wall_seconds"].values[idx],
+                    sub[col].values[idx],
+                    where="post",
+                    color="k",
+                    lw=1,
+                    label="Pareto front",
+                )
             if reference_seconds is not None and np.isfinite(reference_seconds):
                 ax.axvline(reference_seconds, color="tab:blue", ls=":", lw=1.2, label="reference run")
             ax.set_xscale("log")
             if len(sub):
                 ax.set_yscale("log")
             else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
-                ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center",
-                        va="center", color="0.4")
+                ax.text(
+                    0.5,
+                    0.5,
+                    "no stable run\nwith a finite error",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                    color="0.4",
+                )
             ax.set_xlabel("wall time per run (s)")
             ax.set_ylabel(LABELS.get(col, col))
         for ax in axes.flat[n:]:

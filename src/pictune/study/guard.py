@@ -15,6 +15,7 @@ the current folder, and before it:
 
 Exit status: Snakemake's, or 75 (EX_TEMPFAIL) when another study holds the folder.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -96,8 +97,11 @@ def main(argv=None) -> int:
     except BlockingIOError:
         fh.seek(0)
         holder = fh.read().strip() or "another process"
-        print(f"pictune: another study is running in {Path.cwd()} ({holder}); wait for it to finish or "
-              f"stop it, then run again", file=sys.stderr)
+        print(
+            f"pictune: another study is running in {Path.cwd()} ({holder}); wait for it to finish or "
+            f"stop it, then run again",
+            file=sys.stderr,
+        )
         return BUSY
     fh.seek(0)
     fh.truncate()

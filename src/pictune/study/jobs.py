@@ -1,6 +1,7 @@
 """Entry points of the workflow's scripts: each takes Snakemake's ``snakemake`` object, sets up
 logging to the job's log file, rebuilds the plan from the config, and calls one function.
 """
+
 from __future__ import annotations
 
 import atexit
@@ -19,7 +20,9 @@ def configure_logging(path=None):
     handlers = [logging.StreamHandler()]
     if path:
         handlers.append(logging.FileHandler(path, mode="w"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
+    logging.basicConfig(
+        level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True
+    )
 
 
 def _log_modules():
@@ -116,8 +119,9 @@ def summary(smk):
     from . import analysis
 
     p = _setup(smk)
-    analysis.summary(p, smk.input.metrics, smk.input.boundary, smk.input.tuning, smk.input.claim,
-                     smk.output.md, smk.output.html)
+    analysis.summary(
+        p, smk.input.metrics, smk.input.boundary, smk.input.tuning, smk.input.claim, smk.output.md, smk.output.html
+    )
 
 
 def fig1(smk):
@@ -134,5 +138,6 @@ def fig2(smk):
     scene = p.scene()
     best = paper_figures.tuned_run(smk.input.tuning)
     paper_figures.fig2_final(best["run_file"], smk.input.reference, scene, smk.output.fig2_png, smk.output.fig2_pdf)
-    paper_figures.time_series(best["run_file"], smk.input.reference, scene, smk.output.series_png,
-                              smk.output.series_pdf, p.options)
+    paper_figures.time_series(
+        best["run_file"], smk.input.reference, scene, smk.output.series_png, smk.output.series_pdf, p.options
+    )

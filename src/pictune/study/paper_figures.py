@@ -8,6 +8,7 @@
 
 Column width styling: 3.4 in wide, 8-9 pt fonts, labelled axes with units.
 """
+
 from __future__ import annotations
 
 import matplotlib
@@ -22,8 +23,14 @@ from ..results import profile, read  # noqa: E402
 from .figures import STYLE, save  # noqa: E402
 
 PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity", "$v$"), ("pressure", "$P$"))
-COLUMN = {**STYLE, "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 7, "xtick.labelsize": 7,
-          "ytick.labelsize": 7}
+COLUMN = {
+    **STYLE,
+    "font.size": 8,
+    "axes.labelsize": 8,
+    "legend.fontsize": 7,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+}
 
 
 def tuned_run(tuning_csv) -> pd.Series:
@@ -51,8 +58,11 @@ def fig1_initial(reference_file, scene, out_png, out_pdf=None):
             ax.set_ylabel(label)
         axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
         p = scene.params
-        axes[0].set_title(f"initial state: $T_0(1 + A e^{{-(r/r_h)^2}})$, A = {p.get('A', float('nan')):g}, "
-                          f"$r_h$ = {p.get('r_h', float('nan')):g}", fontsize=8)
+        axes[0].set_title(
+            f"initial state: $T_0(1 + A e^{{-(r/r_h)^2}})$, A = {p.get('A', float('nan')):g}, "
+            f"$r_h$ = {p.get('r_h', float('nan')):g}",
+            fontsize=8,
+        )
         fig.tight_layout(h_pad=0.3)
     save(fig, out_png, out_pdf)
 
@@ -67,8 +77,14 @@ def fig2_final(run_file, reference_file, scene, out_png, out_pdf=None):
     with plt.rc_context(COLUMN):
         for ax, (name, label) in zip(axes, PANELS):
             ax.plot(xr, fr[name], "k-", lw=1.0, label=f"Lagrangian, {ref.sizes['r']} zones")
-            ax.plot(xp, fp[name], "-", color="tab:red", lw=0.9,
-                    label=f"PIC, h = {a['h']:g}, $\\tau$ = {a['tau']:.3g}, ppc = {a['ppc']}")
+            ax.plot(
+                xp,
+                fp[name],
+                "-",
+                color="tab:red",
+                lw=0.9,
+                label=f"PIC, h = {a['h']:g}, $\\tau$ = {a['tau']:.3g}, ppc = {a['ppc']}",
+            )
             ax.set_ylabel(label)
         axes[0].legend(loc="upper right", frameon=False)
         axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
@@ -86,8 +102,11 @@ def time_series(run_file, reference_file, scene, out_png, out_pdf=None, options=
     shock_from = (options or {}).get("shock_from", 0.0)
     with plt.rc_context(COLUMN):
         fig, ax = plt.subplots(figsize=(3.4, 2.6))
-        for key, label, style in (("shock_radius", "shock", "-"), ("front_radius", "front", "--"),
-                                  ("cavity_radius", "cavity", ":")):
+        for key, label, style in (
+            ("shock_radius", "shock", "-"),
+            ("front_radius", "front", "--"),
+            ("cavity_radius", "cavity", ":"),
+        ):
             use_ref = t_ref >= (shock_from if key == "shock_radius" else 0)
             use_run = t_run >= (shock_from if key == "shock_radius" else 0)
             ax.plot(t_ref[use_ref], ts_ref[key][use_ref], style, color="k", label=f"{label}, Lagrangian")
@@ -127,16 +146,24 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
             if drawn:
                 ax.set_yscale("log")
             else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
-                ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center",
-                        va="center", color="0.4")
+                ax.text(
+                    0.5,
+                    0.5,
+                    "no stable run\nwith a finite error",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                    color="0.4",
+                )
             ax.set_xlabel(r"$\tau / \tau_{max}$")
             ax.set_ylabel(col)
-        for ax in axes.flat[len(cols):]:
+        for ax in axes.flat[len(cols) :]:
             ax.set_visible(False)
         handles = [plt.Line2D([], [], color=colours[h], label=f"h = {h:g}") for h in hs]
         handles += [plt.Line2D([], [], color="k", ls=styles[p], label=f"ppc = {p}") for p in ppcs]
-        fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 6),
-                   frameon=False)
+        fig.legend(
+            handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 6), frameon=False
+        )
         fig.suptitle(f"{plan.name}: error against $\\tau / \\tau_{{max}}$ (stable runs; 1 = the stability boundary)")
         fig.tight_layout()
     save(fig, out_png, out_pdf)

@@ -11,6 +11,7 @@ are not written there a second time; :func:`complete` fills them in when the sch
 :func:`validate` checks a config against the completed schema and fills in the defaults; an error
 names the key, the value and what is valid.
 """
+
 from __future__ import annotations
 
 import copy
@@ -57,7 +58,8 @@ def complete(schema: dict) -> dict:
     # No defaults here: a sweep's fixed options are only those it names (the solver fills the rest).
     scene["sweep"]["properties"]["pic"].update(
         properties={k: {n: v for n, v in _param_schema(p).items() if n != "default"} for k, p in fixed.items()},
-        additionalProperties=False)
+        additionalProperties=False,
+    )
     return s
 
 

@@ -19,6 +19,7 @@ removed when a job opens the store. A run whose file no longer reads back comple
 again. Each manifest row records the size and modification time of its run file
 (:func:`stamp`); :func:`damaged` finds the files changed since, so the workflow reruns their job.
 """
+
 from __future__ import annotations
 
 import csv
@@ -42,8 +43,9 @@ STAMP_COLUMNS = ("run_file", "run_bytes", "run_mtime_ns")
 def run_key(scene, method: str, params: dict) -> str:
     """Hash of everything a run's numbers depend on: the scene with its snapshot times, the
     method, the exact parameters (floats by ``repr``) and the solver code."""
-    blob = json.dumps([scene.resolved(), list(scene.snapshots), method, params, solver_hash()],
-                      sort_keys=True, default=repr)
+    blob = json.dumps(
+        [scene.resolved(), list(scene.snapshots), method, params, solver_hash()], sort_keys=True, default=repr
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 

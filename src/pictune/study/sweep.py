@@ -5,6 +5,7 @@ output folder ``results/{scene}/runs/{batch}/``, and a run already made with the
 code is taken from the cache instead of being solved again. Each batch writes its rows of the
 metrics table (its manifest), each row naming its run file with the file's size and time.
 """
+
 from __future__ import annotations
 
 import logging
@@ -33,11 +34,15 @@ def run_reference(plan: ScenePlan, out, cache=None) -> None:
     out = Path(out)
     store = RunStore(out.parent, cache)
     ds, reused = store.get(out.stem, plan.scene(), "lagrangian", params)
-    log.info("reference %s: %s (%s)", out, ds.attrs["status"], "reused" if reused else f"{ds.attrs['wall_seconds']:.2f} s")
+    log.info(
+        "reference %s: %s (%s)", out, ds.attrs["status"], "reused" if reused else f"{ds.attrs['wall_seconds']:.2f} s"
+    )
     if ds.attrs["status"] != "ok":
-        raise RuntimeError(f"the reference run of scene {plan.name!r} failed: {ds.attrs['failure_reason']} at "
-                           f"t = {ds.attrs['failure_time']:.4g}; refine it or change its parameters "
-                           f"(config key 'scenes.{plan.name}.reference')")
+        raise RuntimeError(
+            f"the reference run of scene {plan.name!r} failed: {ds.attrs['failure_reason']} at "
+            f"t = {ds.attrs['failure_time']:.4g}; refine it or change its parameters "
+            f"(config key 'scenes.{plan.name}.reference')"
+        )
 
 
 def copy_reference(plan: ScenePlan, path, out) -> None:
@@ -46,18 +51,32 @@ def copy_reference(plan: ScenePlan, path, out) -> None:
     times = ds["time"].values
     missing = [t for t in scene.snapshots if not np.any(np.abs(times - t) < 1e-9)]
     if ds.attrs.get("scene") != scene.name or missing:
-        raise ResultError(f"reference file {path} does not fit scene {plan.name!r}: it holds scene "
-                          f"{ds.attrs.get('scene')!r}" + (f" and lacks the snapshots {missing}" if missing else ""))
+        raise ResultError(
+            f"reference file {path} does not fit scene {plan.name!r}: it holds scene "
+            f"{ds.attrs.get('scene')!r}" + (f" and lacks the snapshots {missing}" if missing else "")
+        )
     write(ds.sel(time=list(scene.snapshots), method="nearest"), out)
 
 
 def run_row(plan: ScenePlan, point, ds, path) -> dict:
     """The identifying columns of a run's metrics row (the metrics themselves come from evaluate)."""
     a = ds.attrs
-    return {"scene": plan.name, "method": "pic", "h": point.h, "tau": point.tau, "sigma": point.sigma,
-            "ppc": point.ppc, "status": a["status"], "failure_time": a["failure_time"],
-            "failure_reason": a["failure_reason"], "wall_seconds": a["wall_seconds"], "steps": a["steps"],
-            "particles": a["particles"], **stamp(path), **dict(point.extra)}
+    return {
+        "scene": plan.name,
+        "method": "pic",
+        "h": point.h,
+        "tau": point.tau,
+        "sigma": point.sigma,
+        "ppc": point.ppc,
+        "status": a["status"],
+        "failure_time": a["failure_time"],
+        "failure_reason": a["failure_reason"],
+        "wall_seconds": a["wall_seconds"],
+        "steps": a["steps"],
+        "particles": a["particles"],
+        **stamp(path),
+        **dict(point.extra),
+    }
 
 
 def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
@@ -69,10 +88,17 @@ def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=Non
     for point in plan.batches[batch]:
         ds, reused = store.get(point.id, scene, "pic", {**point.params(), **plan.limits})
         a = ds.attrs
-        log.info("%s: %s%s, %.3f s%s", point.id, a["status"], f" ({a['failure_reason']})" if a["failure_reason"] else "",
-                 a["wall_seconds"], " (stored)" if reused else "")
-        rows.append({**run_row(plan, point, ds, store.path(point.id)),
-                     **evaluate(ds, scene, ref, plan.metrics, plan.options)})
+        log.info(
+            "%s: %s%s, %.3f s%s",
+            point.id,
+            a["status"],
+            f" ({a['failure_reason']})" if a["failure_reason"] else "",
+            a["wall_seconds"],
+            " (stored)" if reused else "",
+        )
+        rows.append(
+            {**run_row(plan, point, ds, store.path(point.id)), **evaluate(ds, scene, ref, plan.metrics, plan.options)}
+        )
     df = pd.DataFrame(rows)
     write_csv(df, out_csv)
     return df

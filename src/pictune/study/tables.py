@@ -1,5 +1,6 @@
 """The study's tables: atomic CSV writing, the scene's metrics table from its batches, and HTML
 pages for the report. Table-only code: nothing here loads a solver."""
+
 from __future__ import annotations
 
 import html
@@ -14,8 +15,10 @@ from .store import STAMP_COLUMNS
 # Sort order of every metrics table: by ppc, coarse to fine, small to large steps.
 ORDER = (["ppc", "h", "tau"], [True, False, True])
 
-STYLE = ("<style>body{font:13px sans-serif;max-width:72em}table{border-collapse:collapse;font:12px sans-serif}"
-         "td,th{padding:2px 6px;border-bottom:1px solid #ddd;text-align:right}</style>")
+STYLE = (
+    "<style>body{font:13px sans-serif;max-width:72em}table{border-collapse:collapse;font:12px sans-serif}"
+    "td,th{padding:2px 6px;border-bottom:1px solid #ddd;text-align:right}</style>"
+)
 
 
 def write_csv(df: pd.DataFrame, path) -> Path:
@@ -44,9 +47,11 @@ def metrics_html(metrics_csv, plan: ScenePlan, out_html) -> None:
     """The metrics table as an HTML page, for the Snakemake report (shown as a table, not a link)."""
     df = pd.read_csv(metrics_csv).drop(columns=[c for c in STAMP_COLUMNS if c != "run_file"], errors="ignore")
     counts = df["status"].value_counts().to_dict()
-    head = (f"<h2>Scene {html.escape(plan.name)}: {len(df)} PIC runs</h2><p>"
-            + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
-            + f". Reference: {html.escape(str(plan.reference))}. Metrics: {', '.join(plan.metrics)}.</p>")
+    head = (
+        f"<h2>Scene {html.escape(plan.name)}: {len(df)} PIC runs</h2><p>"
+        + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
+        + f". Reference: {html.escape(str(plan.reference))}. Metrics: {', '.join(plan.metrics)}.</p>"
+    )
     table = df.to_html(index=False, float_format=lambda v: f"{v:.4g}", na_rep="", border=0)
     Path(out_html).write_text(html_page(head + table))
 
