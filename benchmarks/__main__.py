@@ -59,6 +59,8 @@ def bench_pic(cases, target_particle_steps=2e7):
         k.advance(
             s.x,
             s.m,
+            s.up,
+            s.qp,
             s.cell,
             s.frac,
             s.rho,
@@ -72,6 +74,8 @@ def bench_pic(cases, target_particle_steps=2e7):
             scene.gamma,
             s.sph,
             True,
+            0.0,  # alpha: PIC
+            False,  # total energy carried
             1,
             1.0,
             1e9,
@@ -81,6 +85,8 @@ def bench_pic(cases, target_particle_steps=2e7):
             lambda: k.advance(
                 s.x,
                 s.m,
+                s.up,
+                s.qp,
                 s.cell,
                 s.frac,
                 s.rho,
@@ -94,6 +100,8 @@ def bench_pic(cases, target_particle_steps=2e7):
                 scene.gamma,
                 s.sph,
                 True,
+                0.0,  # alpha: PIC
+                False,  # total energy carried
                 steps,
                 1.0,
                 1e9,
@@ -166,6 +174,8 @@ def bench_scaling():
         run = lambda: k.advance(
             s.x,
             s.m,
+            s.up,
+            s.qp,
             s.cell,
             s.frac,
             s.rho,
@@ -179,6 +189,8 @@ def bench_scaling():
             scene.gamma,
             s.sph,
             True,
+            0.0,  # alpha: PIC
+            False,  # total energy carried
             steps,
             1.0,
             1e9,

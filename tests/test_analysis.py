@@ -45,7 +45,8 @@ def test_smoothing_symbol_matches_the_kernels():
     mass, mom, etot, rho, v_out, eps_out = (np.empty(n) for _ in range(6))
     cell, frac = np.empty(x.size, np.int64), np.empty(x.size)
     k.particle_weights(x, h, 1.0, n, False, cell, frac)
-    k.lagrangian_stage(x, m, cell, frac, v, v * 0.0, eps, h, 1.0, 0.0, False, mass, mom, etot)
+    up, qp = np.empty(x.size), np.empty(x.size)  # read only by FLIP-like transfers
+    k.lagrangian_stage(x, m, up, qp, cell, frac, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, mass, mom, etot)
     k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
     inner = slice(16, 48)
     ratio = np.dot(v_out[inner], v[inner]) / np.dot(v[inner], v[inner])

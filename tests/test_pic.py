@@ -82,7 +82,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
     tau = 0.5 * h / scene.max_signal_speed()
     s = initial_state(scene, h, ppc)
     n = s.rho.size
-    v_new, theta, e_new, mass, mom, etot = s.work()
+    v_new, theta, e_new, mass, mom, etot, q_old, _ = s.work()
     k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
     steps = int(np.rint(scene.t_end / tau))
     through_centre = through_wall = 0
@@ -94,9 +94,11 @@ def test_particles_never_cross_the_centre_or_the_wall():
         # where the push x + tau u(x) would take each particle, u from the kernel weights at x
         right = np.minimum(s.cell + 1, n - 1)
         pushed = s.x + tau * (s.frac * theta[s.cell] + (1.0 - s.frac) * theta[right])
+        q_old[:] = s.eps + 0.5 * s.v**2  # read only by FLIP-like transfers (alpha > 0); here alpha = 0
         code, ordered = k.lagrangian_stage(
-            s.x, s.m, s.cell, s.frac, v_new, theta, e_new, h, length, tau, s.sph, mass, mom, etot
-        )
+            s.x, s.m, s.up, s.qp, s.cell, s.frac, s.v, v_new, theta, q_old, e_new, 0.0, h, length, tau, s.sph,
+            mass, mom, etot,
+        )  # fmt: skip
         assert code == k.OK
         assert np.all((s.x >= 0.0) & (s.x <= length))
         below, above = pushed < 0.0, pushed > length
@@ -107,7 +109,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
         through_centre += int(below.sum())
         through_wall += int(above.sum())
         if not ordered:
-            k.sort_particles(s.x, s.m, 64 * s.x.size)
+            k.sort_particles(s.x, s.m, s.up, s.qp, 64 * s.x.size)
             k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
         assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps) == k.OK
     assert through_centre >= 100 and through_wall >= 100
@@ -193,6 +195,8 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
     code, done = k.advance(
         a.x,
         a.m,
+        a.up,
+        a.qp,
         a.cell,
         a.frac,
         a.rho,
@@ -206,6 +210,8 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
         scene.gamma,
         a.sph,
         True,
+        0.0,  # alpha: the paper's PIC transfer
+        False,  # the particles carry total energy
         20,
         1.0,
         1e9,

@@ -128,6 +128,32 @@ PIC = {
             "'compatible' (the adjoint of the divergence: stage one conserves energy to round-off)",
             choices=("paper", "compatible"),
         ),
+        Param(
+            "transfer",
+            "pic",
+            str,
+            "how particles take velocity and energy from the grid each step: 'pic' (Harlow, the paper: the "
+            "grid's new values), 'flip' (Brackbill and Ruppel: their own values plus the grid's increments) "
+            "or 'blend' (flip_fraction of FLIP, the rest PIC)",
+            choices=("pic", "flip", "blend"),
+        ),
+        Param(
+            "flip_fraction",
+            0.5,
+            float,
+            "FLIP share alpha of transfer='blend' (0: PIC, 1: FLIP); only with transfer='blend'",
+            minimum=0,
+            maximum=1,
+        ),
+        Param(
+            "energy_carrier",
+            "total",
+            str,
+            "specific energy the particles carry: 'total' (the paper: total energy is conserved, the kinetic "
+            "energy the projection smooths away becomes heat) or 'internal' (smooth flow stays adiabatic; "
+            "that kinetic energy is lost)",
+            choices=("total", "internal"),
+        ),
     )
 }
 PIC.update(LIMITS)
@@ -182,4 +208,12 @@ def resolve(method: str, params: dict) -> dict:
             out[name] = p.default
     if method == "lagrangian" and out["viscosity"] == "none":
         out["c_quad"] = out["c_lin"] = 0.0
+    if method == "pic" and out["transfer"] != "blend" and params.get("flip_fraction") is not None:
+        raise ParameterError(
+            "flip_fraction",
+            f"flip_fraction = {params['flip_fraction']!r} is given with transfer = {out['transfer']!r}; "
+            "valid: flip_fraction only with transfer = 'blend' (pic is 0, flip is 1)",
+        )
+    if method == "pic" and out["transfer"] != "blend":
+        out["flip_fraction"] = {"pic": 0.0, "flip": 1.0}[out["transfer"]]  # the alpha the run uses, recorded
     return out

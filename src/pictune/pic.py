@@ -108,6 +108,8 @@ class State:
 
     x: np.ndarray  # (np,) particle positions
     m: np.ndarray  # (np,) particle masses
+    up: np.ndarray  # (np,) particle velocities (carried between steps when the transfer is FLIP-like)
+    qp: np.ndarray  # (np,) particle specific energies: total or internal, by the energy carrier
     cell: np.ndarray  # (np,) work: left cell of each particle's kernel
     frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
     rho: np.ndarray  # (n,) cell density
@@ -121,28 +123,32 @@ class State:
     sph: bool
 
     def work(self):
-        """The six (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
-        return [np.empty(self.rho.size) for _ in range(6)]
+        """The eight (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
+        return [np.empty(self.rho.size) for _ in range(8)]
 
 
-def initial_state(scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: int = 0) -> State:
+def initial_state(
+    scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: int = 0, energy_carrier: str = "total"
+) -> State:
     """Particles laid out on the scene's initial state, and the grid as their projection (so grid
-    and particles agree from t = 0)."""
+    and particles agree from t = 0). Each particle starts with the velocity and energy of its cell."""
     sph = scene.geometry == "spherical"
+    internal = energy_carrier == "internal"
     edges, centres, area, _ = mesh(scene, h)
     n = centres.size
     x, m, init, cell = particles(scene, edges, ppc, jitter, seed)
     vol_eff = effective_volumes(scene, edges, ppc)
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
-    k.deposit(x, m, init.velocity[cell], h, scene.length, n, sph, mass, mom)
-    k.deposit(
-        x, m, init.specific_internal_energy[cell] + 0.5 * init.velocity[cell] ** 2, h, scene.length, n, sph, mass, etot
-    )
-    k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps)
+    up = init.velocity[cell].copy()
+    qp = init.specific_internal_energy[cell] + (0.0 if internal else 0.5 * up**2)
+    k.deposit(x, m, up, h, scene.length, n, sph, mass, mom)
+    k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot)
+    k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
     return State(
-        x, m, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h, scene.length, sph
-    )
+        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h,
+        scene.length, sph,
+    )  # fmt: skip
 
 
 def solve(scene: Scene, p: dict) -> dict:
@@ -150,7 +156,9 @@ def solve(scene: Scene, p: dict) -> dict:
     result (see :func:`pictune.results.make_dataset`) and its verdict."""
     t_start = _time.perf_counter()
     h, tau = p["h"], p["tau"]
-    s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"])
+    s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"])
+    # alpha: 0 for PIC, 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
+    alpha, internal = p["flip_fraction"], p["energy_carrier"] == "internal"
     x, m, rho, v, eps, area, vol_eff, centres, sph = s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.centres, s.sph
     n = centres.size
     work = s.work()
@@ -176,6 +184,8 @@ def solve(scene: Scene, p: dict) -> dict:
             code, done = k.advance(
                 x,
                 m,
+                s.up,
+                s.qp,
                 s.cell,
                 s.frac,
                 rho,
@@ -189,6 +199,8 @@ def solve(scene: Scene, p: dict) -> dict:
                 scene.gamma,
                 sph,
                 p["gradient"] == "paper",
+                alpha,
+                internal,
                 nstep,
                 e0,
                 p["energy_tol"],

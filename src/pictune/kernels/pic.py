@@ -1,9 +1,12 @@
 """numba kernels of the particle-in-cell (PIC) method.
 
 Mesh: ``n`` cells of width ``h`` on [0, L]; cell i spans [e_i, e_{i+1}] (edges e_k = k h) and holds
-density, velocity and specific internal energy at its centre. Particles carry a fixed mass and a
-position; momentum and energy are picked up from the grid at every step and carried (Harlow's PIC,
-not FLIP: only mass is a Lagrangian invariant of a particle).
+density, velocity and specific internal energy at its centre. Particles carry a fixed mass, a
+position, a velocity and a specific energy (total or internal: the *energy carrier*). How the
+particles take velocity and energy from the grid each step is the *transfer*, set by the FLIP
+fraction alpha: alpha = 0 is Harlow's PIC (the paper: particles take the grid's new values, so only
+mass is a Lagrangian invariant of a particle), alpha = 1 is Brackbill and Ruppel's FLIP (particles
+keep their own values and receive the grid's increments), values between blend the two.
 
 Geometry flag ``sph``: 1 for spherical (volumes 4 pi r^2 dr), 0 for planar.
 
@@ -139,15 +142,30 @@ def particle_weights(x, h, length, n, sph, cell, frac):
 
 
 @njit(cache=True)
-def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph, mass, mom, etot):
-    """Stage two: particles pick up velocity and specific total energy from the grid with the
-    top-hat kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit
-    step x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
-    kernel, carrying mass, momentum and total energy.
+def lagrangian_stage(
+    x, m, up, qp, cell, frac, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, qtot
+):
+    """Stage two: particles take velocity and specific energy from the grid with the top-hat
+    kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
+    x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
+    kernel, carrying mass, momentum and energy.
 
-    Carrying total energy makes the transport conserve it exactly; the kinetic energy that the
-    smoothing removes reappears as heat (the scheme viscosity). By Jensen's inequality the projected
-    eps is then never below the smallest eps of the cells a particle came from.
+    Transfer (``alpha``, the FLIP fraction): each particle's velocity becomes
+
+        u_p <- alpha (u_p + I[v^{n+1} - v^n]) + (1 - alpha) I[v^{n+1}],
+
+    with I the kernel interpolation at the particle's position, and likewise its specific energy q
+    with the grid's q^n, q^{n+1}. alpha = 0 (PIC) takes the new grid values; nothing of a particle
+    but its mass survives a step. alpha = 1 (FLIP) keeps the particle's own values and adds the
+    grid's increments, so the smoothing of a projection is not repeated every step.
+
+    The energy carried is either the specific total energy E = eps + v^2/2 (``q`` = E: the
+    transport conserves total energy exactly, and the kinetic energy that the velocity projection
+    smooths away reappears as heat, the scheme viscosity) or the specific internal energy
+    (``q`` = eps: heat is only what the Eulerian stage's pressure work makes, so smooth flow stays
+    adiabatic, and the kinetic energy the projection smooths away is lost). The caller passes q^n and
+    q^{n+1} of its carrier and turns the projected totals back into a grid state accordingly
+    (:func:`grid_from_totals`).
 
     ``cell`` and ``frac`` hold each particle's kernel weights at its position (from the previous
     step's projection, or :func:`particle_weights`) and are updated for the new position, so the
@@ -159,10 +177,12 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
     Parameters
     ----------
     x, m : (np,) particle positions (updated in place) and masses.
+    up, qp : (np,) particle velocity and specific energy (updated in place; read only if alpha > 0).
     cell, frac : (np,) left cell and left fraction of each particle's kernel (updated in place).
-    v_new, theta, e_new : (n,) grid velocity at t^{n+1}, time-centred velocity, and the specific
-        total energy eps^{n+1} + v^{n+1}^2 / 2.
-    mass, mom, etot : (n,) output: cell mass, momentum and total energy after projection.
+    v_old, v_new, theta : (n,) grid velocity at t^n and t^{n+1}, and the time-centred velocity.
+    q_old, q_new : (n,) the carried specific energy on the grid at t^n and t^{n+1}.
+    alpha : float in [0, 1], the FLIP fraction.
+    mass, mom, qtot : (n,) output: cell mass, momentum and carried energy after projection.
 
     Returns
     -------
@@ -173,12 +193,14 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
     n = v_new.shape[0]
     mass[:] = 0.0
     mom[:] = 0.0
-    etot[:] = 0.0
+    qtot[:] = 0.0
     code = OK
     ordered = True
     prev = -1.0
     cur = -1
     inv_h = 1.0 / h
+    flip = alpha > 0.0
+    beta = 1.0 - alpha
     ml = mr = pl = pr = el = er = 0.0
     for p in range(x.shape[0]):
         k = cell[p]
@@ -187,7 +209,12 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
         k2 = min(k + 1, n - 1)
         u = wl * theta[k] + wr * theta[k2]
         vp = wl * v_new[k] + wr * v_new[k2]
-        ep = wl * e_new[k] + wr * e_new[k2]
+        ep = wl * q_new[k] + wr * q_new[k2]
+        if flip:
+            vp = alpha * (up[p] + vp - (wl * v_old[k] + wr * v_old[k2])) + beta * vp
+            ep = alpha * (qp[p] + ep - (wl * q_old[k] + wr * q_old[k2])) + beta * ep
+            up[p] = vp
+            qp[p] = ep
         xn = x[p] + tau * u
         if xn < 0.0:
             xn = -xn
@@ -205,7 +232,7 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
         frac[p] = wl
         wr = 1.0 - wl
         if k != cur:
-            _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot)
+            _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, qtot)
             cur = k
             ml = mr = pl = pr = el = er = 0.0
         mp = m[p]
@@ -215,15 +242,16 @@ def lagrangian_stage(x, m, cell, frac, v_new, theta, e_new, h, length, tau, sph,
         mr += mp * wr
         pr += mp * vp * wr
         er += mp * ep * wr
-    _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot)
+    _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, qtot)
     return code, ordered
 
 
 @njit(cache=True)
-def sort_particles(x, m, budget):
-    """Restore ascending order of (x, m) by insertion sort, O(np + inversions); particles move by
-    less than a cell per stable step, so there are few. Stops after ``budget`` moves (a run whose
-    particles are scrambled is blowing up, and order only affects speed, not results).
+def sort_particles(x, m, up, qp, budget):
+    """Restore ascending order of the particles (x, m, up, qp) by insertion sort, O(np + inversions);
+    particles move by less than a cell per stable step, so there are few. Stops after ``budget``
+    moves (a run whose particles are scrambled is blowing up, and order only affects speed, not
+    results).
 
     Returns
     -------
@@ -235,23 +263,29 @@ def sort_particles(x, m, budget):
         xp = x[p]
         if xp >= x[p - 1]:
             continue
-        mp = m[p]
+        mp, upp, qpp = m[p], up[p], qp[p]
         q = p - 1
         while q >= 0 and x[q] > xp:
             x[q + 1] = x[q]
             m[q + 1] = m[q]
+            up[q + 1] = up[q]
+            qp[q + 1] = qp[q]
             q -= 1
             moves += 1
         x[q + 1] = xp
         m[q + 1] = mp
+        up[q + 1] = upp
+        qp[q + 1] = qpp
         if moves > budget:
             return False
     return True
 
 
 @njit(cache=True)
-def grid_from_totals(mass, mom, etot, vol, rho, v, eps):
-    """Cell density, velocity and specific internal energy from projected totals.
+def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
+    """Cell density, velocity and specific internal energy from projected totals: ``etot`` holds
+    the projected total energy, or the projected internal energy when ``internal`` (the particles
+    carry specific internal energy).
 
     Empty cells are vacuum (rho = v = eps = 0). A negative eps of round-off size relative to the
     specific total energy (|eps| < 1e-12 E/m: cancellation when kinetic energy dominates) is set to
@@ -272,7 +306,7 @@ def grid_from_totals(mass, mom, etot, vol, rho, v, eps):
             continue
         rho[i] = mi / vol[i]
         v[i] = mom[i] / mi
-        e = etot[i] / mi - 0.5 * v[i] * v[i]
+        e = etot[i] / mi if internal else etot[i] / mi - 0.5 * v[i] * v[i]
         if e < 0.0:
             if e > -1e-12 * abs(etot[i] / mi):
                 e = 0.0
@@ -313,6 +347,8 @@ def total_energy(rho, v, eps, vol):
 def advance(
     x,
     m,
+    up,
+    qp,
     cell,
     frac,
     rho,
@@ -326,6 +362,8 @@ def advance(
     gamma,
     sph,
     paper_gradient,
+    alpha,
+    internal,
     nsteps,
     e_ref,
     energy_tol,
@@ -335,6 +373,8 @@ def advance(
     mass,
     mom,
     etot,
+    q_old,
+    q_new,
 ):
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -346,13 +386,17 @@ def advance(
     Parameters
     ----------
     x, m : particle positions (in place) and masses.
+    up, qp : particle velocities and carried specific energies (in place; see
+        :func:`lagrangian_stage`).
     cell, frac : (np,) work arrays for the particles' kernel weights.
     rho, v, eps : (n,) grid state, updated in place.
     area, vol : face areas (n+1,) and cell volumes (n,): the effective volumes that turn
         projected mass into density (see pictune.pic.effective_volumes), used by both stages.
+    alpha : the FLIP fraction (0: PIC, 1: FLIP).
+    internal : the particles carry specific internal energy (else specific total energy).
     nsteps : int
     e_ref, energy_tol : initial total energy and the relative bound on its change.
-    v_new, theta, eps_new, mass, mom, etot : (n,) work arrays.
+    v_new, theta, eps_new, mass, mom, etot, q_old, q_new : (n,) work arrays.
 
     Returns
     -------
@@ -365,15 +409,22 @@ def advance(
         code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
         if code != OK:
             return code, step
-        for i in range(n):  # the particles carry specific total energy
-            eps_new[i] += 0.5 * v_new[i] * v_new[i]
-        code, ordered = lagrangian_stage(x, m, cell, frac, v_new, theta, eps_new, h, length, tau, sph, mass, mom, etot)
+        for i in range(n):  # the carried energy on the grid, before and after stage one
+            if internal:
+                q_old[i] = eps[i]
+                q_new[i] = eps_new[i]
+            else:
+                q_old[i] = eps[i] + 0.5 * v[i] * v[i]
+                q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
+        code, ordered = lagrangian_stage(
+            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
+        )
         if code != OK:
             return code, step
         if not ordered:
-            sort_particles(x, m, 64 * x.shape[0])
+            sort_particles(x, m, up, qp, 64 * x.shape[0])
             particle_weights(x, h, length, n, sph, cell, frac)
-        code = grid_from_totals(mass, mom, etot, vol, rho, v, eps)
+        code = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
         if code != OK:
             return code, step
         e = total_energy(rho, v, eps, vol)

@@ -1,0 +1,140 @@
+"""The PIC family: transfer (PIC, FLIP, blends) and energy carrier (total, internal), each tested
+like the paper's PIC: mass to round-off, its own conservation statement, the acoustic front
+speed, Sod under refinement, and bad values refused by name."""
+
+import numpy as np
+import pytest
+
+from pictune import exact, metrics
+from pictune.params import ParameterError, resolve
+from pictune.results import profile
+from pictune.run import run
+from pictune.scenes import get_scene
+
+C0 = 5.0 / 3.0
+VARIANTS = {
+    "pic": {},
+    "blend": {"transfer": "blend", "flip_fraction": 0.5},
+    "flip": {"transfer": "flip"},
+    "pic-internal": {"energy_carrier": "internal"},
+    "blend-internal": {"transfer": "blend", "energy_carrier": "internal"},
+    "flip-internal": {"transfer": "flip", "energy_carrier": "internal"},
+}
+TOTAL = [k for k in VARIANTS if not k.endswith("internal")]
+
+
+def _rel(ds, var):
+    a = ds[var].values
+    return (a[-1] - a[0]) / a[0]
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_mass_is_conserved_to_round_off(name):
+    ds = run("sod", "pic", h=0.005, tau=0.0005, ppc=8, **VARIANTS[name])
+    assert ds.attrs["status"] == "ok"
+    assert abs(_rel(ds, "total_mass")) < 1e-14  # measured below 4e-16: the deposit moves mass, never makes it
+
+
+@pytest.mark.parametrize("name", TOTAL)
+@pytest.mark.parametrize("scene", ["sod", "acoustic"])
+def test_the_total_energy_carrier_conserves_energy_for_every_flip_fraction(name, scene):
+    """With the particles carrying total energy, the transfer hands on exactly the grid's energy
+    after stage one for any FLIP fraction (sum_p m_p I[q]_p = sum_i m_i q_i, because the grid
+    masses are the particles' deposit), so with the compatible gradient the whole scheme conserves
+    total energy to round-off (measured: 2e-15 on Sod, 1.6e-14 on the pulse, 1e-16-scale per step)."""
+    h = 0.005 if scene == "sod" else 0.004
+    tau = 0.0005 if scene == "sod" else 0.05 * h / C0
+    ds = run(scene, "pic", h=h, tau=tau, ppc=8, gradient="compatible", **VARIANTS[name])
+    assert ds.attrs["status"] == "ok"
+    assert abs(_rel(ds, "total_energy")) < 1e-12
+
+
+@pytest.mark.parametrize("name", [k for k in VARIANTS if k.endswith("internal") and not k.startswith("flip")])
+def test_the_internal_energy_carrier_loses_the_kinetic_energy_the_projection_smooths(name):
+    """Carrying internal energy, a particle's heat changes only by the pressure work of stage one;
+    the kinetic energy that averaging velocities in the projection removes (sum m u^2/2 over the
+    particles exceeds the grid's by Jensen's inequality) is not turned into heat, so total energy
+    falls even with the energy-conserving gradient. Measured on Sod, h = 0.005, tau = 5e-4, ppc 8:
+    -0.92% (PIC), -0.69% (blend 0.5); with the total carrier the same runs keep it to 2e-15."""
+    ds = run("sod", "pic", h=0.005, tau=0.0005, ppc=8, gradient="compatible", **VARIANTS[name])
+    assert ds.attrs["status"] == "ok"
+    de = _rel(ds, "total_energy")
+    assert -0.02 < de < -1e-3
+
+
+def test_flip_removes_the_scheme_viscosity_that_speeds_up_the_front():
+    """At a small Courant number PIC's projection diffuses the pulse ahead of its true front
+    (measured front-speed error 25% at sigma = 0.05, h = 0.004, ppc 8); FLIP keeps the particles'
+    own velocities and does not (measured 0.06%); the blend halves PIC's error (measured 14%)."""
+    scene = get_scene("acoustic")
+    h = 0.004
+    errors = {}
+    for name in ("pic", "blend", "flip"):
+        ds = run(scene, "pic", h=h, tau=0.05 * h / C0, ppc=8, **VARIANTS[name])
+        assert ds.attrs["status"] == "ok"
+        ts = metrics.time_series(ds, scene)
+        c = metrics.front_speed(ds["time_actual"].values, ts["front_radius"], scene.length)
+        errors[name] = abs(c / C0 - 1)
+    assert errors["flip"] < 2e-3  # measured 5.9e-4: the linear theory's speed
+    assert errors["flip"] < errors["blend"] < errors["pic"]
+    assert errors["pic"] > 0.1  # the effect is large, not a fluctuation
+
+
+def _sod_l1(h, **kw):
+    scene = get_scene("sod")
+    ds = run(scene, "pic", h=h, tau=0.2 * h, ppc=8, **kw)
+    assert ds.attrs["status"] == "ok", (h, kw, ds.attrs["failure_reason"])
+    x, f = profile(ds, scene.t_end)
+    p = scene.params
+    left = {"density": p["rho_left"], "velocity": p["v_left"], "pressure": p["p_left"]}
+    right = {"density": p["rho_right"], "velocity": p["v_right"], "pressure": p["p_right"]}
+    ex = exact.riemann(x, scene.t_end, left, right, scene.gamma, p["x0"])
+    return float(np.abs(f["density"] - ex["density"]).mean())
+
+
+@pytest.mark.parametrize("name", ["pic", "blend", "pic-internal", "blend-internal"])
+def test_sod_converges_under_refinement(name):
+    """The density's L1 error against the exact Riemann solution falls at each halving of h
+    (tau = 0.2 h, ppc 8). Measured: PIC 0.0228, 0.0147, 0.0096; blend 0.0163, 0.0100, 0.0065;
+    PIC-internal 0.0234, 0.0157, 0.0111; blend-internal 0.0172, 0.0114, 0.0083: a ratio of 0.63 to
+    0.73 per halving (a shock-dominated L1 error converges at order 1/2 to 1); 0.8 allows for that.
+    Pure FLIP is not convergent here: at h = 0.0025 it ends nonphysical (grid-scale ringing)."""
+    errs = [_sod_l1(h, **VARIANTS[name]) for h in (0.01, 0.005, 0.0025)]
+    assert errs[1] < 0.8 * errs[0] and errs[2] < 0.8 * errs[1], errs
+    assert errs[2] < 0.012
+
+
+def test_a_blend_of_one_is_flip_and_a_tiny_blend_is_pic():
+    """The blend interpolates the two transfers: alpha = 1 is FLIP bit for bit; alpha = 1e-9 is PIC
+    to within 1e-7 relative in every field (continuity in alpha)."""
+    kw = dict(h=0.01, tau=0.001, ppc=4)
+    flip = run("sod", "pic", transfer="flip", **kw)
+    blend1 = run("sod", "pic", transfer="blend", flip_fraction=1.0, **kw)
+    assert np.array_equal(flip["density"].values, blend1["density"].values)
+    pic = run("sod", "pic", **kw)
+    tiny = run("sod", "pic", transfer="blend", flip_fraction=1e-9, **kw)
+    for var in ("density", "velocity", "pressure"):
+        a, b = pic[var].values[-1], tiny[var].values[-1]
+        assert np.max(np.abs(a - b)) < 1e-7 * np.max(np.abs(a)) + 1e-12
+
+
+def test_run_files_record_the_variant():
+    ds = run("sod", "pic", h=0.02, tau=0.002, ppc=2, transfer="blend", flip_fraction=0.25, energy_carrier="internal")
+    assert (ds.attrs["transfer"], ds.attrs["flip_fraction"], ds.attrs["energy_carrier"]) == ("blend", 0.25, "internal")
+    pic = run("sod", "pic", h=0.02, tau=0.002, ppc=2)
+    assert (pic.attrs["transfer"], pic.attrs["flip_fraction"], pic.attrs["energy_carrier"]) == ("pic", 0.0, "total")
+
+
+@pytest.mark.parametrize(
+    "params, key, needle",
+    [
+        ({"transfer": "apic"}, "transfer", "'pic', 'flip', 'blend'"),
+        ({"transfer": "blend", "flip_fraction": 1.5}, "flip_fraction", "<= 1"),
+        ({"transfer": "flip", "flip_fraction": 0.5}, "flip_fraction", "only with transfer = 'blend'"),
+        ({"energy_carrier": "entropy"}, "energy_carrier", "'total', 'internal'"),
+    ],
+)
+def test_bad_variant_options_are_refused_by_name(params, key, needle):
+    with pytest.raises(ParameterError) as info:
+        resolve("pic", {"h": 0.01, "tau": 1e-3, "ppc": 4, **params})
+    assert info.value.key == key and needle in str(info.value)
