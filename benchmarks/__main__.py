@@ -332,7 +332,37 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
         shutil.rmtree(work, ignore_errors=True)
 
 
+# The PIC family (pictune.params.PIC: transfer, flip_fraction, energy_carrier), as kernel flags.
+VARIANTS = {
+    "pic": (0.0, False),
+    "blend": (0.5, False),
+    "flip": (1.0, False),
+    "pic_internal": (0.0, True),
+    "blend_internal": (0.5, True),
+}
+
+
+def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
+    """Cost per particle-step of every variant's step, and its ratio to the paper's PIC step."""
+    from pictune.kernels import pic as k
+
+    out = {}
+    for name, (alpha, internal) in VARIANTS.items():
+        scene, s, tau = pic_case(cells, ppc)
+        steps = max(2, int(target_particle_steps / s.x.size))
+        work = s.work()
+        args = (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+                scene.gamma, s.sph, True, alpha, internal)  # fmt: skip
+        k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
+        t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
+        out[name] = {"ns_per_particle_step": 1e9 * t / (steps * s.x.size)}
+    for row in out.values():
+        row["vs_pic"] = row["ns_per_particle_step"] / out["pic"]["ns_per_particle_step"]
+    return {"cells": cells, "ppc": ppc, "variants": out, "max_variant_vs_pic": max(r["vs_pic"] for r in out.values())}
+
+
 TARGETS = {
+    "max_variant_vs_pic": ("<=", 1.5),
     "pic_vs_streaming_ratio": ("<=", 3.0),
     "pic_vs_numpy_speedup": (">=", 10.0),
     "scaling_exponent_particles": ("within", (0.9, 1.1)),
@@ -378,6 +408,8 @@ def main(argv=None):
     }
     print("PIC step throughput ...", flush=True)
     pic = bench_pic([(200, 4), (200, 32), (2000, 4), (2000, 32), (20000, 4), (20000, 32)])
+    print("PIC variants ...", flush=True)
+    variants = bench_variants()
     print("Lagrangian step throughput ...", flush=True)
     lag = bench_lagrangian([1000, 10000, 100000])
     print("scaling ...", flush=True)
@@ -399,6 +431,8 @@ def main(argv=None):
             "core_utilisation": study.get("core_utilisation", float("nan")),
             "peak_memory_ratio": memory["peak_memory_ratio"],
             "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
+            "max_variant_vs_pic": variants["max_variant_vs_pic"],
+            "variants": variants,
             "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
             "pic": pic,
             "lagrangian": lag,

@@ -6,17 +6,25 @@
 # pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
 batch_size: 24
+# The paper's PIC (always a variant) and one half-FLIP blend, compared on the paper scene; the
+# other scenes run the paper's PIC only. config/paper.yaml compares the whole family.
+variants:
+  blend: {transfer: blend, flip_fraction: 0.5}
+  # The paper's PIC with an adaptive step, tau = sigma h / max(c + |v|) at every step (the sweep's
+  # sigma is then that Courant number): what the Sedov blast needs (scene sedov_adaptive).
+  adaptive: {timestep: adaptive}
 limits:
   max_wall_seconds: 300
 scenes:
   paper:
     problem: paper
     reference: {method: lagrangian, cells: 2000}
-    metrics: [shock_radius, front_speed, cavity, profiles]
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
     # The shock forms by steepening of the leading pulse; its radius is compared from t = 0.1 on.
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
     sweep:
+      variants: [pic, blend]
       # From 50 cells to 1600 (the reference has 2000 zones): the maps show convergence as well as
       # the boundary.
       h: [0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625]
@@ -30,6 +38,7 @@ scenes:
     metrics: [front_speed, profiles]
     snapshot_dt: 0.01
     sweep:
+      variants: [pic]
       h: [0.01, 0.005, 0.0025, 0.00125, 0.000625]
       sigma: [0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
       ppc: [4, 8, 16]
@@ -40,10 +49,11 @@ scenes:
     problem: stiff
     overrides: {A: 100, t_end: 0.18}
     reference: {method: lagrangian, cells: 2000}
-    metrics: [shock_radius, cavity, profiles]
+    metrics: [shock_radius, cavity, profiles, noise]
     metric_options: {shock_from: 0.06}
     snapshot_dt: 0.01
     sweep:
+      variants: [pic]
       h: [0.01, 0.005]
       sigma: [0.02, 0.05, 0.1, 0.15, 0.2]
       ppc: [4, 8]
@@ -51,10 +61,11 @@ scenes:
     problem: stiff
     overrides: {A: 1000, t_end: 0.08}
     reference: {method: lagrangian, cells: 2000}
-    metrics: [shock_radius, cavity, profiles]
+    metrics: [shock_radius, cavity, profiles, noise]
     metric_options: {shock_from: 0.03}
     snapshot_dt: 0.005
     sweep:
+      variants: [pic]
       h: [0.01, 0.005]
       sigma: [0.005, 0.01, 0.02, 0.03, 0.05]
       ppc: [4, 8]
@@ -62,10 +73,11 @@ scenes:
     problem: stiff
     overrides: {A: 10000, t_end: 0.03}
     reference: {method: lagrangian, cells: 2000}
-    metrics: [shock_radius, cavity, profiles]
+    metrics: [shock_radius, cavity, profiles, noise]
     metric_options: {shock_from: 0.01}
     snapshot_dt: 0.002
     sweep:
+      variants: [pic]
       h: [0.01, 0.005]
       sigma: [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]
       ppc: [4, 8]
@@ -78,18 +90,32 @@ scenes:
     metric_options: {shock_from: 0.05}
     snapshot_dt: 0.05
     sweep:
+      variants: [pic]
       h: [0.01, 0.005]
       tau: [0.000002, 0.000005, 0.00001, 0.00002, 0.00005]
+      ppc: [4, 8]
+  # The same blast with an adaptive step: a fixed tau cannot follow it (scene sedov above).
+  sedov_adaptive:
+    problem: sedov
+    reference: {method: exact}
+    metrics: [shock_radius, density_jump]
+    metric_options: {shock_from: 0.05}
+    snapshot_dt: 0.05
+    sweep:
+      variants: [adaptive]
+      h: [0.02, 0.01, 0.005]
+      sigma: [0.1, 0.3, 0.6]
       ppc: [4, 8]
   # Extremes of the discretisation on the paper's problem: 10 and 2000 cells, one particle per
   # cell, time steps from far below to far beyond the CFL limit (sigma 0.32 on c0).
   extremes:
     problem: paper
     reference: {method: lagrangian, cells: 2000}
-    metrics: [shock_radius, cavity, profiles]
+    metrics: [shock_radius, cavity, profiles, noise]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.05
     sweep:
+      variants: [pic]
       h: [0.1, 0.0005]
       sigma: [0.01, 0.3, 2.0]
       ppc: [1, 4]

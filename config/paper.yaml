@@ -5,19 +5,31 @@
 # reference, and a bisection of tau_max for each of the paper scene's 24 (h, ppc) pairs (how many
 # runs each takes depends on the outcomes). What it found: docs/findings.md and docs/stability.md.
 batch_size: 24
+# The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
+# half blend): transfer PIC (always a variant, the paper's method), FLIP and two blends, and the
+# internal-energy carrier with PIC and a blend. Options: pictune.params.PIC (pictune run --help).
+variants:
+  flip: {transfer: flip}
+  blend: {transfer: blend, flip_fraction: 0.5}
+  blend90: {transfer: blend, flip_fraction: 0.9}
+  pic_internal: {energy_carrier: internal}
+  blend_internal: {transfer: blend, flip_fraction: 0.5, energy_carrier: internal}
 limits:
   max_wall_seconds: 600
 scenes:
   paper:
     problem: paper
     reference: {method: lagrangian, cells: 4000}
-    metrics: [shock_radius, front_speed, cavity, profiles]
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
     boundary: {enabled: true, tolerance: 0.02}
     tuning:
       enabled: true
-      combine: [shock_radius_err, front_speed_err, cavity_radius_err, l1_density]
+      # The four errors of the original tuning plus the central density, temperature and entropy
+      # and the two noise columns (docs/metrics.md); the L1 errors of velocity and pressure stay out.
+      combine: [shock_radius_err, front_speed_err, cavity_radius_err, central_density_err, central_temperature_err,
+        central_entropy_err, l1_density, velocity_noise, density_noise]
       budget_metric: shock_radius_err
       budgets: [0.05, 0.02, 0.01]
     paper_figures: true
@@ -31,6 +43,7 @@ scenes:
     metrics: [front_speed, profiles]
     snapshot_dt: 0.01
     sweep:
+      variants: [pic, blend]
       h: [0.01, 0.005, 0.0025, 0.002]
       sigma: [0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
       ppc: [4, 8]
@@ -41,6 +54,7 @@ scenes:
     metric_options: {shock_from: 0.05}
     snapshot_dt: 0.02
     sweep:
+      variants: [pic, blend]
       h: [0.01, 0.005, 0.0025]
       sigma: [0.1, 0.2, 0.4, 0.6, 0.8]
       ppc: [4, 8]

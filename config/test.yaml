@@ -1,13 +1,16 @@
 # A tiny study for the tests: both kinds of reference, a scene without a shock, a stable and an
 # unstable corner of the sweep. Runs in seconds.
 batch_size: 4
+# The paper's PIC and one blend of PIC and FLIP; paper and acoustic sweep both, the others PIC only.
+variants:
+  blend: {transfer: blend, flip_fraction: 0.5}
 limits:
   max_wall_seconds: 60
 scenes:
   paper:
     problem: paper
     reference: {method: lagrangian, cells: 400}
-    metrics: [shock_radius, front_speed, cavity, profiles]
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.05
     boundary: {enabled: true, tolerance: 0.05}
@@ -34,6 +37,7 @@ scenes:
     metric_options: {shock_from: 0.03}
     snapshot_dt: 0.02
     sweep:
+      variants: [pic]
       h: [0.02]
       sigma: [0.01, 0.1]
       ppc: [4]
@@ -44,6 +48,7 @@ scenes:
     metric_options: {shock_from: 0.05}
     snapshot_dt: 0.1
     sweep:
+      variants: [pic]
       h: [0.02]
       tau: [0.00002, 0.002]
       ppc: [4]
@@ -52,6 +57,7 @@ scenes:
     reference: {method: lagrangian, cells: 400}
     metrics: [cavity]
     sweep:
+      variants: [pic]
       h: [0.1]
       sigma: [0.01, 2.0]
       ppc: [1]

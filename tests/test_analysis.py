@@ -96,6 +96,7 @@ def _table(tmp_path):
     df = pd.DataFrame(
         {
             "scene": "t",
+            "variant": "pic",
             "method": "pic",
             "h": [0.01, 0.01, 0.005, 0.005],
             "tau": [1e-3, 2e-3, 5e-4, 1e-3],
@@ -133,6 +134,7 @@ def test_summary_numbers_come_from_the_tables(tmp_path):
     b = pd.DataFrame(
         {
             "scene": "t",
+            "variant": "pic",
             "h": [0.01],
             "ppc": [4],
             "tau_max": [2e-3],

@@ -194,8 +194,8 @@ def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
     (proj / "work").mkdir()
     (proj / "tiny.yaml").write_text(yaml.safe_dump(cfg))
     p = plan(validate(yaml.safe_load((proj / "tiny.yaml").read_text()), root=ROOT))["tiny"]
-    ((pair, (h, _)),) = p.boundary_pairs.items()
-    assert h == 1 / 48 and WILDCARD.match(pair)
+    ((pair, q),) = p.boundary_pairs.items()
+    assert q.h == 1 / 48 and q.variant == "pic" and WILDCARD.match(pair)
     cmd = [
         str(SNAKEMAKE),
         f"results/tiny/boundary/{pair}.csv",
@@ -242,9 +242,13 @@ def test_the_collision_the_old_ids_had():
 
 
 def test_solver_options_are_part_of_the_id():
+    """The options enter the hash (any number of them, no special cases); the variant's name, which
+    stands for them, is the readable prefix."""
     plain = Point(0.01, 1e-3, 0.0, 8)
     jitter = Point(0.01, 1e-3, 0.0, 8, (("jitter", 0.5), ("seed", 3)))
-    assert plain.id != jitter.id and "jitter0.5" in jitter.id and "seed3" in jitter.id
+    blend = Point(0.01, 1e-3, 0.0, 8, (("flip_fraction", 0.5), ("transfer", "blend")), "blend")
+    assert len({plain.id, jitter.id, blend.id}) == 3
+    assert plain.id.startswith("pic_h0.01_tau0.001_ppc8-") and blend.id.startswith("blend_h0.01_tau0.001_ppc8-")
 
 
 # ---------------------------------------------------------------- the run store

@@ -343,6 +343,137 @@ def test_empty_core_gives_nan():
     assert all(math.isnan(v) for v in out.values())
 
 
+# --- central entropy ----------------------------------------------------------------------------
+
+GAMMA = 5 / 3
+
+
+@pytest.mark.parametrize("geometry", ["spherical", "planar"])
+def test_central_entropy_of_a_uniform_gas_is_p_over_rho_to_the_gamma(geometry):
+    rho, p = 0.3, 1.7
+    got = metrics.central_entropy(X, np.full(X.size, rho), np.full(X.size, p / rho), geometry, GAMMA)
+    assert got == pytest.approx(p / rho**GAMMA, rel=1e-14)  # a mean of constants: round-off
+
+
+@pytest.mark.parametrize("geometry", ["spherical", "planar"])
+def test_central_entropy_of_an_isentropic_gas_is_its_constant(geometry):
+    """P = K rho^gamma with the density varying through the core (a cavity wall at 0.03): every
+    parcel has P / rho^gamma = K, so the mass-weighted mean is K whatever the weights."""
+    k = 2.5
+    rho = np.interp(X, [0.0, 0.02, 0.04, 1.0], [0.05, 0.05, 1.0, 1.0])
+    temp = k * rho**GAMMA / rho
+    assert metrics.central_entropy(X, rho, temp, geometry, GAMMA) == pytest.approx(k, rel=1e-13)
+
+
+def test_central_entropy_is_mass_weighted_over_the_core():
+    """Planar core of five equal cells: two with (rho, K) = (0.1, 10), three with (1, 1), K =
+    P / rho^gamma: (2 * 0.1 * 10 + 3 * 1 * 1) / 3.2 = 5 / 3.2; a cell outside the core (x_5 = 0.055)
+    does not count, and an empty cell has no weight."""
+    rho = np.ones(X.size)
+    k = np.ones(X.size)
+    rho[:2], k[:2] = 0.1, 10.0
+    k[5] = 1e6
+    temp = k * rho ** (GAMMA - 1)
+    assert metrics.central_entropy(X, rho, temp, "planar", GAMMA) == pytest.approx(5 / 3.2, rel=1e-13)
+    rho[2], temp[2] = 0.0, 0.0  # vacuum: mass 0, and T rho^(1 - gamma) = 0 * inf would be NaN
+    assert metrics.central_entropy(X, rho, temp, "planar", GAMMA) == pytest.approx(4 / 2.2, rel=1e-13)
+    assert math.isnan(metrics.central_entropy(X, np.zeros(X.size), np.zeros(X.size), "planar", GAMMA))
+
+
+# --- grid-scale noise ----------------------------------------------------------------------------
+
+N_FINE = 400
+XN = (np.arange(N_FINE) + 0.5) / N_FINE  # dx = 0.0025, the cavity radius 0.19 holds 76 cells
+R_CAV = 0.19
+
+
+def checkerboard(n, start=0):
+    """+1, -1, +1, ... from cell ``start`` on, 0 before it."""
+    out = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    out[:start] = 0.0
+    return out
+
+
+def smooth_cavity(x):
+    """A paper-like cavity at rest but for a linear inflow: density 0.25 rising smoothly to 1 at
+    the wall, T chosen so that c = sqrt(gamma T) = 3, inflow v = -0.05 x."""
+    rho = 0.25 + 0.75 * (1 - np.cos(np.pi * np.clip(x / 0.3, 0, 1))) / 2
+    return -0.05 * x, rho, np.full(x.size, 9.0 / GAMMA)
+
+
+def test_noise_of_a_linear_profile_is_zero_and_of_a_smooth_one_falls_like_dx_squared():
+    """The deviation from the binomial mean is -(f_{i-1} - 2 f_i + f_{i+1}) / 4: zero for the linear
+    (odd, so the mirror at x = 0 continues it exactly) inflow, dx^2 f'' / 4 for the smooth density.
+    Halving dx quarters the density noise (measured 5.5e-4, 1.4e-4 and 3.5e-5 on 200, 400 and 800
+    cells: ratios 3.997 and 3.999); the ratio lies within 2% of 4."""
+    got = []
+    for n in (200, 400, 800):
+        x = (np.arange(n) + 0.5) / n
+        v, rho, temp = smooth_cavity(x)
+        out = metrics.noise(x, v, rho, temp, GAMMA, R_CAV)
+        assert out["velocity_noise"] < 1e-15  # round-off of a linear function's second difference
+        got.append(out["density_noise"])
+    assert got[0] < 1e-3  # measured 5.5e-4 on 200 cells: 27 times below the noise threshold 0.015
+    assert got[0] / got[1] == pytest.approx(4, rel=0.02)
+    assert got[1] / got[2] == pytest.approx(4, rel=0.02)
+
+
+@pytest.mark.parametrize("amplitude", [1e-3, 0.02, 0.3])
+def test_a_velocity_checkerboard_of_amplitude_a_gives_a_over_c(amplitude):
+    """v = v_smooth +- a: the binomial mean removes the 2-cell wave completely, also in the first
+    cell (velocity is odd: the mirrored neighbour is -v_0), so every cell deviates by exactly a
+    and the RMS over the cavity is a / c with c = 3; the linear inflow adds nothing."""
+    v, rho, temp = smooth_cavity(XN)
+    out = metrics.noise(XN, v + amplitude * checkerboard(N_FINE), rho, temp, GAMMA, R_CAV)
+    assert out["velocity_noise"] == pytest.approx(amplitude / 3.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("amplitude", [1e-3, 0.02, 0.3])
+def test_a_density_checkerboard_of_relative_amplitude_a_gives_about_a(amplitude):
+    """rho = rho_smooth (1 +- a) away from the centre (cells 1 on): there the binomial mean of the
+    +-a wave is the smooth density up to its curvature, so the relative deviation is +-a. The RMS
+    over the 76 cells inside the cavity is then a sqrt(75 / 76), up to the smooth profile's own
+    1.4e-4 (added in quadrature: measured +0.7% at a = 1e-3) and the wave's cross terms with the
+    curvature (measured -0.2% at a = 0.02 and 0.3); 1% bounds both. The first cell has the mirror
+    image as its inner neighbour and is left out of the wave here."""
+    v, rho, temp = smooth_cavity(XN)
+    noisy = rho * (1 + amplitude * checkerboard(N_FINE, start=1))
+    got = metrics.noise(XN, v, noisy, temp, GAMMA, R_CAV)["density_noise"]
+    inside = int(np.sum(XN < R_CAV))  # 76 cells, of which 75 carry the wave
+    assert got == pytest.approx(amplitude * math.sqrt((inside - 1) / inside), rel=0.01, abs=1e-4)
+
+
+def test_noise_counts_only_the_points_inside_the_radius():
+    """A checkerboard of amplitude 0.5 that starts beyond the outer neighbour of the last point
+    inside the radius changes nothing: only the points inside and their neighbours enter."""
+    v, rho, temp = smooth_cavity(XN)
+    start = int(np.sum(XN < R_CAV)) + 1  # last inside cell 75, its neighbour 76: the wave from 77 on
+    wave = 0.5 * checkerboard(N_FINE, start)
+    out = metrics.noise(XN, v + wave, rho * (1 + wave), temp, GAMMA, R_CAV)
+    assert out == metrics.noise(XN, v, rho, temp, GAMMA, R_CAV)
+
+
+def test_noise_is_nan_without_a_region_to_measure():
+    """Fewer than three points inside the radius (the binomial mean needs both neighbours), no
+    radius (a reference without a cavity), or three empty cells in a row (no smoothed density)."""
+    v, rho, temp = smooth_cavity(XN)
+    for radius in (XN[2], np.nan, None):  # XN[2]: two points inside
+        assert all(math.isnan(x) for x in metrics.noise(XN, v, rho, temp, GAMMA, radius).values())
+    rho_vac, temp_vac = rho.copy(), temp.copy()
+    rho_vac[10:13], temp_vac[10:13] = 0.0, 0.0
+    assert all(math.isnan(x) for x in metrics.noise(XN, v, rho_vac, temp_vac, GAMMA, R_CAV).values())
+    rho_vac[11:13], temp_vac[11:13] = rho[11:13], temp[11:13]  # one empty cell: a deviation of -1 there
+    out = metrics.noise(XN, v, rho_vac, temp_vac, GAMMA, R_CAV)
+    assert np.isfinite(out["density_noise"]) and out["density_noise"] > 1 / math.sqrt(76)
+
+
+def test_noisy_flag_splits_at_the_threshold():
+    assert metrics.is_noisy(0.001, 0.014) is False
+    assert metrics.is_noisy(0.016, 0.001) is True and metrics.is_noisy(0.001, 0.016) is True
+    assert metrics.is_noisy(0.03, 0.03, threshold=0.05) is False
+    assert math.isnan(metrics.is_noisy(np.nan, 0.5))
+
+
 # --- profile L1 ---------------------------------------------------------------------------------
 
 
@@ -378,6 +509,20 @@ def test_l1_normalises_by_the_reference_and_is_nan_for_a_zero_reference():
     assert math.isnan(metrics.l1_error(X, f_ref, X, np.zeros(X.size), 1.0))
 
 
+def test_l1_relative_to_the_perturbation_of_an_ambient_state():
+    """A pulse dp on the ambient P_amb: a profile that lost it (ambient everywhere) is 100% off
+    the perturbation (exactly 1), and one with the pulse 10% too high 10% off, while relative to
+    the full field (ambient 0) both look nearly perfect (the pulse's share of the norm)."""
+    dp = 1e-3 * np.exp(-(((X - 0.6) / 0.05) ** 2))
+    ref = P_AMB + dp
+    flat = np.full(X.size, P_AMB)
+    assert metrics.l1_error(X, flat, X, ref, 1.0, ambient=P_AMB) == pytest.approx(1.0, rel=1e-12)
+    assert metrics.l1_error(X, P_AMB + 1.1 * dp, X, ref, 1.0, ambient=P_AMB) == pytest.approx(0.1, rel=1e-9)
+    share = np.abs(dp).sum() / np.abs(ref).sum()  # 5.3e-5 of the norm: the relative L1 of losing it all
+    assert metrics.l1_error(X, flat, X, ref, 1.0) == pytest.approx(share, rel=0.05)
+    assert math.isnan(metrics.l1_error(X, flat, X, flat, 1.0, ambient=P_AMB))  # no perturbation to compare
+
+
 # --- time series on a run ---------------------------------------------------------------------
 
 
@@ -407,12 +552,21 @@ def test_time_series_applies_the_detectors_to_every_snapshot():
     times = [0.0, 0.1, 0.2, 0.3]
     radii = [0.25, 0.45, 0.65, 0.85]  # cell edges: the shock radius is exact, the front 0.4 dx beyond
     ts = metrics.time_series(_synthetic_run(radii, times, nan_from=3), scene)
-    assert set(ts) == {"front_radius", "shock_radius", "cavity_radius", "central_density", "central_temperature"}
+    assert set(ts) == {
+        "front_radius",
+        "shock_radius",
+        "cavity_radius",
+        "central_density",
+        "central_temperature",
+        "central_entropy",
+    }
     # round-off only (every value below is an interpolation or mean of exact data)
     np.testing.assert_allclose(ts["shock_radius"][:3], radii[:3], atol=1e-12)
     np.testing.assert_allclose(ts["front_radius"][:3], np.array(radii[:3]) + 0.4 * DX, atol=1e-12)
     np.testing.assert_allclose(ts["central_density"][:3], 0.25, rtol=1e-13)
     np.testing.assert_allclose(ts["central_temperature"][:3], (P_AMB + 2) / 0.25, rtol=1e-13)
+    # the core is uniform (rho 0.25, P = P_amb + 2 behind the step): its entropy is P / rho^gamma
+    np.testing.assert_allclose(ts["central_entropy"][:3], (P_AMB + 2) / 0.25**scene.gamma, rtol=1e-13)
     # halfway between 0.25 and the ambient 1 is 0.625, on the ramp at 0.1 + 0.1 * 0.375 / 0.75
     np.testing.assert_allclose(ts["cavity_radius"][:3], 0.15, atol=1e-12)
     for key, values in ts.items():  # a failed snapshot (NaN fields) gives NaN everywhere
@@ -440,13 +594,15 @@ def test_time_series_passes_its_options_on():
 
 def test_defaults_are_the_documented_thresholds():
     """README and module docstring: 10% front level, fit window [0.3, 0.85] L, core 0.05 L, 400
-    points; and the config schema documents the same defaults for metric_options."""
+    points, noise threshold 0.015 (docs/metrics.md); and the config schema documents the same
+    defaults for metric_options."""
     assert metrics.DEFAULTS == {
         "front_fraction": 0.1,
         "fit_min_radius": 0.3,
         "fit_max_radius": 0.85,
         "core_radius": 0.05,
         "grid_points": 400,
+        "noise_threshold": 0.015,
     }
     schema = yaml.safe_load(
         (Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml").read_text()

@@ -130,11 +130,54 @@ def test_run_files_record_the_variant():
     [
         ({"transfer": "apic"}, "transfer", "'pic', 'flip', 'blend'"),
         ({"transfer": "blend", "flip_fraction": 1.5}, "flip_fraction", "<= 1"),
-        ({"transfer": "flip", "flip_fraction": 0.5}, "flip_fraction", "only with transfer = 'blend'"),
+        ({"transfer": "flip", "flip_fraction": 0.5}, "flip_fraction", "only with transfer = 'blend' (flip is 1)"),
         ({"energy_carrier": "entropy"}, "energy_carrier", "'total', 'internal'"),
     ],
 )
 def test_bad_variant_options_are_refused_by_name(params, key, needle):
     with pytest.raises(ParameterError) as info:
         resolve("pic", {"h": 0.01, "tau": 1e-3, "ppc": 4, **params})
+    assert info.value.key == key and needle in str(info.value)
+
+
+# ---------------------------------------------------------------- time step policy
+def test_an_adaptive_step_lets_pic_follow_the_sedov_blast():
+    """The point blast needs a step thousands of times smaller at t = 0 than at the end; with
+    tau = courant h / max(c + |v|) at every step PIC follows the similarity law and converges:
+    shock-radius error at t = 0.3 (courant 0.3, ppc 8) measured 6.3%, 4.3%, 2.9% at h = 0.02, 0.01,
+    0.005 (the default study's best fixed-tau run is 51% off). Snapshots land on their times exactly."""
+    scene = get_scene("sedov")
+    radius = exact.sedov_shock_radius(scene.t_end, scene.params["energy"], scene.params["rho0"], scene.gamma)
+    errors = []
+    for h in (0.02, 0.01, 0.005):
+        ds = run(scene, "pic", h=h, ppc=8, timestep="adaptive", courant=0.3)
+        assert ds.attrs["status"] == "ok"
+        assert np.array_equal(ds["time_actual"].values, np.asarray(scene.snapshots))
+        errors.append(abs(metrics.time_series(ds, scene)["shock_radius"][-1] / radius - 1))
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.04, errors
+
+
+def test_an_adaptive_step_keeps_the_courant_number():
+    """Steps = the time integral of max(c + |v|) / (courant h): on the linear pulse, whose signal
+    speed stays within 1e-3 of its initial maximum, a run with one snapshot at the end takes
+    ceil(t_end max(c + |v|) / (courant h)) steps, the last one shortened (measured: 117 at h = 0.01,
+    courant 0.5, against 116.72)."""
+    scene = get_scene("acoustic", snapshots=[0.35])
+    ds = run(scene, "pic", h=0.01, ppc=4, timestep="adaptive", courant=0.5)
+    expected = scene.t_end * scene.max_signal_speed() / (0.5 * 0.01)
+    assert ds.attrs["steps"] == int(np.ceil(expected))
+
+
+@pytest.mark.parametrize(
+    "params, key, needle",
+    [
+        ({"timestep": "adaptive", "tau": 1e-3}, "tau", "tau only with timestep = 'fixed'"),
+        ({"courant": 0.5, "tau": 1e-3}, "courant", "courant only with timestep = 'adaptive'"),
+        ({}, "tau", "missing parameter 'tau'"),
+        ({"timestep": "adaptive", "courant": 0}, "courant", "> 0"),
+    ],
+)
+def test_bad_time_step_options_are_refused_by_name(params, key, needle):
+    with pytest.raises(ParameterError) as info:
+        resolve("pic", {"h": 0.01, "ppc": 4, **params})
     assert info.value.key == key and needle in str(info.value)

@@ -27,10 +27,12 @@ def snakemake(workdir, *args, config=None):
 # The jobs of config/test.yaml, counted by hand from that file (batch_size 4):
 TEST_YAML_JOBS = {
     "reference": 3,  # paper, stiff, extremes; acoustic and sedov are judged by their exact solutions
-    "sweep_batch": 6,  # paper: one per h (2 points each); acoustic 3, stiff 2, sedov 2, extremes 2 points
+    # paper: one per variant (pic, blend) and h (2 points each); acoustic: one per variant (3 points);
+    # stiff, sedov, extremes: PIC only, one each (2 points)
+    "sweep_batch": 9,
     "metrics": 5,  # one per scene
     **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes")},
-    "boundary_pair": 2,  # paper: (h, ppc) = (0.02, 4) and (0.01, 4)
+    "boundary_pair": 4,  # paper: (variant, h, ppc) = (pic or blend, 0.02 or 0.01, 4)
     "boundary": 1,
     "claim": 1,
     "tuning": 1,
@@ -71,7 +73,8 @@ def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
         if sc.get("enabled", True):
             sweep = sc["sweep"]
             per_h = len(set(sweep.get("tau") or sweep["sigma"])) * len(set(sweep["ppc"]))
-            batches += len(set(sweep["h"])) * -(-per_h // size)
+            variants = len(sweep.get("variants") or {"pic", *cfg.get("variants", {})})
+            batches += variants * len(set(sweep["h"])) * -(-per_h // size)
     assert planned_jobs(out)["sweep_batch"] == batches
 
 
@@ -89,6 +92,7 @@ def test_metrics_table(study):
     df = pd.read_csv(study / "results" / "paper" / "metrics.csv")
     for col in (
         "scene",
+        "variant",
         "method",
         "h",
         "tau",
@@ -103,14 +107,18 @@ def test_metrics_table(study):
         "cavity_radius_err",
         "central_density_err",
         "central_temperature_err",
+        "central_entropy_err",
         "l1_density",
         "l1_velocity",
         "l1_pressure",
+        "velocity_noise",
+        "density_noise",
+        "noisy",
         "mass_err",
         "energy_err",
     ):
         assert col in df, col
-    assert len(df) == 4  # every planned run has its row, failed ones included
+    assert len(df) == 8  # every planned run has its row, failed ones included: 2 variants x 2 h x 2 sigma
     ok = df[df["status"] == "ok"]
     assert len(ok) >= 1 and (df["status"] != "ok").any()  # the sweep crosses the boundary
     err_cols = [c for c in df if c.endswith("_err") or c.startswith("l1_")]
@@ -143,7 +151,7 @@ def test_second_run_executes_nothing(study):
 
 def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
     cfg = yaml.safe_load((study / "test.yaml").read_text())
-    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one batch (one h)
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one batch per variant (one h)
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump(cfg))
     out = snakemake(study, "-n", "--quiet", "rules", config=changed)
@@ -153,7 +161,7 @@ def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
         for line in out.stdout.splitlines()
         if len(line.split()) == 2 and line.split()[1].isdigit()
     }
-    assert jobs["sweep_batch"] == 1 and "reference" not in jobs
+    assert jobs["sweep_batch"] == 2 and "reference" not in jobs  # the h's batch of pic and of blend
     assert "acoustic" not in out.stdout
 
 

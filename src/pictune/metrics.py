@@ -25,16 +25,37 @@ shock radius
     spherical shock the maximum (its r (P - P_amb) decays slowly) rather than a pressure spike of
     PIC's noisy centre cells, where r is small; across the few cells of a jump it shifts the
     half-height point by a negligible fraction of a cell.
-cavity radius, central density and temperature
+cavity radius, central density, temperature and entropy
     The central region is hot and rarefied. Central density is the mean density (mass / volume) of
     the core r < ``core_radius`` (default 0.05 L: a few cells even on coarse grids, so PIC's noise
-    averages out); central temperature is the mass-weighted mean T there. The cavity radius is the
-    first x outward from the core where the density rises to halfway between the central density
-    and the ambient density.
+    averages out); central temperature is the mass-weighted mean T there, and central entropy the
+    mass-weighted mean of the entropy function P / rho^gamma = T rho^(1 - gamma). The flow in the
+    core is adiabatic (no shock passes through it), so the exact solution keeps each parcel's
+    P / rho^gamma (the Lagrangian reference to 2e-5 per zone on the paper scene, 4e-4 on the
+    stiffest, docs/metrics.md); PIC's transfer mixes the hot core with colder gas and lowers the
+    value (measured in docs/metrics.md). The cavity radius is the first x outward from the core
+    where the density rises to halfway between the central density and the ambient density.
+grid-scale noise
+    Inside a radius R (the study takes the reference's cavity radius, so every run of a scene is
+    judged on the same region), the RMS over the points x < R of the deviation of a field from its
+    binomial running mean f_s,i = (f_{i-1} + 2 f_i + f_{i+1}) / 4, taken point by point (the profile
+    mirrored at x = 0: velocity odd, density even; the last point held). The deviation is
+    f_i - f_s,i = -(f_{i-1} - 2 f_i + f_{i+1}) / 4: zero for a linear profile, h^2 f'' / 4 for a
+    smooth one, exactly +-a for a +-a checkerboard (the filter removes the 2-cell wave completely;
+    at x = 0 too for the odd velocity, while the even density's first cell is its own mirror).
+    Velocity noise divides the deviation by the local sound speed sqrt(gamma T_s) (T_s the smoothed
+    temperature, so that an empty PIC cell does not divide by zero), density noise by the smoothed
+    density rho_s. Both are amplitudes of grid-scale disturbances in acoustic units (for a sound
+    wave delta rho / rho = v / c) and are dimensionless. Why a running mean of three points and not
+    a polynomial in r, nor the plain RMS of v: see docs/metrics.md (measured on the Lagrangian
+    references and the default study). Fewer than three points inside R give NaN.
 profile L1
-    sum |f - f_ref| / sum |f_ref| on a common uniform grid of ``grid_points`` points (default 400)
-    over the domain, both profiles interpolated linearly, for density, velocity and pressure at the
-    final time.
+    sum |f - f_ref| / sum |f_ref - f_amb| on a common uniform grid of ``grid_points`` points
+    (default 400) over the domain, both profiles interpolated linearly, for density, velocity and
+    pressure at the final time. f_amb is 0 (the relative L1 distance) except for a linear problem
+    (a small perturbation of a uniform state, :attr:`pictune.problems.Problem.linear`), where it is
+    the ambient value (pressure, density; 0 for velocity) so that the error is relative to the
+    perturbation, not to the ambient state.
 conservation
     (total(t_end) - total(0)) / total(0) for mass and energy.
 """
@@ -52,6 +73,9 @@ DEFAULTS = {
     "fit_max_radius": 0.85,
     "core_radius": 0.05,
     "grid_points": 400,
+    # Grid-scale noise above this (either field) marks a stable run as noisy; the measurements
+    # behind 0.015 are in docs/metrics.md.
+    "noise_threshold": 0.015,
 }
 
 
@@ -140,6 +164,68 @@ def cavity(
     return {"cavity_radius": r_c, "central_density": rho_c, "central_temperature": t_c}
 
 
+def central_entropy(
+    x: ArrayLike,
+    density: ArrayLike,
+    temperature: ArrayLike,
+    geometry: str,
+    gamma: float,
+    core_radius: float = DEFAULTS["core_radius"],
+) -> float:
+    """Mass-weighted mean of the entropy function P / rho^gamma = T rho^(1 - gamma) over the core
+    r < ``core_radius`` (the core of :func:`cavity`); NaN if the core holds no mass."""
+    x, rho, temp = (np.asarray(a, float) for a in (x, density, temperature))
+    mass = _core(x, geometry, core_radius) * rho
+    full = mass > 0  # an empty cell has no entropy and no weight
+    if not full.any():
+        return np.nan
+    s = temp[full] * rho[full] ** (1.0 - gamma)
+    return float((mass[full] * s).sum() / mass[full].sum())
+
+
+def _binomial(f, parity):
+    """(f_{i-1} + 2 f_i + f_{i+1}) / 4, with f mirrored at x = 0 (f_{-1} = parity * f_0) and the
+    last point held (f_n = f_{n-1})."""
+    e = np.concatenate([[parity * f[0]], f, [f[-1]]])
+    return 0.25 * e[:-2] + 0.5 * e[1:-1] + 0.25 * e[2:]
+
+
+def noise(
+    x: ArrayLike, velocity: ArrayLike, density: ArrayLike, temperature: ArrayLike, gamma: float, radius: float
+) -> dict:
+    """Grid-scale noise of velocity and density at the points x < ``radius`` (see module docstring).
+
+    Returns
+    -------
+    dict with ``velocity_noise`` (RMS of (v - v_s) / sqrt(gamma T_s)) and ``density_noise`` (RMS of
+    (rho - rho_s) / rho_s), NaN if fewer than three points lie inside ``radius`` or the smoothed
+    profile has no sound speed or density there (three empty cells in a row).
+    """
+    x, v, rho, temp = (np.asarray(a, float) for a in (x, velocity, density, temperature))
+    nan = {"velocity_noise": np.nan, "density_noise": np.nan}
+    if radius is None or not np.isfinite(radius) or x.size < 3:
+        return nan
+    inside = x < radius
+    if inside.sum() < 3:
+        return nan
+    rho_s, temp_s = _binomial(rho, 1.0)[inside], _binomial(temp, 1.0)[inside]
+    if np.any(rho_s <= 0) or np.any(temp_s <= 0):
+        return nan
+    dv = (v - _binomial(v, -1.0))[inside] / np.sqrt(gamma * temp_s)
+    drho = rho[inside] / rho_s - 1.0
+    return {
+        "velocity_noise": float(np.sqrt(np.mean(dv**2))),
+        "density_noise": float(np.sqrt(np.mean(drho**2))),
+    }
+
+
+def is_noisy(velocity_noise: float, density_noise: float, threshold: float = DEFAULTS["noise_threshold"]):
+    """True if either noise exceeds ``threshold``, False if neither does, NaN if one is undefined."""
+    if not (np.isfinite(velocity_noise) and np.isfinite(density_noise)):
+        return np.nan
+    return bool(max(velocity_noise, density_noise) > threshold)
+
+
 def front_speed(
     times: ArrayLike,
     radii: ArrayLike,
@@ -156,24 +242,40 @@ def front_speed(
 
 
 def l1_error(
-    x: ArrayLike, f: ArrayLike, x_ref: ArrayLike, f_ref: ArrayLike, length: float, points: int = DEFAULTS["grid_points"]
+    x: ArrayLike,
+    f: ArrayLike,
+    x_ref: ArrayLike,
+    f_ref: ArrayLike,
+    length: float,
+    points: int = DEFAULTS["grid_points"],
+    ambient: float = 0.0,
 ) -> float:
-    """Relative L1 distance sum|f - f_ref| / sum|f_ref| on a uniform grid of the domain."""
+    """L1 distance sum|f - f_ref| / sum|f_ref - ambient| on a uniform grid of the domain: relative
+    to the reference (``ambient`` 0), or to its perturbation of an ambient state (NaN if the
+    reference does not differ from ``ambient``)."""
     grid = (np.arange(points) + 0.5) * (length / points)
     a = np.interp(grid, x, f)
     b = np.interp(grid, x_ref, f_ref)
-    norm = np.abs(b).sum()
+    norm = np.abs(b - ambient).sum()
     return float(np.abs(a - b).sum() / norm) if norm > 0 else np.nan
 
 
 def time_series(ds, scene, options=None) -> dict:
-    """Front, shock and cavity radii (and central values) at every snapshot of a run.
+    """Front, shock and cavity radii (and central density, temperature and entropy) at every
+    snapshot of a run.
 
     Returns a dict of arrays over ``ds.time``; snapshots after a failure give NaN.
     """
     opt = {**DEFAULTS, **(options or {})}
     p_amb, rho_amb = scene.ambient["pressure"], scene.ambient["density"]
-    keys = ("front_radius", "shock_radius", "cavity_radius", "central_density", "central_temperature")
+    keys = (
+        "front_radius",
+        "shock_radius",
+        "cavity_radius",
+        "central_density",
+        "central_temperature",
+        "central_entropy",
+    )
     out = {k: np.full(ds.sizes["time"], np.nan) for k in keys}
     for j, t in enumerate(ds["time"].values):
         x, f = profile(ds, float(t))
@@ -181,7 +283,11 @@ def time_series(ds, scene, options=None) -> dict:
             continue
         out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"])
         out["shock_radius"][j] = shock_radius(x, f["pressure"], p_amb, scene.geometry)
-        cav = cavity(x, f["density"], f["temperature"], rho_amb, scene.geometry, opt["core_radius"] * scene.length)
+        core = opt["core_radius"] * scene.length
+        cav = cavity(x, f["density"], f["temperature"], rho_amb, scene.geometry, core)
         for k, v in cav.items():
             out[k][j] = v
+        out["central_entropy"][j] = central_entropy(
+            x, f["density"], f["temperature"], scene.geometry, scene.gamma, core
+        )
     return out

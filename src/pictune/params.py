@@ -108,7 +108,7 @@ PIC = {
     p.name: p
     for p in (
         _pos("h", "cell size; must divide the domain length"),
-        _pos("tau", "time step, fixed for the whole run (a study parameter: never adapted)"),
+        _pos("tau", "time step with timestep='fixed' (the paper: one step size for the whole run)", default=None),
         Param("ppc", REQUIRED, int, "particles per cell at t = 0", minimum=1),
         Param(
             "jitter",
@@ -144,6 +144,23 @@ PIC = {
             "FLIP share alpha of transfer='blend' (0: PIC, 1: FLIP); only with transfer='blend'",
             minimum=0,
             maximum=1,
+        ),
+        Param(
+            "timestep",
+            "fixed",
+            str,
+            "'fixed' (the paper: every step is tau) or 'adaptive' (tau = courant h / max(c + |v|) at every "
+            "step, landing on the snapshot times)",
+            choices=("fixed", "adaptive"),
+        ),
+        Param(
+            "courant",
+            0.5,
+            float,
+            "Courant number on max(c + |v|) of timestep='adaptive'; only with timestep='adaptive'",
+            minimum=0,
+            exclusive_minimum=True,
+            maximum=4,
         ),
         Param(
             "energy_carrier",
@@ -186,6 +203,21 @@ LAGRANGIAN.update(LIMITS)
 METHODS = {"pic": PIC, "lagrangian": LAGRANGIAN}
 
 
+def _check_timestep(given: dict, out: dict) -> None:
+    """tau goes with a fixed step, courant with an adaptive one; each is refused with the other."""
+    if out["timestep"] == "fixed":
+        if out["tau"] is None:
+            why = f"missing parameter 'tau' for method 'pic' ({PIC['tau'].description}); valid: {PIC['tau'].valid()}"
+            raise ParameterError("tau", why)
+        if given.get("courant") is not None:
+            why = f"courant = {given['courant']!r} is given with timestep = 'fixed'; valid: courant only with "
+            raise ParameterError("courant", why + "timestep = 'adaptive' (a fixed step is tau)")
+        out["courant"] = None
+    elif out["tau"] is not None:
+        why = f"tau = {given['tau']!r} is given with timestep = 'adaptive'; valid: tau only with timestep = "
+        raise ParameterError("tau", why + "'fixed' (an adaptive step is set by courant)")
+
+
 def resolve(method: str, params: dict) -> dict:
     """Complete and check the parameters of ``method``; unknown and missing keys are refused by name."""
     if method not in METHODS:
@@ -208,12 +240,16 @@ def resolve(method: str, params: dict) -> dict:
             out[name] = p.default
     if method == "lagrangian" and out["viscosity"] == "none":
         out["c_quad"] = out["c_lin"] = 0.0
-    if method == "pic" and out["transfer"] != "blend" and params.get("flip_fraction") is not None:
-        raise ParameterError(
-            "flip_fraction",
-            f"flip_fraction = {params['flip_fraction']!r} is given with transfer = {out['transfer']!r}; "
-            "valid: flip_fraction only with transfer = 'blend' (pic is 0, flip is 1)",
-        )
+    if method == "pic":
+        _check_timestep(params, out)
     if method == "pic" and out["transfer"] != "blend":
-        out["flip_fraction"] = {"pic": 0.0, "flip": 1.0}[out["transfer"]]  # the alpha the run uses, recorded
+        alpha = {"pic": 0.0, "flip": 1.0}[out["transfer"]]
+        # A run file records the alpha in use, so a recorded (pic, 0) or (flip, 1) resolves again.
+        if params.get("flip_fraction") is not None and out["flip_fraction"] != alpha:
+            raise ParameterError(
+                "flip_fraction",
+                f"flip_fraction = {params['flip_fraction']!r} is given with transfer = {out['transfer']!r}; "
+                f"valid: flip_fraction only with transfer = 'blend' ({out['transfer']} is {alpha:g})",
+            )
+        out["flip_fraction"] = alpha  # the alpha the run uses, recorded
     return out

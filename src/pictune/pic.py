@@ -153,68 +153,61 @@ def initial_state(
 
 def solve(scene: Scene, p: dict) -> dict:
     """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
-    result (see :func:`pictune.results.make_dataset`) and its verdict."""
+    result (see :func:`pictune.results.make_dataset`) and its verdict.
+
+    Time step: ``timestep='fixed'`` takes steps of ``tau`` (the paper; a snapshot is the step nearest
+    its time, recorded in ``time_actual``); ``'adaptive'`` takes tau = courant h / max(c + |v|) at
+    every step and lands on each snapshot time exactly."""
     t_start = _time.perf_counter()
-    h, tau = p["h"], p["tau"]
+    h = p["h"]
+    adaptive = p["timestep"] == "adaptive"
     s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"])
     # alpha: 0 for PIC, 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
     alpha, internal = p["flip_fraction"], p["energy_carrier"] == "internal"
-    x, m, rho, v, eps, area, vol_eff, centres, sph = s.x, s.m, s.rho, s.v, s.eps, s.area, s.vol, s.centres, s.sph
+    rho, v, eps, vol_eff, centres = s.rho, s.v, s.eps, s.vol, s.centres
     n = centres.size
     work = s.work()
+    # The arguments every kernel call shares: particles and grid first, the scheme's options last.
+    state = (s.x, s.m, s.up, s.qp, s.cell, s.frac, rho, v, eps, s.area, vol_eff, h, scene.length)
+    scheme = (scene.gamma, s.sph, p["gradient"] == "paper", alpha, internal)
 
     snaps = np.asarray(scene.snapshots)
-    # tau is fixed: a snapshot is taken at the step nearest to its time (recorded in time_actual).
-    snap_steps = np.rint(snaps / tau).astype(np.int64)
+    snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)
+    time_actual = snaps.copy() if adaptive else snap_steps * p["tau"]
     out = {name: np.full((snaps.size, n), np.nan) for name in ("density", "velocity", "specific_internal_energy")}
     total_mass = np.full(snaps.size, np.nan)
     total_energy = np.full(snaps.size, np.nan)
     e0 = k.total_energy(rho, v, eps, vol_eff)
-    chunk = max(1, _CHUNK_PARTICLE_STEPS // x.size)
-    steps, code = 0, k.OK
+    chunk = max(1, _CHUNK_PARTICLE_STEPS // s.x.size)
+    steps, code, t, fail_time = 0, k.OK, 0.0, 0.0
     for j, target in enumerate(snap_steps):
-        while steps < target and code == k.OK:
+        while code == k.OK and (t < snaps[j] if adaptive else steps < target):
             if steps >= p["max_steps"]:
                 code = st.STEP_LIMIT
                 break
             if _time.perf_counter() - t_start > p["max_wall_seconds"]:
                 code = st.WALL_LIMIT
                 break
-            nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
-            code, done = k.advance(
-                x,
-                m,
-                s.up,
-                s.qp,
-                s.cell,
-                s.frac,
-                rho,
-                v,
-                eps,
-                area,
-                vol_eff,
-                h,
-                scene.length,
-                tau,
-                scene.gamma,
-                sph,
-                p["gradient"] == "paper",
-                alpha,
-                internal,
-                nstep,
-                e0,
-                p["energy_tol"],
-                *work,
-            )
+            if adaptive:
+                nstep = int(min(chunk, p["max_steps"] - steps))
+                code, done, t, last = k.advance_to(
+                    *state, t, float(snaps[j]), p["courant"], *scheme, nstep, e0, p["energy_tol"], *work
+                )
+                fail_time = t + last if code not in (k.OK, k.ENERGY_GROWTH) else t
+            else:
+                nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
+                code, done = k.advance(*state, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
+                # The failure time is the end of the failing step (an energy-bound failure completes it).
+                fail_time = (steps + done + (code not in (k.OK, k.ENERGY_GROWTH))) * p["tau"]
             steps += done
         if code != k.OK:
             break
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
         total_mass[j] = float(np.dot(rho, vol_eff))
-        total_energy[j] = e0 if target == 0 else k.total_energy(rho, v, eps, vol_eff)
-    # The failure time is the end of the failing step (an energy-bound failure completes its step).
-    failed_in_step = code not in (k.OK, k.ENERGY_GROWTH, st.STEP_LIMIT, st.WALL_LIMIT)
-    verdict = st.verdict(code, (steps + failed_in_step) * tau)
+        total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(rho, v, eps, vol_eff)
+    if code in (st.STEP_LIMIT, st.WALL_LIMIT):
+        fail_time = t if adaptive else steps * p["tau"]
+    verdict = st.verdict(code, fail_time)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature(out["density"], out["pressure"])
     return dict(
@@ -222,9 +215,9 @@ def solve(scene: Scene, p: dict) -> dict:
         fields=out,
         total_mass=total_mass,
         total_energy=total_energy,
-        time_actual=snap_steps * tau,
+        time_actual=time_actual,
         verdict=verdict,
         steps=steps,
-        particles=int(x.size),
+        particles=int(s.x.size),
         wall_seconds=_time.perf_counter() - t_start,
     )

@@ -1,11 +1,14 @@
 """The problem registry: what the study knows about each problem, in one entry per problem.
 
 A *problem* is a package scene (:mod:`pictune.scenes`: geometry, gas, initial profiles, end time)
-seen by the study: whether it has a shock (shock metrics make sense only then), its exact solution
-if one exists and which metrics that solution provides, and the metrics and reference a study
-scene gets when its config does not name them. The config schema's list of problems, the plan's
-checks and the evaluation of exact references all read this table; adding a problem is one entry
-here (and its scene in :mod:`pictune.scenes`) plus its tests.
+seen by the study: whether it has a shock (shock metrics make sense only then), whether it is a
+linear perturbation of a uniform state (its profile errors are then relative to the perturbation),
+its exact solution if one exists and which metrics that solution provides (a Lagrangian reference
+provides every metric; ``noise`` needs one, as it is measured inside the reference's cavity
+radius), and the metrics and reference a study scene gets when its config does not name them. The
+config schema's list of problems, the plan's checks and the evaluation of exact references all read
+this table; adding a problem is one entry here (and its scene in :mod:`pictune.scenes`) plus its
+tests.
 
 Metric names are those of :data:`METRICS`.
 """
@@ -23,9 +26,11 @@ from .scenes import SCENES, Scene
 METRICS = {
     "shock_radius": "radius of the leading shock (max relative error over the snapshots from shock_from)",
     "front_speed": "speed of the leading disturbance front, fitted over the snapshots",
-    "cavity": "hot-cavity radius, central density and central temperature at the end time",
+    "cavity": "hot-cavity radius, central density, temperature and entropy (P / rho^gamma) at the end time",
     "profiles": "L1 errors of density, velocity and pressure at the end time",
     "density_jump": "peak density over ambient density at the end time (strong-shock limit (g+1)/(g-1))",
+    "noise": "grid-scale noise of velocity and density inside the reference's cavity radius at the end time, "
+    "and the noisy flag (needs a Lagrangian reference: the cavity radius is the reference's)",
 }
 # Metrics that read every snapshot; the others read only t = 0 and the end time.
 SERIES_METRICS = ("shock_radius", "front_speed")
@@ -44,6 +49,9 @@ class Problem:
     ----------
     name : the package scene it is built on (a key of :data:`pictune.scenes.SCENES`).
     shock : whether its leading wave is a shock.
+    linear : whether it is a small perturbation of a uniform (ambient) state, without a shock: its
+        profile L1 errors are then relative to the perturbation, sum |f - f_ref| / sum |f_ref - f_amb|,
+        not to the full field, in which the perturbation is lost (see :mod:`pictune.metrics`).
     exact : ``exact(scene, times, x, options) -> dict`` giving reference values (the keys of the
         metrics in ``exact_metrics``, as :func:`pictune.study.evaluate.lagrangian_reference` does for
         a Lagrangian run), or None when there is no exact solution.
@@ -55,6 +63,7 @@ class Problem:
     name: str
     shock: bool
     default_metrics: tuple
+    linear: bool = False
     exact: Callable | None = None
     exact_metrics: frozenset = frozenset()
     exact_fields: tuple = ()
@@ -70,6 +79,13 @@ class Problem:
 
     def profile_fields(self, reference: str) -> tuple:
         return self.exact_fields if reference == "exact" else PROFILE_FIELDS
+
+    def profile_ambient(self, scene: Scene) -> dict:
+        """The value each profile field's L1 error is taken relative to (see ``linear``): the
+        scene's ambient density and pressure and zero velocity for a linear problem, else zero."""
+        if not self.linear:
+            return dict.fromkeys(PROFILE_FIELDS, 0.0)
+        return {"density": scene.ambient["density"], "velocity": 0.0, "pressure": scene.ambient["pressure"]}
 
 
 def _acoustic(scene: Scene, times, x, options) -> dict:
@@ -114,7 +130,7 @@ def _sedov(scene: Scene, times, x, options) -> dict:
     return {"shock_radius": np.where(times > 0, radius, np.nan), "density_jump": exact.sedov_density_jump(scene.gamma)}
 
 
-_ALL = ("shock_radius", "front_speed", "cavity", "profiles")
+_ALL = ("shock_radius", "front_speed", "cavity", "profiles", "noise")
 
 PROBLEMS = {
     p.name: p
@@ -123,12 +139,13 @@ PROBLEMS = {
         Problem(
             "acoustic",
             shock=False,
+            linear=True,
             default_metrics=("front_speed", "profiles"),
             exact=_acoustic,
             exact_metrics=frozenset({"front_speed", "profiles"}),
             exact_fields=("pressure",),
         ),
-        Problem("stiff", shock=True, default_metrics=("shock_radius", "cavity")),
+        Problem("stiff", shock=True, default_metrics=("shock_radius", "cavity", "noise")),
         Problem(
             "sod",
             shock=True,
@@ -148,6 +165,8 @@ PROBLEMS = {
 }
 if set(PROBLEMS) != set(SCENES):  # every scene is a problem of the study, and nothing else is
     raise ImportError(f"problem registry {sorted(PROBLEMS)} and scenes {sorted(SCENES)} differ")
+if any(p.linear and p.shock for p in PROBLEMS.values()):  # a linear perturbation has no shock
+    raise ImportError("problem registry: a problem is marked both linear and with a shock")
 
 
 def exact_reference(scene: Scene, options: dict) -> dict:

@@ -22,6 +22,18 @@ properties:
     additionalProperties: false
     default: {}
     properties: {}
+  variants:
+    description: >
+      The PIC variants of the study, by name (letters, digits, '_' and '-'): each a set of PIC
+      options (transfer, flip_fraction, energy_carrier, gradient, jitter, seed; their descriptions
+      and ranges come from pictune.params.PIC). 'pic', the paper's method with no options, is always
+      a variant. A scene sweeps the variants its sweep.variants names (default: all of them).
+    type: object
+    default: {}
+    propertyNames:
+      pattern: "^[A-Za-z0-9_-]+$"
+    additionalProperties:
+      type: object
   metric_options:
     description: Detector settings shared by every scene (a scene's own metric_options override them).
     $ref: "#/$defs/metric_options"
@@ -78,6 +90,17 @@ $defs:
         type: number
         minimum: 0
         default: 0.0
+      noise_threshold:
+        description: >
+          A stable run is noisy (column noisy) when its velocity_noise or density_noise, the RMS
+          grid-scale noise inside the reference's cavity radius in acoustic units (v / c, delta
+          rho / rho), exceeds this. The default 0.015 is where grid-scale noise becomes visible in
+          plots of the cavity: above every smooth run of the studies (at most 0.013) and below
+          every run at the stability boundary (at least 0.029); the measurements are in
+          docs/metrics.md.
+        type: number
+        exclusiveMinimum: 0
+        default: 0.015
   scene:
     type: object
     additionalProperties: false
@@ -124,7 +147,7 @@ $defs:
       metrics:
         description: >
           Metrics of this scene (the names are those of pictune.problems.METRICS: shock_radius,
-          front_speed, cavity, profiles, density_jump). Without this key: the problem's default
+          front_speed, cavity, profiles, density_jump, noise). Without this key: the problem's default
           metrics from the registry. Conservation (mass_err, energy_err) is always measured.
         type: array
         minItems: 1
@@ -152,7 +175,11 @@ $defs:
         properties:
           enabled: {description: Build the tuning table., type: boolean, default: false}
           combine:
-            description: Error columns whose root mean square is the combined error (empty = all of the scene's).
+            description: >
+              Error columns whose root mean square is the combined error (empty = all of the
+              scene's error columns: the metrics' relative errors, including central density,
+              temperature and entropy, the L1 errors, and velocity_noise and density_noise, which
+              enter as they stand, already relative).
             type: array
             items: {type: string}
             default: []
@@ -197,6 +224,11 @@ $defs:
             minItems: 1
             items: {type: integer, minimum: 1}
             default: [8]
+          variants:
+            description: The study's variants (top-level key variants) this scene sweeps; empty = all of them.
+            type: array
+            items: {type: string}
+            default: []
           pic:
             description: >
               Other PIC parameters fixed for the whole sweep (jitter, seed, gradient); their

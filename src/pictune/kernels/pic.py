@@ -344,38 +344,66 @@ def total_energy(rho, v, eps, vol):
 
 
 @njit(cache=True)
+def step(
+    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha, internal,
+    e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+):  # fmt: skip
+    """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
+
+    Returns
+    -------
+    (code, completed)
+        The return code, and whether the step completed (an energy-bound failure completes its
+        step; the other failures stop inside it).
+    """
+    n = rho.shape[0]
+    code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
+    if code != OK:
+        return code, False
+    for i in range(n):  # the carried energy on the grid, before and after stage one
+        if internal:
+            q_old[i] = eps[i]
+            q_new[i] = eps_new[i]
+        else:
+            q_old[i] = eps[i] + 0.5 * v[i] * v[i]
+            q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
+    code, ordered = lagrangian_stage(
+        x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
+    )
+    if code != OK:
+        return code, False
+    if not ordered:
+        sort_particles(x, m, up, qp, 64 * x.shape[0])
+        particle_weights(x, h, length, n, sph, cell, frac)
+    code = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
+    if code != OK:
+        return code, False
+    e = total_energy(rho, v, eps, vol)
+    if not np.isfinite(e):
+        return NONFINITE, False
+    if abs(e - e_ref) > energy_tol * abs(e_ref):
+        return ENERGY_GROWTH, True
+    return OK, True
+
+
+@njit(cache=True)
+def max_signal_speed(rho, v, eps, gamma):
+    """max over the non-empty cells of c + |v|, with c^2 = gamma (gamma - 1) eps = gamma P / rho."""
+    s = 0.0
+    g = gamma * (gamma - 1.0)
+    for i in range(rho.shape[0]):
+        if rho[i] > 0.0:
+            c = np.sqrt(max(g * eps[i], 0.0)) + abs(v[i])
+            if c > s:
+                s = c
+    return s
+
+
+@njit(cache=True)
 def advance(
-    x,
-    m,
-    up,
-    qp,
-    cell,
-    frac,
-    rho,
-    v,
-    eps,
-    area,
-    vol,
-    h,
-    length,
-    tau,
-    gamma,
-    sph,
-    paper_gradient,
-    alpha,
-    internal,
-    nsteps,
-    e_ref,
-    energy_tol,
-    v_new,
-    theta,
-    eps_new,
-    mass,
-    mom,
-    etot,
-    q_old,
-    q_new,
-):
+    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha, internal,
+    nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
     Stops at the first step that produces a non-finite value, a negative internal energy, a particle
@@ -403,33 +431,46 @@ def advance(
     (code, steps)
         The return code and the number of completed steps.
     """
-    n = rho.shape[0]
-    particle_weights(x, h, length, n, sph, cell, frac)
-    for step in range(nsteps):
-        code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
+    particle_weights(x, h, length, rho.shape[0], sph, cell, frac)
+    for k in range(nsteps):
+        code, completed = step(
+            x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+            internal, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+        )  # fmt: skip
         if code != OK:
-            return code, step
-        for i in range(n):  # the carried energy on the grid, before and after stage one
-            if internal:
-                q_old[i] = eps[i]
-                q_new[i] = eps_new[i]
-            else:
-                q_old[i] = eps[i] + 0.5 * v[i] * v[i]
-                q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
-        code, ordered = lagrangian_stage(
-            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
-        )
-        if code != OK:
-            return code, step
-        if not ordered:
-            sort_particles(x, m, up, qp, 64 * x.shape[0])
-            particle_weights(x, h, length, n, sph, cell, frac)
-        code = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
-        if code != OK:
-            return code, step
-        e = total_energy(rho, v, eps, vol)
-        if not np.isfinite(e):
-            return NONFINITE, step
-        if abs(e - e_ref) > energy_tol * abs(e_ref):
-            return ENERGY_GROWTH, step + 1
+            return code, k + completed
     return OK, nsteps
+
+
+@njit(cache=True)
+def advance_to(
+    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph, paper_gradient,
+    alpha, internal, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+):  # fmt: skip
+    """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
+    (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
+    ``max_steps`` steps. Other arguments and the stopping rules as for :func:`advance`.
+
+    Returns
+    -------
+    (code, steps, t, tau)
+        The return code, the completed steps, the time reached and the size of the last step tried.
+    """
+    particle_weights(x, h, length, rho.shape[0], sph, cell, frac)
+    tau = 0.0
+    for k in range(max_steps):
+        if t >= t_target:
+            return OK, k, t, tau
+        speed = max_signal_speed(rho, v, eps, gamma)
+        tau = courant * h / speed if speed > 0.0 else t_target - t
+        if t + tau >= t_target * (1.0 - 1e-14):
+            tau = t_target - t
+        code, completed = step(
+            x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+            internal, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+        )  # fmt: skip
+        if completed:
+            t = t_target if tau == t_target - t else t + tau
+        if code != OK:
+            return code, k + completed, t, tau
+    return OK, max_steps, t, tau

@@ -15,7 +15,7 @@ from .tables import html_page, write_csv
 
 def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
     """Every stable run with metrics: the sweep's rows and the boundary runs (tau = tau_max),
-    with tau / tau_max where the boundary of its (h, ppc) is known."""
+    with tau / tau_max where the boundary of its (variant, h, ppc) is known."""
     df = pd.read_csv(metrics_csv).assign(source="sweep")
     if boundary_csv:
         b = pd.read_csv(boundary_csv)
@@ -25,7 +25,7 @@ def candidates(metrics_csv, boundary_csv=None) -> pd.DataFrame:
         df = pd.concat(
             [df, at.drop(columns=[c for c in at if c not in df and c not in ("source",)])], ignore_index=True
         )
-        df = df.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"], how="left")
+        df = df.merge(b[["variant", "h", "ppc", "tau_max"]], on=["variant", "h", "ppc"], how="left")
         df["tau_ratio"] = df["tau"] / df["tau_max"]
     return df[df["status"] == "ok"].reset_index(drop=True)
 
@@ -42,45 +42,50 @@ def pareto_front(cost: np.ndarray, err: np.ndarray) -> np.ndarray:
 
 
 def combined_error(df: pd.DataFrame, columns) -> pd.Series:
-    """Root mean square of the relative errors in ``columns`` (NaN if any is missing)."""
+    """Root mean square of the relative errors in ``columns`` (NaN if any is missing). The default
+    columns (a scene's :attr:`~pictune.study.config.ScenePlan.error_columns`) include the central
+    density, temperature and entropy errors and the noise columns where the scene measures them; a
+    noise of 0.1 (RMS v / c or delta rho / rho) weighs like a 10% relative error."""
     return np.sqrt((df[list(columns)] ** 2).mean(axis=1, skipna=False))
 
 
 def tuning(plan: ScenePlan, metrics_csv, out_csv, boundary_csv=None) -> pd.DataFrame:
-    """For each ppc the run with the smallest combined error; for each error budget on
-    ``budget_metric`` the cheapest run (wall seconds) that meets it."""
+    """For each variant and ppc the run with the smallest combined error; for each variant and error
+    budget on ``budget_metric`` the cheapest run (wall seconds) that meets it."""
     cfg = plan.tuning
     columns = cfg.get("combine") or plan.error_columns
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, columns)
     keep = (
-        ["ppc", "h", "tau", "sigma"]
+        ["variant", "ppc", "h", "tau", "sigma"]
         + (["tau_ratio"] if "tau_ratio" in df else [])
-        + ["combined_error", *columns, "wall_seconds", "source", "run_file"]
+        + ["combined_error", *columns]
+        + (["noisy"] if "noisy" in df else [])
+        + ["wall_seconds", "source", "run_file"]
     )
     rows = []
-    for _, sub in df.groupby("ppc"):
+    for _, sub in df.groupby(["variant", "ppc"]):
         sub = sub[np.isfinite(sub["combined_error"])]
         if len(sub):
             rows.append({"kind": "best_for_ppc", "budget": np.nan, **sub.loc[sub["combined_error"].idxmin(), keep]})
     metric = cfg["budget_metric"]
-    for budget in cfg["budgets"]:
-        ok = df[df[metric] <= budget]
-        if len(ok):
-            rows.append({"kind": f"cheapest_{metric}", "budget": budget, **ok.loc[ok["wall_seconds"].idxmin(), keep]})
-        else:
-            rows.append({"kind": f"cheapest_{metric}", "budget": budget})
+    for variant in plan.variants:
+        of_variant = df[df["variant"] == variant]
+        for budget in cfg["budgets"]:
+            ok = of_variant[of_variant[metric] <= budget]
+            row = {"kind": f"cheapest_{metric}", "budget": budget, "variant": variant}
+            rows.append({**row, **ok.loc[ok["wall_seconds"].idxmin(), keep]} if len(ok) else row)
     out = pd.DataFrame(rows)
     write_csv(out, out_csv)
     return out
 
 
 def claim(plan: ScenePlan, metrics_csv, boundary_csv, out_csv) -> pd.DataFrame:
-    """Per (h, ppc) and metric: the error at the smallest tau of the sweep and at tau_max, and
-    their ratio (above 1: the run at the boundary is the more accurate)."""
+    """Per (variant, h, ppc) and metric: the error at the smallest tau of the sweep and at tau_max,
+    and their ratio (above 1: the run at the boundary is the more accurate)."""
     df = candidates(metrics_csv, boundary_csv)
     rows = []
-    for (h, ppc), sub in df.groupby(["h", "ppc"]):
+    for (variant, h, ppc), sub in df.groupby(["variant", "h", "ppc"]):
         sub = sub.sort_values("tau")
         small = sub[sub["source"] == "sweep"].head(1)
         edge = sub[sub["source"] == "boundary"]
@@ -90,6 +95,7 @@ def claim(plan: ScenePlan, metrics_csv, boundary_csv, out_csv) -> pd.DataFrame:
             e_small, e_edge = float(small[col].iloc[0]), float(edge[col].iloc[0])
             rows.append(
                 {
+                    "variant": variant,
                     "h": h,
                     "ppc": ppc,
                     "metric": col,
@@ -120,6 +126,16 @@ def _md_table(df: pd.DataFrame, fmt="{:.3g}") -> str:
     return "\n".join(lines)
 
 
+PAPER_METHOD = "the paper's method"
+
+
+def variant_list(plan: ScenePlan) -> str:
+    """'pic (the paper's method), blend (transfer=blend, flip_fraction=0.5)': each variant and its options."""
+    return ", ".join(
+        f"{name} ({', '.join(f'{k}={v}' for k, v in opts) or PAPER_METHOD})" for name, opts in plan.variants.items()
+    )
+
+
 def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, out_md, out_html) -> str:
     """The paper's question and this run's answer, in numbers from the tables only."""
     m = pd.read_csv(metrics_csv)
@@ -135,7 +151,8 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "stability boundary of the full scheme, PIC and the Lagrangian solution agree in detail.",
         "",
         f"**This run.** {len(m)} sweep runs ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))}) and "
-        f"{int(b['runs'].sum())} bisection runs for {len(b)} (h, ppc) pairs; reference: {plan.reference}.",
+        f"{int(b['runs'].sum())} bisection runs for {len(b)} (variant, h, ppc); variants: "
+        f"{variant_list(plan)}; reference: {plan.reference}.",
         "",
         "## The stability boundary",
         "",
@@ -144,17 +161,20 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "max(c + |v|) tau_max / h on the initial state; tau_cfl = h / max(c + |v|); tau_von_neumann is the "
         "linear estimate (docs/stability.md).",
         "",
-        _md_table(b[["h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]),
+        _md_table(
+            b[["variant", "h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]
+        ),
         "",
     ]
     r_cfl = b["tau_max"] / b["tau_cfl"]
     r_vn = b["tau_max"] / b["tau_von_neumann"]
     lines += [
         f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
-        f"tau_max / tau_von_neumann: median {r_vn.median():.3g} (range {r_vn.min():.3g} to {r_vn.max():.3g}).",
+        f"tau_max / tau_von_neumann (PIC transfer only): median {r_vn.median():.3g} "
+        f"(range {r_vn.min():.3g} to {r_vn.max():.3g}).",
         "",
     ]
-    merged = m.merge(b[["h", "ppc", "tau_max"]], on=["h", "ppc"])
+    merged = m.merge(b[["variant", "h", "ppc", "tau_max"]], on=["variant", "h", "ppc"])
     above = merged[merged["tau"] > merged["tau_max"] * (1 + b["tolerance"].max())]
     lines += [
         f"Sweep runs above tau_max (by more than the bracket): {len(above)}, of which stable: "
@@ -165,14 +185,14 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
     lines += [
         "## The paper's claim, measured",
         "",
-        "For each (h, ppc), the error of the sweep's smallest tau against the error at tau_max "
+        "For each (variant, h, ppc), the error of the sweep's smallest tau against the error at tau_max "
         "(improvement = error at the smallest tau / error at tau_max; above 1 means the boundary run is the "
         "more accurate).",
         "",
     ]
     if len(c):
         agg = (
-            c.groupby("metric")
+            c.groupby(["variant", "metric"])
             .agg(
                 pairs=("improvement", "size"),
                 boundary_better=("improvement", lambda s: int((s > 1).sum())),
@@ -192,7 +212,8 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
     lines += [
         "## Tuned parameters",
         "",
-        "best_for_ppc: the smallest combined error (root mean square of the relative errors) for each ppc; "
+        "best_for_ppc: the smallest combined error (root mean square of the relative errors) for each variant "
+        "and ppc; "
         f"cheapest_*: the cheapest run whose {plan.tuning['budget_metric']} is within the budget.",
         "",
         _md_table(t.drop(columns=["run_file"], errors="ignore")),

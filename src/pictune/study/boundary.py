@@ -85,28 +85,34 @@ def find_tau_max(
 
 
 def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
-    """Locate tau_max for the (h, ppc) pair ``pair`` (an id of ``plan.boundary_pairs``) and write one
-    row (plus the metrics of the run at tau_max) to ``out_csv``; the probes' runs go to ``runs_dir``."""
-    h, ppc = plan.boundary_pairs[pair]
+    """Locate tau_max for the (variant, h, ppc) ``pair`` (an id of ``plan.boundary_pairs``) and write
+    one row (plus the metrics of the run at tau_max) to ``out_csv``; the probes' runs go to
+    ``runs_dir``. The probes are runs of the variant with the sweep's options (those of its points)."""
+    q = plan.boundary_pairs[pair]
+    h, ppc = q.h, q.ppc
+    extra = next(p.extra for p in plan.points if p.variant == q.variant)
+    # The linear estimate (docs/stability.md) is derived for the paper's PIC transfer only.
+    pic_transfer = dict(extra).get("transfer", "pic") == "pic"
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
     cmax = scene.max_signal_speed()
     c0 = scene.ambient_sound_speed
     store = RunStore(runs_dir, cache)
-    extra = tuple(sorted(plan.boundary.get("pic", {}).items())) if plan.boundary else ()
     results = {}
 
     def stable(tau):
-        point = Point(h, float(f"{tau:.10g}"), c0 * tau / h, ppc, extra)
+        point = Point(h, float(f"{tau:.10g}"), c0 * tau / h, ppc, extra, q.variant)
         ds, reused = store.get(point.id, scene, "pic", {**point.params(), **plan.limits})
         results[tau] = (point, ds)
-        log.info("h = %g, ppc = %d, tau = %.6g: %s%s", h, ppc, tau, ds.attrs["status"], " (stored)" if reused else "")
+        log.info("%s, h = %g, ppc = %d, tau = %.6g: %s%s", q.variant, h, ppc, tau, ds.attrs["status"],
+                 " (stored)" if reused else "")  # fmt: skip
         return ds.attrs["status"] == "ok"
 
     tolerance = plan.boundary["tolerance"]
     lo, hi, probes = find_tau_max(stable, h / cmax, tolerance)
     row = {
         "scene": plan.name,
+        "variant": q.variant,
         "h": h,
         "ppc": ppc,
         "tau_max": lo,
@@ -115,8 +121,8 @@ def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=
         "courant_max": cmax * lo / h,
         "runs": len(probes),
         "tau_cfl": h / cmax,
-        "tau_von_neumann": tau_max_estimate(h, ppc, cmax),
-        "sigma_von_neumann": sigma_max(ppc) * c0 / cmax,
+        "tau_von_neumann": tau_max_estimate(h, ppc, cmax) if pic_transfer else float("nan"),
+        "sigma_von_neumann": sigma_max(ppc) * c0 / cmax if pic_transfer else float("nan"),
         "failure_reason_above": results[hi][1].attrs["failure_reason"] if hi in results else "",
         "tolerance": tolerance,
     }
@@ -131,6 +137,6 @@ def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=
 
 def collect(plan: ScenePlan, files, out_csv) -> pd.DataFrame:
     """The scene's boundary table, by ppc then h."""
-    df = pd.concat([pd.read_csv(f) for f in files], ignore_index=True).sort_values(["ppc", "h"])
+    df = pd.concat([pd.read_csv(f) for f in files], ignore_index=True).sort_values(["variant", "ppc", "h"])
     write_csv(df, out_csv)
     return df

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import yaml
 
-from ..params import PIC, ParameterError, resolve
+from ..params import LIMITS, PIC, ParameterError, resolve
 from ..problems import METRICS, PROBLEMS, SERIES_METRICS
 from ..scenes import SceneError, get_scene
 
@@ -46,22 +46,40 @@ def _short(v) -> str:
 
 @dataclass(frozen=True)
 class Point:
-    """One PIC run of a sweep: h, tau, ppc and any other PIC options (``extra``)."""
+    """One PIC run of a sweep: its variant (a named set of PIC options), h, tau, ppc, and every PIC
+    option other than h, tau and ppc (``extra``: the variant's and the sweep's fixed ones)."""
 
     h: float
     tau: float
     sigma: float
     ppc: int
-    extra: tuple = ()  # other PIC parameters fixed for the sweep, as sorted (key, value) pairs
+    extra: tuple = ()  # other PIC parameters, as sorted (key, value) pairs
+    variant: str = "pic"
 
     @property
     def id(self) -> str:
-        """Readable prefix (h, tau, ppc, options, rounded) and a hash of the exact parameters."""
-        tail = "".join(f"_{k}{_short(v)}" for k, v in self.extra)
-        return exact_id(f"h{_short(self.h)}_tau{_short(self.tau)}_ppc{self.ppc}{tail}", self.params())
+        """Readable prefix (variant, h, tau, ppc, rounded) and a hash of the exact parameters."""
+        return exact_id(f"{self.variant}_h{_short(self.h)}_tau{_short(self.tau)}_ppc{self.ppc}", self.params())
+
+    @property
+    def adaptive(self) -> bool:
+        """An adaptive time step: sigma is then its Courant number on max(c + |v|), and tau only the
+        nominal step sigma h / c0 that places the run in the (h, tau) maps."""
+        return dict(self.extra).get("timestep") == "adaptive"
 
     def params(self) -> dict:
+        if self.adaptive:
+            return {"h": self.h, "courant": self.sigma, "ppc": self.ppc, **dict(self.extra)}
         return {"h": self.h, "tau": self.tau, "ppc": self.ppc, **dict(self.extra)}
+
+
+@dataclass(frozen=True, order=True)
+class Pair:
+    """A (variant, h, ppc) whose stability boundary in tau is located."""
+
+    variant: str
+    h: float
+    ppc: int
 
 
 @dataclass
@@ -75,6 +93,7 @@ class ScenePlan:
     snapshots: tuple
     limits: dict
     batches: dict = field(default_factory=dict)  # batch id -> list of Points
+    variants: dict = field(default_factory=lambda: {"pic": ()})  # name -> sorted (key, value) PIC options
     boundary: dict | None = None  # bisection settings, or None when the scene does not locate tau_max
     tuning: dict | None = None  # tuning settings, or None
     paper_figures: bool = False
@@ -94,23 +113,29 @@ class ScenePlan:
 
     @property
     def error_columns(self) -> list:
-        """The metrics table's error columns of this scene (each gets an accuracy map)."""
+        """The metrics table's error columns of this scene (each gets an accuracy map). The noise
+        columns are errors as they stand: the run's grid-scale noise, relative and dimensionless,
+        against references whose own is below 5e-5 (2000 zones and more; docs/metrics.md)."""
         cols = []
         for m in self.metrics:
             if m == "profiles":
                 cols += [f"l1_{f}" for f in PROBLEMS[self.problem].profile_fields(self.reference["method"])]
             elif m == "cavity":
-                cols += ["cavity_radius_err", "central_density_err", "central_temperature_err"]
+                cols += ["cavity_radius_err", "central_density_err", "central_temperature_err", "central_entropy_err"]
+            elif m == "noise":
+                cols += ["velocity_noise", "density_noise"]
             else:
                 cols.append(f"{m}_err")
         return cols
 
     @property
     def boundary_pairs(self) -> dict:
-        """{pair id: (h, ppc)} of the pairs whose tau_max is located: every pair of the sweep, by
-        ppc then h. The id is exact (:func:`exact_id`), so it works as a file name for any h."""
-        pairs = sorted({(p.h, p.ppc) for p in self.points}, key=lambda hp: (hp[1], hp[0]))
-        return {exact_id(f"h{_short(h)}-ppc{ppc}", h, ppc): (h, ppc) for h, ppc in pairs}
+        """{pair id: :class:`Pair`} of the (variant, h, ppc) whose tau_max is located: every one of
+        the sweep, by variant, ppc, h. The id is exact (:func:`exact_id`): a file name for any h."""
+        # Bisection in tau is for fixed steps; an adaptive variant's stability is read off its sigma sweep.
+        fixed = {Pair(p.variant, p.h, p.ppc) for p in self.points if not p.adaptive}
+        pairs = sorted(fixed, key=lambda q: (q.variant, q.ppc, q.h))
+        return {exact_id(f"{q.variant}-h{_short(q.h)}-ppc{q.ppc}", q.variant, q.h, q.ppc): q for q in pairs}
 
     def fingerprint(self) -> str:
         """Hash of everything but the sweep that a batch's numbers depend on."""
@@ -147,6 +172,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
     """
     batch_size = config["batch_size"]
     limits = config["limits"]
+    variants = _variants(config.get("variants") or {})
     plans = {}
     for name, sc in config["scenes"].items():
         key = f"scenes.{name}"
@@ -220,7 +246,12 @@ def plan(config: dict, root: Path | None = None) -> dict:
             snapshots=snapshots,
             limits=dict(limits),
         )
-        sp.batches = _batches(key, scene, sc["sweep"], batch_size)
+        names = sc["sweep"].get("variants") or list(variants)
+        unknown = [v for v in names if v not in variants]
+        if unknown:
+            raise _err(f"{key}.sweep.variants", unknown[0], f"a variant of the study: {', '.join(variants)}")
+        sp.variants = {v: variants[v] for v in dict.fromkeys(names)}
+        sp.batches = _batches(key, scene, sc["sweep"], batch_size, sp.variants)
         if sc.get("boundary", {}).get("enabled"):
             sp.boundary = {**sc["boundary"], "pic": dict(sc["sweep"].get("pic", {}))}
         if sc.get("tuning", {}).get("enabled"):
@@ -250,7 +281,32 @@ def _project_file(key, path, root):
     return full.relative_to(root)
 
 
-def _batches(key, scene, sweep, batch_size):
+# PIC options a variant may set: all but the sweep axes and the limits.
+VARIANT_OPTIONS = tuple(k for k in PIC if k not in ("h", "tau", "ppc") and k not in LIMITS)
+
+
+def _variants(given: dict) -> dict:
+    """The study's variants, {name: sorted (key, value) options}, checked; 'pic' (the paper's
+    method, no options) is always one of them unless the config defines it otherwise."""
+    out = {"pic": ()}
+    for name, opts in given.items():
+        key = f"variants.{name}"
+        if not NAME.match(str(name)):
+            raise _err(key, name, "a variant name of letters, digits, '_' and '-' (it becomes part of file names)")
+        opts = dict(opts or {})
+        for k in opts:
+            if k not in VARIANT_OPTIONS:
+                raise _err(key, k, f"a PIC option: {', '.join(VARIANT_OPTIONS)}")
+        try:
+            step = {"courant": 1.0} if opts.get("timestep") == "adaptive" else {"tau": 1.0}
+            resolve("pic", {"h": 1.0, "ppc": 1, **step, **opts})  # the options and how they combine
+        except ParameterError as exc:
+            raise ConfigError(f"config key '{key}.{exc.key}': {exc}") from None
+        out[name] = tuple(sorted((k, PIC[k].check(v)) for k, v in opts.items()))
+    return out
+
+
+def _batches(key, scene, sweep, batch_size, variants):
     c0 = scene.ambient_sound_speed
     for k in ("h", "ppc"):
         if not sweep.get(k):
@@ -272,18 +328,26 @@ def _batches(key, scene, sweep, batch_size):
         except ParameterError as exc:
             raise ConfigError(f"config key '{key}.sweep.pic.{k}': {exc}") from None
     batches = {}
-    for h in sorted(set(sweep["h"]), reverse=True):
-        pts = []
-        for ppc in sorted(set(sweep["ppc"])):
-            if has_tau:
-                pts += [Point(h, float(t), c0 * t / h, ppc, tuple(extra)) for t in sorted(set(sweep["tau"]))]
-            else:
-                pts += [
-                    Point(h, float(f"{s * h / c0:.10g}"), float(s), ppc, tuple(extra))
-                    for s in sorted(set(sweep["sigma"]))
+    for variant, options in variants.items():
+        clash = [k for k, v in options if k in dict(extra) and dict(extra)[k] != v]
+        if clash:
+            raise _err(f"{key}.sweep.pic", clash[0], f"not also set, differently, by variant {variant!r}")
+        opts = tuple(sorted({**dict(extra), **dict(options)}.items()))
+        for h in sorted(set(sweep["h"]), reverse=True):
+            pts = []
+            for ppc in sorted(set(sweep["ppc"])):
+                if has_tau and dict(opts).get("timestep") == "adaptive":
+                    raise _err(f"{key}.sweep.tau", sweep["tau"], f"sigma, the Courant number of variant {variant!r}, "
+                               "whose time step is adaptive")  # fmt: skip
+                if has_tau:
+                    taus = [(float(t), c0 * t / h) for t in sorted(set(sweep["tau"]))]
+                else:
+                    taus = [(float(f"{s * h / c0:.10g}"), float(s)) for s in sorted(set(sweep["sigma"]))]
+                pts += [Point(h, tau, sigma, ppc, opts, variant) for tau, sigma in taus]
+            for i in range(0, len(pts), batch_size):
+                batches[exact_id(f"{variant}-h{_short(h)}", variant, h) + f"-{i // batch_size}"] = pts[
+                    i : i + batch_size
                 ]
-        for i in range(0, len(pts), batch_size):
-            batches[exact_id(f"h{_short(h)}", h) + f"-{i // batch_size}"] = pts[i : i + batch_size]
     return batches
 
 

@@ -3,6 +3,10 @@
 The reference is either a Lagrangian run (every metric, measured by the same detectors as the PIC
 runs) or an exact solution (the metrics it provides, see the problem registry :mod:`pictune.problems`).
 Definitions of the detectors are in :mod:`pictune.metrics`.
+
+The ``noise`` metric has no reference value to subtract: its columns are the run's own grid-scale
+noise inside the reference's cavity radius (a region common to every run of the scene), already
+relative and dimensionless, and ``noisy`` says whether either exceeds ``noise_threshold``.
 """
 
 from __future__ import annotations
@@ -10,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
-from ..problems import PROFILE_FIELDS, exact_reference
+from ..problems import PROBLEMS, PROFILE_FIELDS, exact_reference
 from ..results import profile, read
 
 
@@ -32,15 +36,19 @@ def lagrangian_reference(ds, scene, options) -> dict:
     ts, times = _series_values(ds, scene, options)
     opt = {**metrics.DEFAULTS, **options}
     x, f = profile(ds, scene.t_end)
+    cavity_radius = ts["cavity_radius"][-1]
     return {
         "times": times,
         "shock_radius": ts["shock_radius"],
         "front_speed": metrics.front_speed(
             times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]
         ),
-        "cavity_radius": ts["cavity_radius"][-1],
+        "cavity_radius": cavity_radius,
         "central_density": ts["central_density"][-1],
         "central_temperature": ts["central_temperature"][-1],
+        "central_entropy": ts["central_entropy"][-1],
+        # The reference's own noise, on its own cavity (for the record: no run's error depends on it).
+        **metrics.noise(x, f["velocity"], f["density"], f["temperature"], scene.gamma, cavity_radius),
         "profile": (x, {k: f[k] for k in PROFILE_FIELDS}),
         "density_jump": float(np.nanmax(f["density"]) / scene.ambient["density"]),
         "wall_seconds": float(ds.attrs.get("wall_seconds", np.nan)),
@@ -92,16 +100,28 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
             )
             row["front_speed"], row["front_speed_err"] = val, _rel(val, ref["front_speed"])
         elif name == "cavity":
-            for key in ("cavity_radius", "central_density", "central_temperature"):
+            for key in ("cavity_radius", "central_density", "central_temperature", "central_entropy"):
                 val = float(ts[key][-1]) if ok else np.nan
                 row[key], row[f"{key}_err"] = val, _rel(val, ref[key])
+        elif name == "noise":
+            if ok:
+                x, f = profile(ds, scene.t_end)
+                out = metrics.noise(x, f["velocity"], f["density"], f["temperature"], scene.gamma, ref["cavity_radius"])
+            else:
+                out = {"velocity_noise": np.nan, "density_noise": np.nan}
+            row.update(out)
+            row["noisy"] = metrics.is_noisy(out["velocity_noise"], out["density_noise"], opt["noise_threshold"])
         elif name == "profiles":
             x_ref, f_ref = ref["profile"]
             x, f = profile(ds, scene.t_end) if ok else (None, None)
+            # Relative to the perturbation for a linear problem, else to the reference (the registry says which).
+            ambient = PROBLEMS[scene.name].profile_ambient(scene)
             for field in PROFILE_FIELDS:
                 if field in f_ref:
                     row[f"l1_{field}"] = (
-                        metrics.l1_error(x, f[field], x_ref, f_ref[field], scene.length, opt["grid_points"])
+                        metrics.l1_error(
+                            x, f[field], x_ref, f_ref[field], scene.length, opt["grid_points"], ambient[field]
+                        )
                         if ok
                         else np.nan
                     )

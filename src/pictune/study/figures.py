@@ -47,6 +47,9 @@ LABELS = {
     "cavity_radius_err": "cavity radius, relative error",
     "central_density_err": "central density, relative error",
     "central_temperature_err": "central temperature, relative error",
+    "central_entropy_err": r"central entropy $P/\rho^\gamma$, relative error",
+    "velocity_noise": "velocity noise in the cavity, RMS / c",
+    "density_noise": "density noise in the cavity, relative RMS",
     "density_jump_err": "density jump, relative error",
     "l1_density": "density, relative L1 error",
     "l1_velocity": "velocity, relative L1 error",
@@ -65,20 +68,40 @@ def save(fig, out_png, out_pdf=None):
     plt.close(fig)
 
 
+def variant_order(df) -> list:
+    """The variants of a table, the paper's 'pic' first, then by name."""
+    return sorted(set(df["variant"]), key=lambda v: (v != "pic", v)) if "variant" in df else ["pic"]
+
+
 def _panels(df, width=3.2, height=2.8):
+    """A grid of panels: one row per variant, one column per ppc (shared axes).
+
+    Returns (fig, panels) with panels a list of (ax, variant, ppc, sub) in row order, ``sub`` the rows
+    of ``df`` of that panel."""
+    variants = variant_order(df)
     ppcs = sorted(df["ppc"].unique())
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(
-            1, len(ppcs), figsize=(width * len(ppcs), height), squeeze=False, sharex=True, sharey=True
+            len(variants),
+            len(ppcs),
+            figsize=(width * len(ppcs), height * len(variants)),
+            squeeze=False,
+            sharex=True,
+            sharey=True,
         )
-    return fig, axes[0], ppcs
+    panels = []
+    for i, variant in enumerate(variants):
+        for j, ppc in enumerate(ppcs):
+            sub = df[(df["ppc"] == ppc) & ((df["variant"] == variant) if "variant" in df else True)]
+            panels.append((axes[i, j], variant, ppc, sub))
+    return fig, panels
 
 
-def _cfl_line(ax, df, cmax, boundary=None, ppc=None):
+def _cfl_line(ax, df, cmax, boundary=None, ppc=None, variant="pic"):
     hs = np.geomspace(df["h"].min() / 1.3, df["h"].max() * 1.3, 50)
     ax.plot(hs, hs / cmax, "k--", lw=1, label=r"CFL: $\tau = h / \max(c + |v|)$")
     if boundary is not None and ppc is not None:
-        b = boundary[boundary["ppc"] == ppc].sort_values("h")
+        b = boundary[(boundary["ppc"] == ppc) & (boundary["variant"] == variant)].sort_values("h")
         if len(b):
             ax.plot(b["h"], b["tau_max"], "-", color="tab:blue", lw=1.5, marker=".", label=r"measured $\tau_{max}$")
 
@@ -95,7 +118,7 @@ def _legend_below(fig, axes):
     )
 
 
-def _axes_labels(ax, first, ppc, hs):
+def _axes_labels(ax, first, ppc, hs, variant=None, last_row=True):
     ax.set_xscale("log")
     ax.set_yscale("log")
     # Ticks at the swept cell sizes, plainly written (log minor labels overlap on narrow panels).
@@ -103,10 +126,11 @@ def _axes_labels(ax, first, ppc, hs):
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.tick_params(axis="x", labelrotation=45)
-    ax.set_xlabel("cell size $h$")
+    if last_row:
+        ax.set_xlabel("cell size $h$")
     if first:
         ax.set_ylabel(r"time step $\tau$")
-    ax.set_title(f"{ppc} particles per cell")
+    ax.set_title(f"{variant}: {ppc} particles per cell" if variant else f"{ppc} particles per cell")
 
 
 def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
@@ -114,10 +138,12 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
     df = pd.read_csv(metrics_csv)
     boundary = pd.read_csv(boundary_csv) if boundary_csv else None
     cmax = scene.max_signal_speed()
-    fig, axes, ppcs = _panels(df)
+    fig, panels = _panels(df)
+    axes = [p[0] for p in panels]
+    named = "variant" in df and df["variant"].nunique() > 1
+    last = panels[-1][1]
     with plt.rc_context(STYLE):
-        for i, (ax, ppc) in enumerate(zip(axes, ppcs)):
-            sub = df[df["ppc"] == ppc]
+        for ax, variant, ppc, sub in panels:
             for status, st in STATUS_STYLE.items():
                 pts = sub[sub["status"] == status]
                 if len(pts):
@@ -130,8 +156,8 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
                         label=f"{st['label']} ({int((df['status'] == status).sum())} in all panels)",
                         zorder=3,
                     )
-            _cfl_line(ax, df, cmax, boundary, ppc)
-            _axes_labels(ax, i == 0, ppc, df["h"].unique())
+            _cfl_line(ax, df, cmax, boundary, ppc, variant)
+            _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
         _legend_below(fig, axes)
         fig.suptitle(f"{scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)", y=1.03)
     save(fig, out_png, out_pdf)
@@ -149,11 +175,14 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         vmin, vmax = vmin / 2, vmax * 2
     norm = LogNorm(vmin=vmin, vmax=vmax)
     cmax = scene.max_signal_speed()
-    fig, axes, ppcs = _panels(df)
+    fig, panels = _panels(df)
+    axes = [p[0] for p in panels]
+    named = "variant" in df and df["variant"].nunique() > 1
+    last = panels[-1][1]
     with plt.rc_context(STYLE):
         sc = None
-        for i, (ax, ppc) in enumerate(zip(axes, ppcs)):
-            sub = good[good["ppc"] == ppc]
+        for ax, variant, ppc, rows in panels:
+            sub = rows[(rows["status"] == "ok") & np.isfinite(rows[column]) & (rows[column] > 0)]
             sc = ax.scatter(
                 sub["h"],
                 sub["tau"],
@@ -165,13 +194,13 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
                 edgecolors="none",
                 zorder=3,
             )
-            bad = df[(df["ppc"] == ppc) & (df["status"] != "ok")]
+            bad = rows[rows["status"] != "ok"]
             if len(bad):
                 ax.scatter(
                     bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2
                 )
-            _cfl_line(ax, df, cmax, boundary, ppc)
-            _axes_labels(ax, i == 0, ppc, df["h"].unique())
+            _cfl_line(ax, df, cmax, boundary, ppc, variant)
+            _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
         _legend_below(fig, axes)
         cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
         cb.set_label(LABELS.get(column, column))
@@ -183,9 +212,15 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
     """Every stable run as a point (error against wall seconds, coloured by ppc), with the Pareto
     front of each metric and the reference run's cost."""
     df = pd.read_csv(metrics_csv)
+    if "variant" not in df:
+        df["variant"] = "pic"
     ok = df[df["status"] == "ok"]
-    ppcs = sorted(df["ppc"].unique())
-    colours = dict(zip(ppcs, plt.get_cmap("plasma")(np.linspace(0.05, 0.8, len(ppcs)))))
+    variants = variant_order(df)
+    # Colours by ppc for one variant; by variant (each with its own Pareto front) for several.
+    by = "variant" if len(variants) > 1 else "ppc"
+    groups = variants if by == "variant" else sorted(df["ppc"].unique())
+    colours = dict(zip(groups, plt.get_cmap("tab10" if by == "variant" else "plasma")(
+        np.arange(len(groups)) % 10 if by == "variant" else np.linspace(0.05, 0.8, len(groups)))))  # fmt: skip
     n = len(columns)
     ncol = min(n, 3)
     nrow = int(np.ceil(n / ncol))
@@ -193,10 +228,13 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
         fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.7 * nrow), squeeze=False)
         for ax, col in zip(axes.flat, columns):
             sub = ok[np.isfinite(ok[col]) & (ok[col] > 0)]
-            for ppc in ppcs:
-                s = sub[sub["ppc"] == ppc]
-                ax.scatter(s["wall_seconds"], s[col], s=14, color=colours[ppc], label=f"ppc = {ppc}", zorder=3)
-            if len(sub):
+            for g in groups:
+                s = sub[sub[by] == g]
+                ax.scatter(s["wall_seconds"], s[col], s=14, color=colours[g], label=f"{by} = {g}", zorder=3)
+                if by == "variant" and len(s):
+                    idx = pareto_front(s["wall_seconds"].values, s[col].values)
+                    ax.step(s["wall_seconds"].values[idx], s[col].values[idx], where="post", color=colours[g], lw=1)
+            if by == "ppc" and len(sub):
                 idx = pareto_front(sub["wall_seconds"].values, sub[col].values)
                 ax.step(
                     sub["wall_seconds"].values[idx],

@@ -25,15 +25,18 @@ def configure_logging(path=None):
     )
 
 
-def _log_modules():
-    """The package modules the job loaded, last in its log: the measured side of its code hash."""
+def _log_modules(path):
+    """The package modules the job loaded, last in its log file (not on the terminal): the measured
+    side of the job's code hash (tests/test_integrity.py compares the two)."""
     used = sorted(m for m in sys.modules if m == "pictune" or m.startswith("pictune."))
-    logging.getLogger("pictune.study").info("modules loaded: %s", " ".join(used))
+    with open(path, "a") as fh:
+        fh.write(f"modules loaded: {' '.join(used)}\n")
 
 
 def _setup(smk):
     configure_logging(smk.log[0] if smk.log else None)
-    atexit.register(_log_modules)
+    if smk.log:
+        atexit.register(_log_modules, smk.log[0])
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
     return plan(dict(smk.config))[scene]
 

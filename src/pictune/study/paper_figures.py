@@ -42,6 +42,13 @@ def tuned_run(tuning_csv) -> pd.Series:
     return best.loc[best["combined_error"].idxmin()]
 
 
+def _variant_label(attrs) -> str:
+    """The PIC variant of a run, from its file: 'pic', 'blend 0.5', 'flip, internal energy'."""
+    transfer = attrs.get("transfer", "pic")
+    out = f"blend {attrs['flip_fraction']:g}" if transfer == "blend" else transfer
+    return out + (", internal energy" if attrs.get("energy_carrier", "total") == "internal" else "")
+
+
 def _stack(height=5.2):
     with plt.rc_context(COLUMN):
         fig, axes = plt.subplots(4, 1, figsize=(3.4, height), sharex=True)
@@ -83,7 +90,7 @@ def fig2_final(run_file, reference_file, scene, out_png, out_pdf=None):
                 "-",
                 color="tab:red",
                 lw=0.9,
-                label=f"PIC, h = {a['h']:g}, $\\tau$ = {a['tau']:.3g}, ppc = {a['ppc']}",
+                label=f"PIC ({_variant_label(a)}), h = {a['h']:g}, $\\tau$ = {a['tau']:.3g}, ppc = {a['ppc']}",
             )
             ax.set_ylabel(label)
         axes[0].legend(loc="upper right", frameon=False)
@@ -120,7 +127,7 @@ def time_series(run_file, reference_file, scene, out_png, out_pdf=None, options=
 
 
 def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
-    """Each metric's error against tau / tau_max for every (h, ppc) of the boundary table."""
+    """Each metric's error against tau / tau_max for every (variant, h, ppc) of the boundary table."""
     from .analysis import candidates
 
     df = candidates(metrics_csv, boundary_csv)
@@ -130,16 +137,18 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
     ppcs = sorted(df["ppc"].unique())
     colours = dict(zip(hs, plt.get_cmap("viridis")(np.linspace(0, 0.85, len(hs)))))
     styles = dict(zip(ppcs, ["-", "--", ":", "-."] * 4))
+    variants = list(dict.fromkeys(df["variant"])) if len(df) else []
+    markers = dict(zip(variants, [".", "s", "^", "D", "v", "x", "+", "*"] * 4))
     ncol = min(len(cols), 3)
     nrow = int(np.ceil(len(cols) / ncol))
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False, sharex=True)
         for ax, col in zip(axes.flat, cols):
             drawn = 0
-            for (h, ppc), sub in df.groupby(["h", "ppc"]):
+            for (variant, h, ppc), sub in df.groupby(["variant", "h", "ppc"]):
                 sub = sub.sort_values("tau_ratio")
                 sub = sub[np.isfinite(sub[col]) & (sub[col] > 0)]
-                ax.plot(sub["tau_ratio"], sub[col], styles[ppc], marker=".", color=colours[h], lw=1)
+                ax.plot(sub["tau_ratio"], sub[col], styles[ppc], marker=markers[variant], ms=3, color=colours[h], lw=1)
                 drawn += len(sub)
             ax.axvline(1.0, color="0.5", lw=0.8)
             ax.set_xscale("log")
@@ -161,6 +170,8 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
             ax.set_visible(False)
         handles = [plt.Line2D([], [], color=colours[h], label=f"h = {h:g}") for h in hs]
         handles += [plt.Line2D([], [], color="k", ls=styles[p], label=f"ppc = {p}") for p in ppcs]
+        if len(variants) > 1:
+            handles += [plt.Line2D([], [], color="k", ls="", marker=markers[v], label=v) for v in variants]
         fig.legend(
             handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 6), frameon=False
         )

@@ -56,10 +56,9 @@ def complete(schema: dict) -> dict:
             ref[name] = {**_param_schema(p), **ref.get(name, {})}  # the study's own default (cells) wins
     fixed = {k: p for k, p in params.PIC.items() if k not in ("h", "tau", "ppc") and k not in params.LIMITS}
     # No defaults here: a sweep's fixed options are only those it names (the solver fills the rest).
-    scene["sweep"]["properties"]["pic"].update(
-        properties={k: {n: v for n, v in _param_schema(p).items() if n != "default"} for k, p in fixed.items()},
-        additionalProperties=False,
-    )
+    options = {k: {n: v for n, v in _param_schema(p).items() if n != "default"} for k, p in fixed.items()}
+    scene["sweep"]["properties"]["pic"].update(properties=options, additionalProperties=False)
+    s["properties"]["variants"]["additionalProperties"].update(properties=options, additionalProperties=False)
     return s
 
 

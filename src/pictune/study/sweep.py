@@ -63,6 +63,7 @@ def run_row(plan: ScenePlan, point, ds, path) -> dict:
     a = ds.attrs
     return {
         "scene": plan.name,
+        "variant": point.variant,
         "method": "pic",
         "h": point.h,
         "tau": point.tau,

@@ -12,8 +12,8 @@ from ..atomic import atomic_write
 from .config import ScenePlan
 from .store import STAMP_COLUMNS
 
-# Sort order of every metrics table: by ppc, coarse to fine, small to large steps.
-ORDER = (["ppc", "h", "tau"], [True, False, True])
+# Sort order of every metrics table: by variant, ppc, coarse to fine, small to large steps.
+ORDER = (["variant", "ppc", "h", "tau"], [True, True, False, True])
 
 STYLE = (
     "<style>body{font:13px sans-serif;max-width:72em}table{border-collapse:collapse;font:12px sans-serif}"
