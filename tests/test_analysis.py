@@ -190,3 +190,29 @@ def test_paper_figures_read_results_only_and_are_deterministic(tmp_path, monkeyp
     for name in ("f1", "f2", "ts"):
         assert (tmp_path / f"{name}_0.pdf").read_bytes() == (tmp_path / f"{name}_1.pdf").read_bytes()
         assert (tmp_path / f"{name}_0.png").stat().st_size > 10000
+
+
+def test_agreement_in_detail_picks_the_cheapest_clean_run_within_tolerance(tmp_path):
+    """Per variant: the cheapest run whose every error is within 1% and that is not noisy; a noisy
+    or a 1.5%-off run never qualifies however cheap; a variant without such a run names its closest
+    run and each criterion it fails, with the value."""
+    rows = [
+        # variant, tau, seconds, shock err, front err, noisy
+        ("pic", 1e-3, 0.1, 0.004, 0.003, True),  # cheapest, within tolerance, but noisy
+        ("pic", 2e-3, 0.2, 0.015, 0.002, False),  # clean, one error at 1.5%
+        ("pic", 5e-4, 0.9, 0.008, 0.009, False),  # the answer
+        ("pic", 4e-4, 2.0, 0.001, 0.001, False),  # better but dearer
+        ("flip", 1e-3, 0.1, 0.030, 0.004, False),  # closest of flip: fails the shock radius only
+        ("flip", 2e-3, 0.1, 0.050, 0.020, False),
+    ]
+    df = pd.DataFrame(rows, columns=["variant", "tau", "wall_seconds", "shock_radius_err", "front_speed_err", "noisy"])
+    df = df.assign(scene="t", method="pic", h=0.01, sigma=0.2, ppc=4, status="ok", run_file="x")
+    path = tmp_path / "metrics.csv"
+    df.to_csv(path, index=False)
+    plan = _plan()
+    plan.variants = {"pic": (), "flip": (("transfer", "flip"),)}
+    t = analysis.variants_table(plan, path).set_index("variant")
+    assert t.loc["pic", "agreement"] == "h=0.01 tau=0.0005 ppc=4" and t.loc["pic", "agreement_seconds"] == 0.9
+    assert t.loc["pic", "best"] == "h=0.01 tau=0.0004 ppc=4"  # smallest combined error
+    assert t.loc["flip", "agreement"] == "none"
+    assert t.loc["flip", "fails"] == "closest h=0.01 tau=0.001 ppc=4: shock_radius_err 0.03"

@@ -189,6 +189,23 @@ $defs:
             type: array
             items: {type: number, exclusiveMinimum: 0}
             default: [0.05, 0.02, 0.01]
+          agreement:
+            description: >
+              "Agreement in detail", the paper's claim made a test: the largest relative error
+              allowed for each of shock radius, front speed, cavity radius, central density,
+              central temperature and central entropy (those the scene measures), with the run not
+              noisy. The summary names, per variant, the cheapest run that meets it.
+            type: number
+            exclusiveMinimum: 0
+            default: 0.01
+          reference_point:
+            description: The (h, ppc) at which the summary's variants table reports tau_max.
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              h: {description: Cell size., type: number, exclusiveMinimum: 0, default: 0.005}
+              ppc: {description: Particles per cell., type: integer, minimum: 1, default: 8}
       paper_figures:
         description: Draw the paper's Fig. 1, Fig. 2 and the radius time series (needs a Lagrangian reference and tuning).
         type: boolean

@@ -128,6 +128,80 @@ def _md_table(df: pd.DataFrame, fmt="{:.3g}") -> str:
 
 PAPER_METHOD = "the paper's method"
 
+# The quantities of "agreement in detail": each within the tuning's `agreement` of the reference.
+AGREEMENT = (
+    "shock_radius_err",
+    "front_speed_err",
+    "cavity_radius_err",
+    "central_density_err",
+    "central_temperature_err",
+    "central_entropy_err",
+)
+
+
+def _noisy(df: pd.DataFrame) -> pd.Series:
+    """The ``noisy`` flag as booleans (CSV gives text); a run without the flag counts as noisy."""
+    if "noisy" not in df:
+        return pd.Series(False, index=df.index)
+    return df["noisy"].map(lambda v: str(v).strip().lower() not in ("false", "0", "0.0"))
+
+
+def _where(run) -> str:
+    return f"h={run['h']:g} tau={run['tau']:.3g} ppc={int(run['ppc'])}"
+
+
+def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFrame:
+    """Per variant: tau_max at the reference point (h, ppc), the errors, noise and cost of its best
+    run (smallest combined error), and the cheapest run that agrees in detail: every quantity of
+    :data:`AGREEMENT` that the scene measures within the tuning's ``agreement``, and not noisy. When
+    no run agrees, the run closest to agreeing (smallest largest error over the tolerance) and the
+    criteria it fails, with their values."""
+    cfg = plan.tuning or {}
+    tol = cfg.get("agreement", 0.01)
+    point = cfg.get("reference_point", {})
+    h0, ppc0 = point.get("h", 0.005), point.get("ppc", 8)
+    columns = cfg.get("combine") or plan.error_columns
+    criteria = [c for c in AGREEMENT if c in plan.error_columns]
+    df = candidates(metrics_csv, boundary_csv)
+    df["combined_error"] = combined_error(df, columns)
+    df["noisy_flag"] = _noisy(df)
+    noise = [c for c in ("velocity_noise", "density_noise") if c in df]
+    b = pd.read_csv(boundary_csv) if boundary_csv else None
+    rows = []
+    for variant in plan.variants:
+        sub = df[df["variant"] == variant]
+        row = {"variant": variant}
+        if b is not None:
+            at = b[(b["variant"] == variant) & np.isclose(b["h"], h0) & (b["ppc"] == ppc0)]
+            row[f"tau_max(h={h0:g}, ppc={ppc0})"] = float(at["tau_max"].iloc[0]) if len(at) else np.nan
+        ranked = sub[np.isfinite(sub["combined_error"])]
+        if len(ranked):
+            best = ranked.loc[ranked["combined_error"].idxmin()]
+            row["best"] = _where(best)
+            row.update(best_combined_error=best["combined_error"], best_seconds=best["wall_seconds"])
+            row.update({f"best_{c}": best[c] for c in [*criteria, *noise]})
+        # The largest error over its tolerance, over the criteria (noise counts as failed when noisy).
+        excess = sub[criteria].div(tol).max(axis=1, skipna=False) if criteria else pd.Series(0.0, index=sub.index)
+        agree = sub[(excess <= 1) & ~sub["noisy_flag"]]
+        if len(agree):
+            run = agree.loc[agree["wall_seconds"].idxmin()]
+            row.update(agreement=_where(run), agreement_seconds=run["wall_seconds"], fails="")
+        else:
+            closest = sub[np.isfinite(excess)]
+            if len(closest):
+                near = closest.loc[excess[closest.index].idxmin()]
+                failed = [f"{c} {near[c]:.3g}" for c in criteria if near[c] > tol]
+                failed += (
+                    ["noisy (" + ", ".join(f"{c} {near[c]:.3g}" for c in noise) + ")"] if near["noisy_flag"] else []
+                )
+                row.update(
+                    agreement="none", agreement_seconds=np.nan, fails=f"closest {_where(near)}: " + "; ".join(failed)
+                )
+            else:
+                row.update({"agreement": "none", "agreement_seconds": np.nan, "fails": "no stable run measured"})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
 
 def variant_list(plan: ScenePlan) -> str:
     """'pic (the paper's method), blend (transfer=blend, flip_fraction=0.5)': each variant and its options."""
@@ -209,6 +283,19 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
             f"Over all metrics and pairs, the run at tau_max is the more accurate in {better} of {total} comparisons.",
             "",
         ]
+    v = variants_table(plan, metrics_csv, boundary_csv)
+    tol = (plan.tuning or {}).get("agreement", 0.01)
+    lines += [
+        "## The PIC family: agreement in detail",
+        "",
+        f"Per variant ({variant_list(plan)}): tau_max at the reference point, the best run (smallest "
+        "combined error) with its errors, noise and cost, and the cheapest run that agrees in detail: "
+        f"{', '.join(c for c in AGREEMENT if c in plan.error_columns)} each within {100 * tol:g}% of the "
+        "reference and not noisy. Where none does, the run closest to it and what it fails.",
+        "",
+        _md_table(v),
+        "",
+    ]
     lines += [
         "## Tuned parameters",
         "",
