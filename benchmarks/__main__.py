@@ -44,6 +44,13 @@ def pic_case(cells, ppc):
     return scene, state, tau
 
 
+def pic_args(scene, s, tau, alpha=0.0, internal=False):
+    """The leading arguments of pictune.kernels.pic.advance for state ``s``: particles, grid, the
+    step, and the scheme (the paper's gradient; the transfer's FLIP fraction and energy carrier)."""
+    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+            scene.gamma, s.sph, True, alpha, internal)  # fmt: skip
+
+
 def bench_pic(cases, target_particle_steps=2e7):
     """Particle-steps per second of the full step against the streaming bound and plain numpy."""
     from benchmarks.kernels import streaming_bound
@@ -56,58 +63,8 @@ def bench_pic(cases, target_particle_steps=2e7):
         npart = s.x.size
         steps = max(2, int(target_particle_steps / npart))
         work = s.work()
-        k.advance(
-            s.x,
-            s.m,
-            s.up,
-            s.qp,
-            s.cell,
-            s.frac,
-            s.rho,
-            s.v,
-            s.eps,
-            s.area,
-            s.vol,
-            s.h,
-            s.length,
-            tau,
-            scene.gamma,
-            s.sph,
-            True,
-            0.0,  # alpha: PIC
-            False,  # total energy carried
-            1,
-            1.0,
-            1e9,
-            *work,
-        )  # compile / load outside the timing
-        t_pic = median_time(
-            lambda: k.advance(
-                s.x,
-                s.m,
-                s.up,
-                s.qp,
-                s.cell,
-                s.frac,
-                s.rho,
-                s.v,
-                s.eps,
-                s.area,
-                s.vol,
-                s.h,
-                s.length,
-                tau,
-                scene.gamma,
-                s.sph,
-                True,
-                0.0,  # alpha: PIC
-                False,  # total energy carried
-                steps,
-                1.0,
-                1e9,
-                *work,
-            )
-        )
+        k.advance(*pic_args(scene, s, tau), 1, 1.0, 1e9, *work)  # compile / load outside the timing
+        t_pic = median_time(lambda: k.advance(*pic_args(scene, s, tau), steps, 1.0, 1e9, *work))
         xs = s.x.copy()
         streaming_bound(xs, s.m, 1, 0.0)
         t_stream = median_time(lambda: streaming_bound(xs, s.m, steps, 0.0))
@@ -171,31 +128,7 @@ def bench_scaling():
     def cost(cells, ppc, steps):
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
-        run = lambda: k.advance(
-            s.x,
-            s.m,
-            s.up,
-            s.qp,
-            s.cell,
-            s.frac,
-            s.rho,
-            s.v,
-            s.eps,
-            s.area,
-            s.vol,
-            s.h,
-            s.length,
-            tau,
-            scene.gamma,
-            s.sph,
-            True,
-            0.0,  # alpha: PIC
-            False,  # total energy carried
-            steps,
-            1.0,
-            1e9,
-            *work,
-        )
+        run = lambda: k.advance(*pic_args(scene, s, tau), steps, 1.0, 1e9, *work)
         run()
         return median_time(run)
 
@@ -351,8 +284,7 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
         scene, s, tau = pic_case(cells, ppc)
         steps = max(2, int(target_particle_steps / s.x.size))
         work = s.work()
-        args = (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
-                scene.gamma, s.sph, True, alpha, internal)  # fmt: skip
+        args = pic_args(scene, s, tau, alpha, internal)
         k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
         out[name] = {"ns_per_particle_step": 1e9 * t / (steps * s.x.size)}

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers import planned_jobs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -94,15 +95,6 @@ def _snakemake(project, *args):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env(project))
 
 
-def _planned_rules(out) -> set:
-    jobs = {}
-    for line in out.stdout.splitlines():
-        parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
-            jobs[parts[0]] = int(parts[1])
-    return set(jobs) - {"all"}
-
-
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     """A copy of the project whose package the workflow imports (PYTHONPATH), with the tiny study
@@ -137,7 +129,7 @@ def test_an_edit_of_any_module_reruns_the_jobs_that_use_it(project, module):
     finally:
         path.write_text(original)
     assert out.returncode == 0, out.stderr[-2000:]
-    planned = _planned_rules(out)
+    planned = set(planned_jobs(out)) - {"all"}
     assert must <= planned, f"editing {module} left {sorted(must - planned)} stale"
     assert not (must_not & planned), f"editing {module} reran {sorted(must_not & planned)}, which never execute it"
 

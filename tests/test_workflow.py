@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from helpers import planned_jobs
 
 from pictune.study.config import load
 
@@ -41,16 +42,6 @@ TEST_YAML_JOBS = {
     "fig2": 1,
     "all": 1,
 }
-
-
-def planned_jobs(out) -> dict:
-    """{rule: jobs} from the table `snakemake -n --quiet rules` prints."""
-    jobs = {}
-    for line in out.stdout.splitlines():
-        parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
-            jobs[parts[0]] = int(parts[1])
-    return jobs
 
 
 def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(tmp_path):

@@ -68,6 +68,16 @@ def save(fig, out_png, out_pdf=None):
     plt.close(fig)
 
 
+def log_or_empty(ax, points: int) -> None:
+    """A log error axis, or, for a panel with no point to draw (e.g. a front that never reaches the
+    fit range), a note saying so instead of an empty log axis (which matplotlib cannot lay out)."""
+    if points:
+        ax.set_yscale("log")
+    else:
+        ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center", va="center",
+                color="0.4")  # fmt: skip
+
+
 def variant_order(df) -> list:
     """The variants of a table, the paper's 'pic' first, then by name."""
     return sorted(set(df["variant"]), key=lambda v: (v != "pic", v)) if "variant" in df else ["pic"]
@@ -247,18 +257,7 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
             if reference_seconds is not None and np.isfinite(reference_seconds):
                 ax.axvline(reference_seconds, color="tab:blue", ls=":", lw=1.2, label="reference run")
             ax.set_xscale("log")
-            if len(sub):
-                ax.set_yscale("log")
-            else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
-                ax.text(
-                    0.5,
-                    0.5,
-                    "no stable run\nwith a finite error",
-                    transform=ax.transAxes,
-                    ha="center",
-                    va="center",
-                    color="0.4",
-                )
+            log_or_empty(ax, len(sub))
             ax.set_xlabel("wall time per run (s)")
             ax.set_ylabel(LABELS.get(col, col))
         for ax in axes.flat[n:]:

@@ -20,7 +20,7 @@ import pandas as pd  # noqa: E402
 
 from .. import metrics  # noqa: E402
 from ..results import profile, read  # noqa: E402
-from .figures import STYLE, save  # noqa: E402
+from .figures import STYLE, log_or_empty, save  # noqa: E402
 
 PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity", "$v$"), ("pressure", "$P$"))
 COLUMN = {
@@ -152,18 +152,7 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
                 drawn += len(sub)
             ax.axvline(1.0, color="0.5", lw=0.8)
             ax.set_xscale("log")
-            if drawn:
-                ax.set_yscale("log")
-            else:  # e.g. a front that never reaches the fit range: say so instead of an empty log axis
-                ax.text(
-                    0.5,
-                    0.5,
-                    "no stable run\nwith a finite error",
-                    transform=ax.transAxes,
-                    ha="center",
-                    va="center",
-                    color="0.4",
-                )
+            log_or_empty(ax, drawn)
             ax.set_xlabel(r"$\tau / \tau_{max}$")
             ax.set_ylabel(col)
         for ax in axes.flat[len(cols) :]:
