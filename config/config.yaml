@@ -1,7 +1,8 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary, plus the stiff and extreme cases.
-# Planned: 345 PIC runs (paper 144, acoustic 105, stiff 20 + 20 + 24, sedov 20, extremes 12) in
-# 21 batch jobs, and 5 Lagrangian reference runs; 41 jobs in all. Counted with
+# that cross the stability boundary, plus the stiff and extreme cases, and Sedov with both time-step
+# policies. Planned: 507 PIC runs (paper 288 = 2 variants x 144, acoustic 105, stiff 20 + 20 + 24,
+# sedov 20, sedov_adaptive 18, extremes 12) in 30 batch jobs, and 5 Lagrangian reference runs; 52
+# jobs in all. Counted with
 # `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.

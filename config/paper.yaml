@@ -1,9 +1,10 @@
 # The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
 # the paper's explosion on a fine sweep around the stability boundary, the linear pulse, and the
 # Sod tube against its exact solution.
-# Planned: 358 PIC sweep runs (paper 264, acoustic 64, sod 30) in 19 batch jobs, one Lagrangian
-# reference, and a bisection of tau_max for each of the paper scene's 24 (h, ppc) pairs (how many
-# runs each takes depends on the outcomes). What it found: docs/findings.md and docs/stability.md.
+# Planned: 1772 PIC sweep runs (paper 1584 = 6 variants x 264, acoustic 128 and sod 60 = 2 variants
+# x 64 and 30) in 86 batch jobs, one Lagrangian reference, and a bisection of tau_max for each of
+# the 144 (variant, h, ppc) of the paper scene (how many runs each takes depends on the outcomes);
+# 244 jobs in all. What it found: docs/findings.md and docs/stability.md.
 batch_size: 24
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
 # half blend): transfer PIC (always a variant, the paper's method), FLIP and two blends, and the
