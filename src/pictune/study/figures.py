@@ -143,7 +143,7 @@ def _axes_labels(ax, first, ppc, hs, variant=None, last_row=True):
     ax.set_title(f"{variant}: {ppc} particles per cell" if variant else f"{ppc} particles per cell")
 
 
-def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
+def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None, title=None):
     """The (h, tau) plane for each ppc, every run marked ok / unstable / nonphysical."""
     df = pd.read_csv(metrics_csv)
     boundary = pd.read_csv(boundary_csv) if boundary_csv else None
@@ -169,11 +169,11 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None):
             _cfl_line(ax, df, cmax, boundary, ppc, variant)
             _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
         _legend_below(fig, axes)
-        fig.suptitle(f"{scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)", y=1.03)
+        fig.suptitle(f"{title or scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)", y=1.03)
     save(fig, out_png, out_pdf)
 
 
-def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv=None):
+def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv=None, title=None):
     """One metric's error over (h, tau) for each ppc, log colour scale, failed runs masked."""
     df = pd.read_csv(metrics_csv)
     if column not in df:
@@ -214,11 +214,11 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         _legend_below(fig, axes)
         cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
         cb.set_label(LABELS.get(column, column))
-        fig.suptitle(f"{scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
+        fig.suptitle(f"{title or scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
     save(fig, out_png, out_pdf)
 
 
-def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, reference_seconds=None):
+def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, reference_seconds=None, title=None):
     """Every stable run as a point (error against wall seconds, coloured by ppc), with the Pareto
     front of each metric and the reference run's cost."""
     df = pd.read_csv(metrics_csv)
@@ -263,6 +263,6 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
         for ax in axes.flat[n:]:
             ax.set_visible(False)
         axes.flat[0].legend(loc="best")
-        fig.suptitle(f"{scene.name}: error against run time ({len(ok)} stable of {len(df)} runs)")
+        fig.suptitle(f"{title or scene.name}: error against run time ({len(ok)} stable of {len(df)} runs)")
         fig.tight_layout()
     save(fig, out_png, out_pdf)

@@ -80,11 +80,14 @@ def figures(smk):
     p = _setup(smk)
     scene = p.scene()
     boundary_csv = smk.input.get("boundary")
-    fig.stability_map(smk.input.metrics, scene, smk.output.stability, boundary_csv=boundary_csv)
+    title = p.name if p.name == p.problem else f"{p.name} ({p.problem})"  # the study's scene, then its problem
+    fig.stability_map(smk.input.metrics, scene, smk.output.stability, boundary_csv=boundary_csv, title=title)
     for column, png in zip(smk.params.columns, smk.output.maps):
-        fig.accuracy_map(smk.input.metrics, scene, column, png, boundary_csv=boundary_csv)
+        fig.accuracy_map(smk.input.metrics, scene, column, png, boundary_csv=boundary_csv, title=title)
     ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
-    fig.error_vs_runtime(smk.input.metrics, scene, p.error_columns, smk.output.cost, reference_seconds=ref_seconds)
+    fig.error_vs_runtime(
+        smk.input.metrics, scene, p.error_columns, smk.output.cost, reference_seconds=ref_seconds, title=title
+    )
 
 
 def boundary_pair(smk):
