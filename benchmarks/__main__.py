@@ -44,11 +44,12 @@ def pic_case(cells, ppc):
     return scene, state, tau
 
 
-def pic_args(scene, s, tau, alpha=0.0, internal=False):
+def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0):
     """The leading arguments of pictune.kernels.pic.advance for state ``s``: particles, grid, the
-    step, and the scheme (the paper's gradient; the transfer's FLIP fraction and energy carrier)."""
-    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
-            scene.gamma, s.sph, True, alpha, internal)  # fmt: skip
+    step, and the scheme (the paper's gradient; the transfer's FLIP fraction, the energy carrier,
+    the kernel's code of pictune.pic.KERNELS)."""
+    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+            scene.gamma, s.sph, True, alpha, internal, kernel)  # fmt: skip
 
 
 def bench_pic(cases, target_particle_steps=2e7):
@@ -265,13 +266,16 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
         shutil.rmtree(work, ignore_errors=True)
 
 
-# The PIC family (pictune.params.PIC: transfer, flip_fraction, energy_carrier), as kernel flags.
+# The PIC family (pictune.params.PIC: transfer, flip_fraction, energy_carrier, kernel), as kernel flags:
+# (FLIP fraction, internal energy carried, kernel code).
 VARIANTS = {
-    "pic": (0.0, False),
-    "blend": (0.5, False),
-    "flip": (1.0, False),
-    "pic_internal": (0.0, True),
-    "blend_internal": (0.5, True),
+    "pic": (0.0, False, 0),
+    "blend": (0.5, False, 0),
+    "flip": (1.0, False, 0),
+    "pic_internal": (0.0, True, 0),
+    "blend_internal": (0.5, True, 0),
+    "pic_ngp": (0.0, False, 1),
+    "pic_quadratic": (0.0, False, 2),
 }
 
 
@@ -280,11 +284,11 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
     from pictune.kernels import pic as k
 
     out = {}
-    for name, (alpha, internal) in VARIANTS.items():
+    for name, (alpha, internal, kernel) in VARIANTS.items():
         scene, s, tau = pic_case(cells, ppc)
         steps = max(2, int(target_particle_steps / s.x.size))
         work = s.work()
-        args = pic_args(scene, s, tau, alpha, internal)
+        args = pic_args(scene, s, tau, alpha, internal, kernel)
         k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
         out[name] = {"ns_per_particle_step": 1e9 * t / (steps * s.x.size)}

@@ -199,6 +199,7 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
         a.qp,
         a.cell,
         a.frac,
+        a.frac2,
         a.rho,
         a.v,
         a.eps,
@@ -212,6 +213,7 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
         True,
         0.0,  # alpha: the paper's PIC transfer
         False,  # the particles carry total energy
+        0,  # the paper's top-hat kernel
         20,
         1.0,
         1e9,

@@ -181,3 +181,59 @@ def test_bad_time_step_options_are_refused_by_name(params, key, needle):
     with pytest.raises(ParameterError) as info:
         resolve("pic", {"h": 0.01, "ppc": 4, **params})
     assert info.value.key == key and needle in str(info.value)
+
+
+# ---------------------------------------------------------------- kernels
+def test_the_planar_quadratic_kernel_is_the_textbook_tsc_spline():
+    """Away from the walls the planar quadratic weights are the quadratic B-spline of
+    triangular-shaped-cloud assignment (Hockney and Eastwood): with xi = (x - x_j) / h in
+    [-1/2, 1/2] for the nearest centre x_j, w_{j-1} = (1/2 - xi)^2 / 2, w_j = 3/4 - xi^2,
+    w_{j+1} = (1/2 + xi)^2 / 2; an independent formula, to round-off."""
+    from pictune.kernels import pic as k
+
+    n, h = 50, 0.02
+    x = np.linspace(0.1, 0.9, 257)
+    cell, w0, w1 = np.empty(x.size, np.int64), np.empty(x.size), np.empty(x.size)
+    k.particle_weights3(x, h, 1.0, n, False, 2, cell, w0, w1)
+    j = np.floor(x / h).astype(int)
+    xi = x / h - (j + 0.5)
+    expected = [(j - 1, 0.5 * (0.5 - xi) ** 2), (j, 0.75 - xi**2), (j + 1, 0.5 * (0.5 + xi) ** 2)]
+    got = np.zeros((x.size, n))
+    rows = np.arange(x.size)
+    np.add.at(got, (rows, cell), w0)
+    np.add.at(got, (rows, cell + 1), w1)
+    np.add.at(got, (rows, cell + 2), 1.0 - w0 - w1)
+    for idx, w in expected:
+        np.testing.assert_allclose(got[rows, idx], w, atol=1e-13)
+
+
+@pytest.mark.parametrize("kernel", ["tophat", "ngp", "quadratic"])
+def test_every_kernel_reads_a_uniform_gas_exactly(kernel):
+    """The density is the deposit over the deposit of a uniform gas (Verboncoeur's correction,
+    done with the same kernel), so a uniform gas is uniform to round-off in every cell, the first
+    cells at the centre and the last at the wall included."""
+    from pictune.pic import initial_state
+
+    s = initial_state(get_scene("paper", A=1e-300), 0.02, 4, kernel=kernel)
+    np.testing.assert_allclose(s.rho, 1.0, rtol=1e-13)
+
+
+@pytest.mark.parametrize("kernel", ["ngp", "quadratic"])
+def test_every_kernel_conserves_mass_and_with_the_compatible_gradient_energy(kernel):
+    """Measured on Sod, h = 0.005, tau = 5e-4, ppc 8, compatible gradient: mass to 2e-16, total energy
+    to 6.3e-15 (quadratic) and 9.7e-16 (NGP)."""
+    ds = run("sod", "pic", h=0.005, tau=0.0005, ppc=8, kernel=kernel, gradient="compatible")
+    assert ds.attrs["status"] == "ok"
+    assert abs(_rel(ds, "total_mass")) < 1e-14 and abs(_rel(ds, "total_energy")) < 1e-12
+
+
+def test_the_quadratic_kernel_converges_on_sod_and_ngp_does_not():
+    """L1 density error against the exact solution at h = 0.01, 0.005, 0.0025 (tau = 0.2 h, ppc 8).
+    Measured: quadratic 0.0286, 0.0189, 0.0122 (a little more diffusive than the top-hat's 0.0228,
+    0.0147, 0.0096); NGP 0.053, 0.072, 0.127: nearest-grid-point weighting makes each particle's
+    deposit jump by a whole cell, and the noise grows as the cells shrink (Harlow's original
+    weighting, kept for contrast)."""
+    quad = [_sod_l1(h, kernel="quadratic") for h in (0.01, 0.005, 0.0025)]
+    assert quad[1] < 0.8 * quad[0] and quad[2] < 0.8 * quad[1] and quad[2] < 0.015, quad
+    ngp = [_sod_l1(h, kernel="ngp") for h in (0.01, 0.005, 0.0025)]
+    assert ngp[2] > ngp[0] > quad[0], ngp

@@ -146,6 +146,16 @@ PIC = {
             maximum=1,
         ),
         Param(
+            "kernel",
+            "tophat",
+            str,
+            "particle shape of the transfers: 'tophat' (the paper's eq. 10: a shell of width h over two "
+            "cells), 'ngp' (Harlow's nearest grid point, for contrast) or 'quadratic' (the quadratic "
+            "B-spline: a triangle of half-width h over three cells); each with the spherical volume "
+            "weighting, clipped at r = 0 and at the wall",
+            choices=("tophat", "ngp", "quadratic"),
+        ),
+        Param(
             "timestep",
             "fixed",
             str,

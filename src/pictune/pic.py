@@ -72,7 +72,10 @@ def particles(scene: Scene, edges, ppc: int, jitter: float = 0.0, seed: int = 0)
     return x, m, init, cell
 
 
-def effective_volumes(scene: Scene, edges, ppc: int):
+KERNELS = {"tophat": 0, "ngp": 1, "quadratic": 2}  # the kernels' codes in pictune.kernels.pic
+
+
+def effective_volumes(scene: Scene, edges, ppc: int, kernel: str = "tophat"):
     """Volumes that turn deposited mass into density on this grid (Verboncoeur's correction).
 
     With spherical volume weighting, the top-hat kernel of a shell near the centre spreads its mass
@@ -98,6 +101,7 @@ def effective_volumes(scene: Scene, edges, ppc: int):
         scene.geometry == "spherical",
         vol_eff,
         dummy,
+        KERNELS[kernel],
     )
     return vol_eff
 
@@ -112,6 +116,7 @@ class State:
     qp: np.ndarray  # (np,) particle specific energies: total or internal, by the energy carrier
     cell: np.ndarray  # (np,) work: left cell of each particle's kernel
     frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
+    frac2: np.ndarray  # (np,) work: fraction in the next cell (three-cell kernels only)
     rho: np.ndarray  # (n,) cell density
     v: np.ndarray  # (n,) cell velocity
     eps: np.ndarray  # (n,) cell specific internal energy
@@ -128,7 +133,13 @@ class State:
 
 
 def initial_state(
-    scene: Scene, h: float, ppc: int, jitter: float = 0.0, seed: int = 0, energy_carrier: str = "total"
+    scene: Scene,
+    h: float,
+    ppc: int,
+    jitter: float = 0.0,
+    seed: int = 0,
+    energy_carrier: str = "total",
+    kernel: str = "tophat",
 ) -> State:
     """Particles laid out on the scene's initial state, and the grid as their projection (so grid
     and particles agree from t = 0). Each particle starts with the velocity and energy of its cell."""
@@ -137,16 +148,17 @@ def initial_state(
     edges, centres, area, _ = mesh(scene, h)
     n = centres.size
     x, m, init, cell = particles(scene, edges, ppc, jitter, seed)
-    vol_eff = effective_volumes(scene, edges, ppc)
+    vol_eff = effective_volumes(scene, edges, ppc, kernel)
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
     up = init.velocity[cell].copy()
     qp = init.specific_internal_energy[cell] + (0.0 if internal else 0.5 * up**2)
-    k.deposit(x, m, up, h, scene.length, n, sph, mass, mom)
-    k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot)
+    k.deposit(x, m, up, h, scene.length, n, sph, mass, mom, KERNELS[kernel])
+    k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
     return State(
-        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), rho, v, eps, area, vol_eff, centres, h,
+        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), np.zeros(x.size), rho, v, eps, area, vol_eff,
+        centres, h,
         scene.length, sph,
     )  # fmt: skip
 
@@ -161,15 +173,15 @@ def solve(scene: Scene, p: dict) -> dict:
     t_start = _time.perf_counter()
     h = p["h"]
     adaptive = p["timestep"] == "adaptive"
-    s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"])
+    s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"], p["kernel"])
     # alpha: 0 for PIC, 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
     alpha, internal = p["flip_fraction"], p["energy_carrier"] == "internal"
     rho, v, eps, vol_eff, centres = s.rho, s.v, s.eps, s.vol, s.centres
     n = centres.size
     work = s.work()
     # The arguments every kernel call shares: particles and grid first, the scheme's options last.
-    state = (s.x, s.m, s.up, s.qp, s.cell, s.frac, rho, v, eps, s.area, vol_eff, h, scene.length)
-    scheme = (scene.gamma, s.sph, p["gradient"] == "paper", alpha, internal)
+    state = (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, rho, v, eps, s.area, vol_eff, h, scene.length)
+    scheme = (scene.gamma, s.sph, p["gradient"] == "paper", alpha, internal, KERNELS[p["kernel"]])
 
     snaps = np.asarray(scene.snapshots)
     snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)

@@ -50,6 +50,61 @@ def _weights(x, h, inv_h, length, n, sph):
     return left, (face - a) / (b - a)
 
 
+@njit(cache=True, inline="always")
+def _tri_cumulative(s, x, h, inv_h, sph):
+    """Mass of the triangle particle centred at x between r = x and r = x + s (negative for s < 0):
+    the integral of its shape (1 - |t|/h)/h times the volume element, (x + t)^2 in spherical
+    geometry (4 pi dropped), 1 in planar, written out in the small offset t (no cancellation)."""
+    u = min(abs(s), h)
+    u2 = u * u
+    i0 = (u - 0.5 * u2 * inv_h) * inv_h
+    if not sph:
+        return i0 if s >= 0.0 else -i0
+    u3 = u2 * u
+    i1 = (0.5 * u2 - u3 * inv_h / 3.0) * inv_h
+    i2 = (u3 / 3.0 - 0.25 * u3 * u * inv_h) * inv_h
+    if s >= 0.0:
+        return x * x * i0 + 2.0 * x * i1 + i2
+    return -(x * x * i0 - 2.0 * x * i1 + i2)
+
+
+@njit(cache=True, inline="always")
+def _weights3(x, h, inv_h, length, n, sph, kernel):
+    """Weights of the kernels that are not the paper's top-hat, as fractions of three cells
+    (k, k+1, k+2), the third 1 minus the other two.
+
+    kernel 1, NGP (Harlow's original nearest-grid-point weighting): the cell holding x takes all.
+    kernel 2, quadratic B-spline: the particle is a triangle of half-width h (two top-hats
+    convolved), its fraction in a cell the integral of that shape times the volume element over the
+    cell (the spherical volume weighting); the support is clipped to [0, L] and renormalised, so the
+    fractions sum to one and nothing leaks through the centre or the wall.
+
+    Returns
+    -------
+    (k, w0, w1)
+    """
+    if kernel == 1:
+        return min(int(x * inv_h), n - 1), 1.0, 0.0
+    a = max(x - h, 0.0)
+    b = min(x + h, length)
+    k = min(int(a * inv_h), n - 1)
+    # cumulative masses at the support's ends and the two faces inside it (clipped to the support)
+    ca = _tri_cumulative(a - x, x, h, inv_h, sph)
+    c1 = _tri_cumulative(min((k + 1) * h, b) - x, x, h, inv_h, sph)
+    c2 = _tri_cumulative(min((k + 2) * h, b) - x, x, h, inv_h, sph)
+    cb = _tri_cumulative(b - x, x, h, inv_h, sph)
+    inv_total = 1.0 / (cb - ca)
+    return k, (c1 - ca) * inv_total, (c2 - c1) * inv_total
+
+
+@njit(cache=True)
+def particle_weights3(x, h, length, n, sph, kernel, cell, frac, frac2):
+    """Three-cell kernel weights of every particle (see :func:`_weights3`)."""
+    inv_h = 1.0 / h
+    for p in range(x.shape[0]):
+        cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+
+
 @njit(cache=True)
 def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new):
     """Stage one: the explicit Eulerian scheme (paper eq. 9) for pressure forces and their work.
@@ -246,6 +301,97 @@ def lagrangian_stage(
     return code, ordered
 
 
+@njit(cache=True, inline="always")
+def _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, etot):
+    """Add the register sums of the cell triple (cur, cur + 1, cur + 2) to the grid totals, indices
+    clipped to the last cell as in the gather (the clipped kernel gives cells beyond it nothing but
+    round-off, which stays in the domain so that mass is conserved exactly)."""
+    if cur < 0:
+        return
+    c1 = min(cur + 1, n - 1)
+    c2 = min(cur + 2, n - 1)
+    mass[cur] += m0
+    mom[cur] += p0
+    etot[cur] += e0
+    mass[c1] += m1
+    mom[c1] += p1
+    etot[c1] += e1
+    mass[c2] += m2
+    mom[c2] += p2
+    etot[c2] += e2
+
+
+@njit(cache=True)
+def lagrangian_stage3(
+    x, m, up, qp, cell, frac, frac2, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
+    mass, mom, qtot,
+):  # fmt: skip
+    """Stage two with a three-cell kernel (NGP or the quadratic B-spline, :func:`_weights3`): the
+    same transfer, push and projection as :func:`lagrangian_stage`, whose docstring states them."""
+    n = v_new.shape[0]
+    mass[:] = 0.0
+    mom[:] = 0.0
+    qtot[:] = 0.0
+    code = OK
+    ordered = True
+    prev = -1.0
+    inv_h = 1.0 / h
+    flip = alpha > 0.0
+    beta = 1.0 - alpha
+    cur = -1
+    m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+    for p in range(x.shape[0]):
+        k = cell[p]
+        w0 = frac[p]
+        w1 = frac2[p]
+        w2 = 1.0 - w0 - w1
+        k1 = min(k + 1, n - 1)
+        k2 = min(k + 2, n - 1)
+        u = w0 * theta[k] + w1 * theta[k1] + w2 * theta[k2]
+        vp = w0 * v_new[k] + w1 * v_new[k1] + w2 * v_new[k2]
+        ep = w0 * q_new[k] + w1 * q_new[k1] + w2 * q_new[k2]
+        if flip:
+            vp = alpha * (up[p] + vp - (w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2])) + beta * vp
+            ep = alpha * (qp[p] + ep - (w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])) + beta * ep
+            up[p] = vp
+            qp[p] = ep
+        xn = x[p] + tau * u
+        if xn < 0.0:
+            xn = -xn
+        if xn > length:
+            xn = 2.0 * length - xn
+        if xn < 0.0 or xn > length or not np.isfinite(xn):
+            code = ESCAPED
+            xn = min(max(xn, 0.0), length) if np.isfinite(xn) else x[p]
+        x[p] = xn
+        if xn < prev:
+            ordered = False
+        prev = xn
+        k, w0, w1 = _weights3(xn, h, inv_h, length, n, sph, kernel)
+        cell[p] = k
+        frac[p] = w0
+        frac2[p] = w1
+        w2 = 1.0 - w0 - w1
+        if k != cur:  # register sums of the cell triple, written when the triple changes
+            _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, qtot)
+            cur = k
+            m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+        mp = m[p]
+        mv = mp * vp
+        me = mp * ep
+        m0 += mp * w0
+        m1 += mp * w1
+        m2 += mp * w2
+        p0 += mv * w0
+        p1 += mv * w1
+        p2 += mv * w2
+        e0 += me * w0
+        e1 += me * w1
+        e2 += me * w2
+    _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, qtot)
+    return code, ordered
+
+
 @njit(cache=True)
 def sort_particles(x, m, up, qp, budget):
     """Restore ascending order of the particles (x, m, up, qp) by insertion sort, O(np + inversions);
@@ -317,14 +463,23 @@ def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
 
 
 @njit(cache=True)
-def deposit(x, m, q, h, length, n, sph, mass, total):
-    """Project particles to the grid: cell mass and cell total of a per-particle specific quantity q.
+def deposit(x, m, q, h, length, n, sph, mass, total, kernel=0):
+    """Project particles to the grid: cell mass and cell total of a per-particle specific quantity q,
+    with the top-hat kernel (``kernel`` 0) or a three-cell one (:func:`_weights3`).
 
     Used at start-up (particles carry the scene's initial values) and by tests.
     """
     mass[:] = 0.0
     total[:] = 0.0
     inv_h = 1.0 / h
+    if kernel != 0:
+        for p in range(x.shape[0]):
+            k, w0, w1 = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+            for j, w in ((k, w0), (k + 1, w1), (k + 2, 1.0 - w0 - w1)):
+                if w != 0.0:
+                    mass[min(j, n - 1)] += m[p] * w
+                    total[min(j, n - 1)] += m[p] * q[p] * w
+        return
     for p in range(x.shape[0]):
         k, wl = _weights(x[p], h, inv_h, length, n, sph)
         mass[k] += m[p] * wl
@@ -345,8 +500,8 @@ def total_energy(rho, v, eps, vol):
 
 @njit(cache=True)
 def step(
-    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha, internal,
-    e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+    internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -367,14 +522,20 @@ def step(
         else:
             q_old[i] = eps[i] + 0.5 * v[i] * v[i]
             q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
-    code, ordered = lagrangian_stage(
-        x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
-    )
+    if kernel == 0:
+        code, ordered = lagrangian_stage(
+            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
+        )
+    else:
+        code, ordered = lagrangian_stage3(
+            x, m, up, qp, cell, frac, frac2, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
+            mass, mom, etot,
+        )  # fmt: skip
     if code != OK:
         return code, False
     if not ordered:
         sort_particles(x, m, up, qp, 64 * x.shape[0])
-        particle_weights(x, h, length, n, sph, cell, frac)
+        all_weights(x, h, length, n, sph, kernel, cell, frac, frac2)
     code = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
     if code != OK:
         return code, False
@@ -384,6 +545,15 @@ def step(
     if abs(e - e_ref) > energy_tol * abs(e_ref):
         return ENERGY_GROWTH, True
     return OK, True
+
+
+@njit(cache=True)
+def all_weights(x, h, length, n, sph, kernel, cell, frac, frac2):
+    """Every particle's kernel weights, for the kernel in use (0: the top-hat)."""
+    if kernel == 0:
+        particle_weights(x, h, length, n, sph, cell, frac)
+    else:
+        particle_weights3(x, h, length, n, sph, kernel, cell, frac, frac2)
 
 
 @njit(cache=True)
@@ -401,8 +571,8 @@ def max_signal_speed(rho, v, eps, gamma):
 
 @njit(cache=True)
 def advance(
-    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha, internal,
-    nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+    internal, kernel, nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -431,11 +601,11 @@ def advance(
     (code, steps)
         The return code and the number of completed steps.
     """
-    particle_weights(x, h, length, rho.shape[0], sph, cell, frac)
+    all_weights(x, h, length, rho.shape[0], sph, kernel, cell, frac, frac2)
     for k in range(nsteps):
         code, completed = step(
-            x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
-            internal, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+            x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+            alpha, internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if code != OK:
             return code, k + completed
@@ -444,8 +614,9 @@ def advance(
 
 @njit(cache=True)
 def advance_to(
-    x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph, paper_gradient,
-    alpha, internal, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
+    paper_gradient, alpha, internal, kernel, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot,
+    q_old, q_new,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
     (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
@@ -456,7 +627,7 @@ def advance_to(
     (code, steps, t, tau)
         The return code, the completed steps, the time reached and the size of the last step tried.
     """
-    particle_weights(x, h, length, rho.shape[0], sph, cell, frac)
+    all_weights(x, h, length, rho.shape[0], sph, kernel, cell, frac, frac2)
     tau = 0.0
     for k in range(max_steps):
         if t >= t_target:
@@ -466,8 +637,8 @@ def advance_to(
         if t + tau >= t_target * (1.0 - 1e-14):
             tau = t_target - t
         code, completed = step(
-            x, m, up, qp, cell, frac, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
-            internal, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+            x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+            alpha, internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
