@@ -44,12 +44,12 @@ def pic_case(cells, ppc):
     return scene, state, tau
 
 
-def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0):
+def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0, affine=False):
     """The leading arguments of pictune.kernels.pic.advance for state ``s``: particles, grid, the
     step, and the scheme (the paper's gradient; the transfer's FLIP fraction, the energy carrier,
     the kernel's code of pictune.pic.KERNELS)."""
     return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
-            scene.gamma, s.sph, True, alpha, internal, kernel)  # fmt: skip
+            scene.gamma, s.sph, True, alpha, internal, kernel, affine)  # fmt: skip
 
 
 def bench_pic(cases, target_particle_steps=2e7):
@@ -267,15 +267,16 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
 
 
 # The PIC family (pictune.params.PIC: transfer, flip_fraction, energy_carrier, kernel), as kernel flags:
-# (FLIP fraction, internal energy carried, kernel code).
+# (FLIP fraction, internal energy carried, kernel code, affine velocity).
 VARIANTS = {
-    "pic": (0.0, False, 0),
-    "blend": (0.5, False, 0),
-    "flip": (1.0, False, 0),
-    "pic_internal": (0.0, True, 0),
-    "blend_internal": (0.5, True, 0),
-    "pic_ngp": (0.0, False, 1),
-    "pic_quadratic": (0.0, False, 2),
+    "pic": (0.0, False, 0, False),
+    "blend": (0.5, False, 0, False),
+    "flip": (1.0, False, 0, False),
+    "apic": (0.0, False, 0, True),
+    "pic_internal": (0.0, True, 0, False),
+    "blend_internal": (0.5, True, 0, False),
+    "pic_ngp": (0.0, False, 1, False),
+    "pic_quadratic": (0.0, False, 2, False),
 }
 
 
@@ -284,11 +285,11 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
     from pictune.kernels import pic as k
 
     out = {}
-    for name, (alpha, internal, kernel) in VARIANTS.items():
+    for name, (alpha, internal, kernel, affine) in VARIANTS.items():
         scene, s, tau = pic_case(cells, ppc)
         steps = max(2, int(target_particle_steps / s.x.size))
         work = s.work()
-        args = pic_args(scene, s, tau, alpha, internal, kernel)
+        args = pic_args(scene, s, tau, alpha, internal, kernel, affine)
         k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
         out[name] = {"ns_per_particle_step": 1e9 * t / (steps * s.x.size)}

@@ -1,16 +1,18 @@
 # The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
 # the paper's explosion on a fine sweep around the stability boundary, the linear pulse, and the
 # Sod tube against its exact solution.
-# Planned: 1772 PIC sweep runs (paper 1584 = 6 variants x 264, acoustic 128 and sod 60 = 2 variants
-# x 64 and 30) in 86 batch jobs, one Lagrangian reference, and a bisection of tau_max for each of
-# the 144 (variant, h, ppc) of the paper scene (how many runs each takes depends on the outcomes);
-# 244 jobs in all. What it found: docs/findings.md and docs/stability.md.
+# Planned: 2300 PIC sweep runs (paper 2112 = 8 variants x 264, acoustic 128 and sod 60 = 2 variants
+# x 64 and 30) in 110 batch jobs, one Lagrangian reference, and a bisection of tau_max for each of
+# the 192 (variant, h, ppc) of the paper scene (how many runs each takes depends on the outcomes);
+# 316 jobs in all. What it found: docs/findings.md and docs/stability.md.
 batch_size: 24
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
-# half blend): transfer PIC (always a variant, the paper's method), FLIP and two blends, and the
-# internal-energy carrier with PIC and a blend. Options: pictune.params.PIC (pictune run --help).
+# half blend): transfer PIC (always a variant, the paper's method), FLIP, APIC and two blends, the
+# quadratic B-spline kernel, and the internal-energy carrier with PIC and a blend. Options: pictune.params.PIC (pictune run --help).
 variants:
   flip: {transfer: flip}
+  apic: {transfer: apic}
+  quadratic: {kernel: quadratic}
   blend: {transfer: blend, flip_fraction: 0.5}
   blend90: {transfer: blend, flip_fraction: 0.9}
   pic_internal: {energy_carrier: internal}

@@ -214,6 +214,7 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
         0.0,  # alpha: the paper's PIC transfer
         False,  # the particles carry total energy
         0,  # the paper's top-hat kernel
+        False,  # no affine (APIC) velocity
         20,
         1.0,
         1e9,

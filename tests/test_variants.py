@@ -128,7 +128,7 @@ def test_run_files_record_the_variant():
 @pytest.mark.parametrize(
     "params, key, needle",
     [
-        ({"transfer": "apic"}, "transfer", "'pic', 'flip', 'blend'"),
+        ({"transfer": "vlasov"}, "transfer", "'pic', 'flip', 'blend', 'apic'"),
         ({"transfer": "blend", "flip_fraction": 1.5}, "flip_fraction", "<= 1"),
         ({"transfer": "flip", "flip_fraction": 0.5}, "flip_fraction", "only with transfer = 'blend' (flip is 1)"),
         ({"energy_carrier": "entropy"}, "energy_carrier", "'total', 'internal'"),
@@ -237,3 +237,36 @@ def test_the_quadratic_kernel_converges_on_sod_and_ngp_does_not():
     assert quad[1] < 0.8 * quad[0] and quad[2] < 0.8 * quad[1] and quad[2] < 0.015, quad
     ngp = [_sod_l1(h, kernel="ngp") for h in (0.01, 0.005, 0.0025)]
     assert ngp[2] > ngp[0] > quad[0], ngp
+
+
+# ---------------------------------------------------------------- APIC
+def test_apic_conserves_like_pic_and_keeps_the_velocity_slope():
+    """APIC (transfer='apic') deposits each particle's affine velocity u_p + c_p (x_i - x_p), c_p the
+    grid's gradient between its cells: mass and, with the compatible gradient, total energy stay at
+    round-off (measured on Sod: 0 and 1.6e-15), and because the projection no longer averages the
+    slope away, the linear pulse's front error at sigma = 0.05, h = 0.004 falls from PIC's 25% to
+    7.9% (measured)."""
+    ds = run("sod", "pic", h=0.005, tau=0.0005, ppc=8, transfer="apic", gradient="compatible")
+    assert ds.attrs["status"] == "ok"
+    assert abs(_rel(ds, "total_mass")) < 1e-14 and abs(_rel(ds, "total_energy")) < 1e-12
+    scene = get_scene("acoustic")
+    errors = {}
+    for transfer in ("pic", "apic"):
+        ds = run(scene, "pic", h=0.004, tau=0.05 * 0.004 / C0, ppc=8, transfer=transfer)
+        ts = metrics.time_series(ds, scene)
+        errors[transfer] = abs(metrics.front_speed(ds["time_actual"].values, ts["front_radius"], 1.0) / C0 - 1)
+    assert errors["apic"] < 0.12 and errors["pic"] > 2 * errors["apic"], errors
+
+
+def test_apic_on_sod_improves_under_refinement():
+    """L1 density error (tau = 0.2 h, ppc 8) measured 0.0197, 0.0132, 0.0111 at h = 0.01, 0.005,
+    0.0025: below PIC's on the coarser grids (0.0228, 0.0147), and falling at each halving, more
+    slowly on the finest grid (ratio 0.84), where the undamped slope starts to ring at the shock."""
+    errs = [_sod_l1(h, transfer="apic") for h in (0.01, 0.005, 0.0025)]
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 0.012, errs
+
+
+def test_apic_needs_a_kernel_with_a_slope():
+    with pytest.raises(ParameterError) as info:
+        resolve("pic", {"h": 0.01, "tau": 1e-3, "ppc": 4, "transfer": "apic", "kernel": "ngp"})
+    assert info.value.key == "kernel" and "'tophat' or 'quadratic'" in str(info.value)

@@ -134,8 +134,9 @@ PIC = {
             str,
             "how particles take velocity and energy from the grid each step: 'pic' (Harlow, the paper: the "
             "grid's new values), 'flip' (Brackbill and Ruppel: their own values plus the grid's increments) "
-            "or 'blend' (flip_fraction of FLIP, the rest PIC)",
-            choices=("pic", "flip", "blend"),
+            "or 'blend' (flip_fraction of FLIP, the rest PIC), or 'apic' (affine PIC, Jiang et al. 2015: PIC that "
+            "also carries the grid's velocity gradient across the projection)",
+            choices=("pic", "flip", "blend", "apic"),
         ),
         Param(
             "flip_fraction",
@@ -252,8 +253,11 @@ def resolve(method: str, params: dict) -> dict:
         out["c_quad"] = out["c_lin"] = 0.0
     if method == "pic":
         _check_timestep(params, out)
+        if out["transfer"] == "apic" and out["kernel"] == "ngp":
+            raise ParameterError("kernel", "kernel = 'ngp' has no velocity gradient within a particle for "
+                                 "transfer = 'apic'; valid: 'tophat' or 'quadratic' with 'apic'")  # fmt: skip
     if method == "pic" and out["transfer"] != "blend":
-        alpha = {"pic": 0.0, "flip": 1.0}[out["transfer"]]
+        alpha = {"pic": 0.0, "apic": 0.0, "flip": 1.0}[out["transfer"]]
         # A run file records the alpha in use, so a recorded (pic, 0) or (flip, 1) resolves again.
         if params.get("flip_fraction") is not None and out["flip_fraction"] != alpha:
             raise ParameterError(

@@ -181,7 +181,15 @@ def solve(scene: Scene, p: dict) -> dict:
     work = s.work()
     # The arguments every kernel call shares: particles and grid first, the scheme's options last.
     state = (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, rho, v, eps, s.area, vol_eff, h, scene.length)
-    scheme = (scene.gamma, s.sph, p["gradient"] == "paper", alpha, internal, KERNELS[p["kernel"]])
+    scheme = (
+        scene.gamma,
+        s.sph,
+        p["gradient"] == "paper",
+        alpha,
+        internal,
+        KERNELS[p["kernel"]],
+        p["transfer"] == "apic",
+    )
 
     snaps = np.asarray(scene.snapshots)
     snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)

@@ -198,8 +198,9 @@ def particle_weights(x, h, length, n, sph, cell, frac):
 
 @njit(cache=True)
 def lagrangian_stage(
-    x, m, up, qp, cell, frac, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, qtot
-):
+    x, m, up, qp, cell, frac, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, qtot,
+    affine=False,
+):  # fmt: skip
     """Stage two: particles take velocity and specific energy from the grid with the top-hat
     kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
     x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
@@ -238,6 +239,9 @@ def lagrangian_stage(
     q_old, q_new : (n,) the carried specific energy on the grid at t^n and t^{n+1}.
     alpha : float in [0, 1], the FLIP fraction.
     mass, mom, qtot : (n,) output: cell mass, momentum and carried energy after projection.
+    affine : APIC (Jiang et al. 2015, in 1-D): the particle also takes the grid's velocity gradient
+        c_p (between its two cells) and deposits the affine velocity u_p + c_p (x_i - x_p) to each
+        cell centre x_i, so the projection does not average the velocity's slope away.
 
     Returns
     -------
@@ -270,6 +274,8 @@ def lagrangian_stage(
             ep = alpha * (qp[p] + ep - (wl * q_old[k] + wr * q_old[k2])) + beta * ep
             up[p] = vp
             qp[p] = ep
+        # APIC's affine velocity: the gradient of the grid velocity between the particle's cells
+        grad = (v_new[k2] - v_new[k]) * inv_h if affine and k2 != k else 0.0
         xn = x[p] + tau * u
         if xn < 0.0:
             xn = -xn
@@ -292,11 +298,16 @@ def lagrangian_stage(
             ml = mr = pl = pr = el = er = 0.0
         mp = m[p]
         ml += mp * wl
-        pl += mp * vp * wl
         el += mp * ep * wl
         mr += mp * wr
-        pr += mp * vp * wr
         er += mp * ep * wr
+        if affine:  # u_p + c_p (x_i - x_p) at the centres x_k = (k + 1/2) h and x_k + h
+            dl = (k + 0.5) * h - xn
+            pl += mp * (vp + grad * dl) * wl
+            pr += mp * (vp + grad * (dl + h)) * wr
+        else:
+            pl += mp * vp * wl
+            pr += mp * vp * wr
     _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, qtot)
     return code, ordered
 
@@ -324,7 +335,7 @@ def _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, etot):
 @njit(cache=True)
 def lagrangian_stage3(
     x, m, up, qp, cell, frac, frac2, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
-    mass, mom, qtot,
+    mass, mom, qtot, affine=False,
 ):  # fmt: skip
     """Stage two with a three-cell kernel (NGP or the quadratic B-spline, :func:`_weights3`): the
     same transfer, push and projection as :func:`lagrangian_stage`, whose docstring states them."""
@@ -355,6 +366,12 @@ def lagrangian_stage3(
             ep = alpha * (qp[p] + ep - (w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])) + beta * ep
             up[p] = vp
             qp[p] = ep
+        grad = 0.0
+        if affine:  # APIC with the quadratic B-spline: c_p = sum_i w_i v_i (x_i - x_p) / (h^2 / 4)
+            xc = (k + 0.5) * h - x[p]
+            grad = (
+                4.0 * inv_h * inv_h * (w0 * v_new[k] * xc + w1 * v_new[k1] * (xc + h) + w2 * v_new[k2] * (xc + 2 * h))
+            )
         xn = x[p] + tau * u
         if xn < 0.0:
             xn = -xn
@@ -382,9 +399,15 @@ def lagrangian_stage3(
         m0 += mp * w0
         m1 += mp * w1
         m2 += mp * w2
-        p0 += mv * w0
-        p1 += mv * w1
-        p2 += mv * w2
+        if affine:
+            d0 = (k + 0.5) * h - xn
+            p0 += mp * (vp + grad * d0) * w0
+            p1 += mp * (vp + grad * (d0 + h)) * w1
+            p2 += mp * (vp + grad * (d0 + 2 * h)) * w2
+        else:
+            p0 += mv * w0
+            p1 += mv * w1
+            p2 += mv * w2
         e0 += me * w0
         e1 += me * w1
         e2 += me * w2
@@ -501,7 +524,7 @@ def total_energy(rho, v, eps, vol):
 @njit(cache=True)
 def step(
     x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
-    internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -524,12 +547,13 @@ def step(
             q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
     if kernel == 0:
         code, ordered = lagrangian_stage(
-            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot
-        )
+            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot,
+            affine,
+        )  # fmt: skip
     else:
         code, ordered = lagrangian_stage3(
             x, m, up, qp, cell, frac, frac2, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
-            mass, mom, etot,
+            mass, mom, etot, affine,
         )  # fmt: skip
     if code != OK:
         return code, False
@@ -572,7 +596,7 @@ def max_signal_speed(rho, v, eps, gamma):
 @njit(cache=True)
 def advance(
     x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
-    internal, kernel, nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -592,6 +616,8 @@ def advance(
         projected mass into density (see pictune.pic.effective_volumes), used by both stages.
     alpha : the FLIP fraction (0: PIC, 1: FLIP).
     internal : the particles carry specific internal energy (else specific total energy).
+    kernel : 0 the top-hat, 1 NGP, 2 the quadratic B-spline (pictune.pic.KERNELS).
+    affine : APIC's affine velocity transfer (see :func:`lagrangian_stage`).
     nsteps : int
     e_ref, energy_tol : initial total energy and the relative bound on its change.
     v_new, theta, eps_new, mass, mom, etot, q_old, q_new : (n,) work arrays.
@@ -605,7 +631,7 @@ def advance(
     for k in range(nsteps):
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-            alpha, internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+            alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if code != OK:
             return code, k + completed
@@ -615,8 +641,8 @@ def advance(
 @njit(cache=True)
 def advance_to(
     x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
-    paper_gradient, alpha, internal, kernel, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot,
-    q_old, q_new,
+    paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom,
+    etot, q_old, q_new,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
     (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
@@ -638,7 +664,7 @@ def advance_to(
             tau = t_target - t
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-            alpha, internal, kernel, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+            alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
