@@ -175,6 +175,20 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
 
 
 @njit(cache=True, inline="always")
+def _push(x, dx, length):
+    """Move a particle by dx, reflected at r = 0 and at the wall; a move longer than the domain
+    (a blow-up) is clipped into it and reported. Returns (new position, escaped)."""
+    xn = x + dx
+    if xn < 0.0:
+        xn = -xn
+    if xn > length:
+        xn = 2.0 * length - xn
+    if xn < 0.0 or xn > length or not np.isfinite(xn):
+        return (min(max(xn, 0.0), length) if np.isfinite(xn) else x), True
+    return xn, False
+
+
+@njit(cache=True, inline="always")
 def _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot):
     """Add the register sums of cell pair (cur, cur + 1) to the grid totals (nothing if cur < 0)."""
     if cur < 0:
@@ -276,14 +290,9 @@ def lagrangian_stage(
             qp[p] = ep
         # APIC's affine velocity: the gradient of the grid velocity between the particle's cells
         grad = (v_new[k2] - v_new[k]) * inv_h if affine and k2 != k else 0.0
-        xn = x[p] + tau * u
-        if xn < 0.0:
-            xn = -xn
-        if xn > length:
-            xn = 2.0 * length - xn
-        if xn < 0.0 or xn > length or not np.isfinite(xn):
+        xn, escaped = _push(x[p], tau * u, length)
+        if escaped:
             code = ESCAPED
-            xn = min(max(xn, 0.0), length) if np.isfinite(xn) else x[p]
         x[p] = xn
         if xn < prev:
             ordered = False
@@ -372,14 +381,9 @@ def lagrangian_stage3(
             grad = (
                 4.0 * inv_h * inv_h * (w0 * v_new[k] * xc + w1 * v_new[k1] * (xc + h) + w2 * v_new[k2] * (xc + 2 * h))
             )
-        xn = x[p] + tau * u
-        if xn < 0.0:
-            xn = -xn
-        if xn > length:
-            xn = 2.0 * length - xn
-        if xn < 0.0 or xn > length or not np.isfinite(xn):
+        xn, escaped = _push(x[p], tau * u, length)
+        if escaped:
             code = ESCAPED
-            xn = min(max(xn, 0.0), length) if np.isfinite(xn) else x[p]
         x[p] = xn
         if xn < prev:
             ordered = False
