@@ -194,10 +194,11 @@ base = status("VmRSS:")
 with open("/proc/self/clear_refs", "w") as fh:  # reset the peak (VmHWM) to the current size
     fh.write("5")
 scene = get_scene("paper", t_end=2e-5, snapshots=[2e-5])
-ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100)
+ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100, transfer="flip")  # a FLIP run: particles carry u and q
 peak = status("VmHWM:")
 n, npart = ds.sizes["r"], ds.attrs["particles"]
-arrays = 4 * 8 * npart + 12 * 8 * n  # particle x, m and kernel-weight cache; grid state, geometry, work
+# particle x, m, u, q, cell, two kernel fractions; grid state, geometry, eight work arrays
+arrays = 7 * 8 * npart + 14 * 8 * n
 print(json.dumps({"particles": npart, "cells": n, "import_rss_bytes": base, "peak_rss_bytes": peak,
                   "array_bytes": arrays, "peak_memory_ratio": (peak - base) / arrays}))
 """
