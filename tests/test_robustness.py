@@ -136,6 +136,18 @@ BAD = [
     ),
     ("tau and sigma", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("tau", [0.001]), "both 'tau' and 'sigma'"),
     ("batch size", lambda c: c.__setitem__("batch_size", 0), "batch_size"),
+    # a sweep's fixed option that the pic variant cannot take: refused at plan time, not by every job
+    (
+        "options that do not combine",
+        lambda c: c["scenes"]["paper"]["sweep"].__setitem__("pic", {"flip_fraction": 0.3}),
+        "variant 'pic'",
+    ),
+    # the adaptive step's Courant number is the sweep's sigma axis, not a variant's option
+    (
+        "courant in a variant",
+        lambda c: c.__setitem__("variants", {"a": {"timestep": "adaptive", "courant": 0.3}}),
+        "variants.a",
+    ),
     (
         "exact without solution",
         lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "exact"}),

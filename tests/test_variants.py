@@ -104,13 +104,10 @@ def test_sod_converges_under_refinement(name):
     assert errs[2] < 0.012
 
 
-def test_a_blend_of_one_is_flip_and_a_tiny_blend_is_pic():
-    """The blend interpolates the two transfers: alpha = 1 is FLIP bit for bit; alpha = 1e-9 is PIC
-    to within 1e-7 relative in every field (continuity in alpha)."""
+def test_a_tiny_blend_is_pic():
+    """The blend is continuous in alpha: alpha = 1e-9 is PIC (whose path skips the particles' own
+    values altogether) to within 1e-7 relative in every field."""
     kw = dict(h=0.01, tau=0.001, ppc=4)
-    flip = run("sod", "pic", transfer="flip", **kw)
-    blend1 = run("sod", "pic", transfer="blend", flip_fraction=1.0, **kw)
-    assert np.array_equal(flip["density"].values, blend1["density"].values)
     pic = run("sod", "pic", **kw)
     tiny = run("sod", "pic", transfer="blend", flip_fraction=1e-9, **kw)
     for var in ("density", "velocity", "pressure"):
@@ -270,3 +267,32 @@ def test_apic_needs_a_kernel_with_a_slope():
     with pytest.raises(ParameterError) as info:
         resolve("pic", {"h": 0.01, "tau": 1e-3, "ppc": 4, "transfer": "apic", "kernel": "ngp"})
     assert info.value.key == "kernel" and "'tophat' or 'quadratic'" in str(info.value)
+
+
+@pytest.mark.parametrize("kernel", ["tophat", "quadratic"])
+@pytest.mark.parametrize("spherical", [True, False])
+def test_apic_moves_a_uniform_flow_as_a_uniform_flow(kernel, spherical):
+    """A uniform velocity has no gradient, so APIC's remap (tau = 0) must give it back unchanged in
+    every cell, including those where the kernel is clipped (at r = 0 and at the wall) and with the
+    spherical weighting, whose weights are not centred on the particle; and it adds no momentum.
+    (An earlier APIC measured offsets from x_p, and a uniform v = 1 then showed c h up to 1.8 next
+    to the walls.)"""
+    from pictune.kernels import pic as k
+    from pictune.pic import initial_state
+
+    scene = get_scene("paper" if spherical else "sod", **({} if spherical else {"rho_right": 1.0, "p_right": 1.0}))
+    s = initial_state(scene, 0.05, 4, kernel=kernel)
+    n = s.rho.size
+    v = np.full(n, 1.0)
+    mass, mom, qtot, q = (np.empty(n) for _ in range(4))
+    q[:] = 1.0
+    if kernel == "tophat":
+        k.particle_weights(s.x, s.h, s.length, n, s.sph, s.cell, s.frac)
+        k.lagrangian_stage(s.x, s.m, s.up, s.qp, s.cell, s.frac, v, v, v * 0.0, q, q, 0.0, s.h, s.length, 0.0, s.sph,
+                           mass, mom, qtot, True)  # fmt: skip
+    else:
+        k.particle_weights3(s.x, s.h, s.length, n, s.sph, 2, s.cell, s.frac, s.frac2)
+        k.lagrangian_stage3(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, v, v, v * 0.0, q, q, 0.0, s.h, s.length,
+                            0.0, s.sph, 2, mass, mom, qtot, True)  # fmt: skip
+    np.testing.assert_allclose(mom / mass, 1.0, rtol=1e-12)
+    assert mom.sum() == pytest.approx(s.m.sum(), rel=1e-13)

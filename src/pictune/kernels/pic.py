@@ -310,8 +310,12 @@ def lagrangian_stage(
         el += mp * ep * wl
         mr += mp * wr
         er += mp * ep * wr
-        if affine:  # u_p + c_p (x_i - x_p) at the centres x_k = (k + 1/2) h and x_k + h
+        if affine:
+            # u_p + c_p d_i at the centres, d_i measured from the weights' own centre sum_j w_j x_j
+            # (not x_p: with clipping or the spherical weighting the two differ), so the affine part
+            # adds no momentum: sum_i w_i d_i = 0.
             dl = (k + 0.5) * h - xn
+            dl -= wl * dl + wr * (dl + h)
             pl += mp * (vp + grad * dl) * wl
             pr += mp * (vp + grad * (dl + h)) * wr
         else:
@@ -376,11 +380,15 @@ def lagrangian_stage3(
             up[p] = vp
             qp[p] = ep
         grad = 0.0
-        if affine:  # APIC with the quadratic B-spline: c_p = sum_i w_i v_i (x_i - x_p) / (h^2 / 4)
-            xc = (k + 0.5) * h - x[p]
-            grad = (
-                4.0 * inv_h * inv_h * (w0 * v_new[k] * xc + w1 * v_new[k1] * (xc + h) + w2 * v_new[k2] * (xc + 2 * h))
-            )
+        if affine:
+            # APIC's gradient: c_p = sum_i w_i v_i d_i / sum_i w_i d_i^2, d_i = x_i - sum_j w_j x_j (the
+            # weights' centre: h^2/4 and x_p in the unclipped planar interior, not near the walls or
+            # in spherical geometry), so a uniform velocity has no gradient.
+            d0 = (k + 0.5) * h - x[p]
+            d0 -= w0 * d0 + w1 * (d0 + h) + w2 * (d0 + 2.0 * h)
+            spread = w0 * d0 * d0 + w1 * (d0 + h) ** 2 + w2 * (d0 + 2.0 * h) ** 2
+            if spread > 0.0:
+                grad = (w0 * v_new[k] * d0 + w1 * v_new[k1] * (d0 + h) + w2 * v_new[k2] * (d0 + 2.0 * h)) / spread
         xn, escaped = _push(x[p], tau * u, length)
         if escaped:
             code = ESCAPED
@@ -403,8 +411,9 @@ def lagrangian_stage3(
         m0 += mp * w0
         m1 += mp * w1
         m2 += mp * w2
-        if affine:
+        if affine:  # offsets from the weights' centre, as for the gradient: no momentum added
             d0 = (k + 0.5) * h - xn
+            d0 -= w0 * d0 + w1 * (d0 + h) + w2 * (d0 + 2.0 * h)
             p0 += mp * (vp + grad * d0) * w0
             p1 += mp * (vp + grad * (d0 + h)) * w1
             p2 += mp * (vp + grad * (d0 + 2 * h)) * w2

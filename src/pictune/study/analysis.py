@@ -140,7 +140,9 @@ AGREEMENT = (
 
 
 def _noisy(df: pd.DataFrame) -> pd.Series:
-    """The ``noisy`` flag as booleans (CSV gives text); a run without the flag counts as noisy."""
+    """The ``noisy`` flag as booleans (the CSV holds text). A scene that does not measure noise has
+    no ``noisy`` column and no noisy run; a run whose flag is missing (too few cells in the cavity to
+    measure it) counts as noisy, so it never passes for clean."""
     if "noisy" not in df:
         return pd.Series(False, index=df.index)
     return df["noisy"].map(lambda v: str(v).strip().lower() not in ("false", "0", "0.0"))

@@ -253,7 +253,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
         sp.variants = {v: variants[v] for v in dict.fromkeys(names)}
         sp.batches = _batches(key, scene, sc["sweep"], batch_size, sp.variants)
         if sc.get("boundary", {}).get("enabled"):
-            sp.boundary = {**sc["boundary"], "pic": dict(sc["sweep"].get("pic", {}))}
+            sp.boundary = dict(sc["boundary"])
         if sc.get("tuning", {}).get("enabled"):
             sp.tuning = dict(sc["tuning"])
             for col in [*sp.tuning.get("combine", []), sp.tuning["budget_metric"]]:
@@ -282,7 +282,9 @@ def _project_file(key, path, root):
 
 
 # PIC options a variant may set: all but the sweep axes and the limits.
-VARIANT_OPTIONS = tuple(k for k in PIC if k not in ("h", "tau", "ppc") and k not in LIMITS)
+# PIC options a variant or a sweep's `pic:` may set: all but the sweep's axes (h, tau or sigma = the
+# adaptive step's courant, ppc) and the limits (the study's `limits:`).
+VARIANT_OPTIONS = tuple(k for k in PIC if k not in ("h", "tau", "courant", "ppc") and k not in LIMITS)
 
 
 def _variants(given: dict) -> dict:
@@ -321,8 +323,8 @@ def _batches(key, scene, sweep, batch_size, variants):
             raise _err(f"{key}.sweep.h", h, f"a positive cell size that divides the domain length {scene.length}")
     extra = []
     for k, v in sorted(sweep.get("pic", {}).items()):
-        if k not in PIC or k in ("h", "tau", "ppc"):
-            raise _err(f"{key}.sweep.pic", k, ", ".join(n for n in PIC if n not in ("h", "tau", "ppc")))
+        if k not in VARIANT_OPTIONS:
+            raise _err(f"{key}.sweep.pic", k, ", ".join(VARIANT_OPTIONS))
         try:
             extra.append((k, PIC[k].check(v)))
         except ParameterError as exc:
@@ -333,6 +335,11 @@ def _batches(key, scene, sweep, batch_size, variants):
         if clash:
             raise _err(f"{key}.sweep.pic", clash[0], f"not also set, differently, by variant {variant!r}")
         opts = tuple(sorted({**dict(extra), **dict(options)}.items()))
+        try:  # the variant's and the sweep's options together, as a run would resolve them
+            step = {"courant": 1.0} if dict(opts).get("timestep") == "adaptive" else {"tau": 1.0}
+            resolve("pic", {"h": 1.0, "ppc": 1, **step, **dict(opts)})
+        except ParameterError as exc:
+            raise ConfigError(f"config key '{key}.sweep' with variant {variant!r}: {exc}") from None
         for h in sorted(set(sweep["h"]), reverse=True):
             pts = []
             for ppc in sorted(set(sweep["ppc"])):

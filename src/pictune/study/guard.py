@@ -24,6 +24,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import yaml
+
+from .config import ConfigError
+
 LOCK = Path(".snakemake") / "pictune-study.lock"
 BUSY = 75
 
@@ -39,7 +43,8 @@ def live_snakemake(folder=".") -> list[int]:
             continue
         try:
             cmd = (proc / "cmdline").read_bytes().split(b"\0")
-            if not any(Path(a.decode(errors="replace")).name == "snakemake" for a in cmd[:2]):
+            # `snakemake ...`, `python .../snakemake ...` and `python -m snakemake ...` alike
+            if not any(Path(a.decode(errors="replace")).name == "snakemake" for a in cmd):
                 continue
             if Path(os.readlink(proc / "cwd")).resolve() == folder:
                 pids.append(int(proc.name))
@@ -113,7 +118,7 @@ def main(argv=None) -> int:
     config_file = _config_file(args)
     try:
         force = damaged_jobs(_plans(config_file)) if config_file else {}
-    except Exception:  # an invalid config: Snakemake reports it, naming the key
+    except (ConfigError, OSError, yaml.YAMLError):  # an invalid or unreadable config: Snakemake reports it
         force = {}
     for manifest, bad in force.items():
         print(f"pictune: {', '.join(bad)} changed since {manifest} recorded it; rerunning that job", file=sys.stderr)
