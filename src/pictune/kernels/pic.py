@@ -175,6 +175,13 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
 
 
 @njit(cache=True, inline="always")
+def _blend(alpha, beta, own, new, old):
+    """The transfer of one particle value: alpha (own + new - old) + (1 - alpha) new, with new and old
+    the grid's values at t^{n+1} and t^n interpolated to the particle (beta = 1 - alpha)."""
+    return alpha * (own + new - old) + beta * new
+
+
+@njit(cache=True, inline="always")
 def _push(x, dx, length):
     """Move a particle by dx, reflected at r = 0 and at the wall; a move longer than the domain
     (a blow-up) is clipped into it and reported. Returns (new position, escaped)."""
@@ -284,8 +291,8 @@ def lagrangian_stage(
         vp = wl * v_new[k] + wr * v_new[k2]
         ep = wl * q_new[k] + wr * q_new[k2]
         if flip:
-            vp = alpha * (up[p] + vp - (wl * v_old[k] + wr * v_old[k2])) + beta * vp
-            ep = alpha * (qp[p] + ep - (wl * q_old[k] + wr * q_old[k2])) + beta * ep
+            vp = _blend(alpha, beta, up[p], vp, wl * v_old[k] + wr * v_old[k2])
+            ep = _blend(alpha, beta, qp[p], ep, wl * q_old[k] + wr * q_old[k2])
             up[p] = vp
             qp[p] = ep
         # APIC's affine velocity: the gradient of the grid velocity between the particle's cells
@@ -375,8 +382,8 @@ def lagrangian_stage3(
         vp = w0 * v_new[k] + w1 * v_new[k1] + w2 * v_new[k2]
         ep = w0 * q_new[k] + w1 * q_new[k1] + w2 * q_new[k2]
         if flip:
-            vp = alpha * (up[p] + vp - (w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2])) + beta * vp
-            ep = alpha * (qp[p] + ep - (w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])) + beta * ep
+            vp = _blend(alpha, beta, up[p], vp, w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2])
+            ep = _blend(alpha, beta, qp[p], ep, w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])
             up[p] = vp
             qp[p] = ep
         grad = 0.0
