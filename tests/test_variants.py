@@ -206,9 +206,10 @@ def test_the_planar_quadratic_kernel_is_the_textbook_tsc_spline():
 
 @pytest.mark.parametrize("kernel", ["tophat", "ngp", "quadratic"])
 def test_every_kernel_reads_a_uniform_gas_exactly(kernel):
-    """The density is the deposit over the deposit of a uniform gas (Verboncoeur's correction,
-    done with the same kernel), so a uniform gas is uniform to round-off in every cell, the first
-    cells at the centre and the last at the wall included."""
+    """The density is the deposit over the deposit of a uniform gas of the same layout (Verboncoeur's
+    correction), so this holds by construction when both use the same kernel: what it checks is
+    that the kernel option reaches both (effective volumes made with another kernel read the first
+    cells wrong by up to 16%: the quadratic against the top-hat volumes at h = 0.02, ppc 4)."""
     from pictune.pic import initial_state
 
     s = initial_state(get_scene("paper", A=1e-300), 0.02, 4, kernel=kernel)
