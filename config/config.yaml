@@ -1,9 +1,10 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary, plus the stiff and extreme cases, and Sedov with both time-step
-# policies. Planned: 507 PIC runs (paper 288 = 2 variants x 144, acoustic 105, stiff 20 + 20 + 24,
-# sedov 20, sedov_adaptive 18, extremes 12) in 30 batch jobs, and 5 Lagrangian reference runs; 52
-# jobs in all. Counted with
-# `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
+# that cross the stability boundary, plus the stiff and extreme cases, and Sedov and the stiff
+# explosions with both time-step policies. Planned: 543 PIC runs (paper 288 = 2 variants x 144,
+# acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
+# 18, extremes 12) in 36 batch jobs, 10 bisections of the adaptive step's Courant number
+# (stiff_a1e4_adaptive and sedov_adaptive), and 8 Lagrangian reference runs; 81 jobs in all.
+# Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
 batch_size: 24
@@ -46,7 +47,7 @@ scenes:
   # Stiff cases: the paper's explosion with stronger hot spots. The end times stop each run when
   # the shock is near r = 0.75, before it reflects off the wall. The hot spot's sound speed is
   # 10, 32 and 100 times c0, so the sweeps' Courant numbers (on c0) are small.
-  stiff_a1e2:
+  stiff_a1e2: &stiff_a1e2
     problem: stiff
     overrides: {A: 100, t_end: 0.18}
     reference: {method: lagrangian, cells: 2000}
@@ -58,7 +59,7 @@ scenes:
       h: [0.01, 0.005]
       sigma: [0.02, 0.05, 0.1, 0.15, 0.2]
       ppc: [4, 8]
-  stiff_a1e3:
+  stiff_a1e3: &stiff_a1e3
     problem: stiff
     overrides: {A: 1000, t_end: 0.08}
     reference: {method: lagrangian, cells: 2000}
@@ -70,7 +71,7 @@ scenes:
       h: [0.01, 0.005]
       sigma: [0.005, 0.01, 0.02, 0.03, 0.05]
       ppc: [4, 8]
-  stiff_a1e4:
+  stiff_a1e4: &stiff_a1e4
     problem: stiff
     overrides: {A: 10000, t_end: 0.03}
     reference: {method: lagrangian, cells: 2000}
@@ -82,6 +83,23 @@ scenes:
       h: [0.01, 0.005]
       sigma: [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]
       ppc: [4, 8]
+  # The same three explosions with an adaptive step at a fixed Courant number on max(c + |v|) (the
+  # sweep's sigma): each step follows the hot spot's sound speed as it cools, where a fixed tau must
+  # fit the first step. On the stiffest, the stability boundary is bisected in that Courant number.
+  stiff_a1e2_adaptive:
+    <<: *stiff_a1e2
+    sweep: &stiff_adaptive_sweep
+      variants: [adaptive]
+      h: [0.01, 0.005]
+      sigma: [0.1, 0.3, 0.6]
+      ppc: [4, 8]
+  stiff_a1e3_adaptive:
+    <<: *stiff_a1e3
+    sweep: *stiff_adaptive_sweep
+  stiff_a1e4_adaptive:
+    <<: *stiff_a1e4
+    boundary: {enabled: true, tolerance: 0.05}
+    sweep: *stiff_adaptive_sweep
   # The strong point blast, judged against the similarity law and the strong-shock density jump.
   # The blast cells' sound speed sets the time step (c ~ 100 to 300), so the sweep gives tau.
   sedov:
@@ -102,6 +120,7 @@ scenes:
     metrics: [shock_radius, density_jump]
     metric_options: {shock_from: 0.05}
     snapshot_dt: 0.05
+    boundary: {enabled: true, tolerance: 0.05}
     sweep:
       variants: [adaptive]
       h: [0.02, 0.01, 0.005]

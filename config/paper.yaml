@@ -1,10 +1,11 @@
 # The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
-# the paper's explosion on a fine sweep around the stability boundary, the linear pulse, and the
-# Sod tube against its exact solution.
-# Planned: 2300 PIC sweep runs (paper 2112 = 8 variants x 264, acoustic 128 and sod 60 = 2 variants
-# x 64 and 30) in 110 batch jobs, one Lagrangian reference, and a bisection of tau_max for each of
-# the 192 (variant, h, ppc) of the paper scene (how many runs each takes depends on the outcomes);
-# 316 jobs in all. What it found: docs/findings.md and docs/stability.md.
+# the paper's explosion on a fine sweep around the stability boundary, the same on finer grids with
+# and without resampling, the linear pulse, and the Sod tube against its exact solution.
+# Planned: 2380 PIC sweep runs (paper 2112 = 8 variants x 264, paper_fine 80 = 4 variants x 20,
+# acoustic 128 and sod 60 = 2 variants x 64 and 30) in 118 batch jobs, two Lagrangian references
+# (one run: the second is the same run, linked from the run cache), and a bisection of tau_max for
+# each of the 192 + 16 (variant, h, ppc) of the paper scenes (how many runs each takes depends on the
+# outcomes); 347 jobs in all. What it found: docs/findings.md and docs/stability.md.
 batch_size: 24
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
 # half blend): transfer PIC (always a variant, the paper's method), FLIP, APIC and two blends, the
@@ -17,10 +18,14 @@ variants:
   blend90: {transfer: blend, flip_fraction: 0.9}
   pic_internal: {energy_carrier: internal}
   blend_internal: {transfer: blend, flip_fraction: 0.5, energy_carrier: internal}
+  # conservative split/merge of the particles (scene paper_fine: on fine grids the rarefied cavity
+  # runs out of particles)
+  resampled: {resampling: split_merge}
+  blend90_resampled: {transfer: blend, flip_fraction: 0.9, resampling: split_merge}
 limits:
   max_wall_seconds: 600
 scenes:
-  paper:
+  paper: &paper
     problem: paper
     reference: {method: lagrangian, cells: 4000}
     metrics: [shock_radius, front_speed, cavity, profiles, noise]
@@ -37,9 +42,20 @@ scenes:
       budgets: [0.05, 0.02, 0.01]
     paper_figures: true
     sweep:
+      variants: [pic, flip, apic, quadratic, blend, blend90, pic_internal, blend_internal]
       h: [0.02, 0.01, 0.005, 0.004, 0.0025, 0.002]
       sigma: [0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]
       ppc: [2, 4, 8, 16]
+  # The paper's explosion on grids finer than the paper scene's, where the cavity's cells hold one
+  # or two particles: does resampling keep them filled, and does that help the hot cavity?
+  paper_fine:
+    <<: *paper
+    paper_figures: false
+    sweep:
+      variants: [pic, resampled, blend90, blend90_resampled]
+      h: [0.00125, 0.000625]
+      sigma: [0.02, 0.05, 0.1, 0.2, 0.3]
+      ppc: [8, 16]
   acoustic:
     problem: acoustic
     reference: {method: exact}

@@ -1,16 +1,14 @@
-"""The paper's question: the bisected boundary, the von Neumann estimate, tuning and the figures."""
+"""The paper's question: the bisected boundary, tuning and the figures (the von Neumann estimate:
+test_stability.py)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 import pictune.run as run_module
-from pictune.kernels import pic as k
-from pictune.pic import mesh, particles
 from pictune.results import write
 from pictune.run import run
 from pictune.scenes import get_scene
-from pictune.stability import sigma_max, smoothing_beta
 from pictune.study import analysis, paper_figures
 from pictune.study.boundary import find_tau_max
 from pictune.study.config import ScenePlan
@@ -30,52 +28,6 @@ def test_bisection_brackets_the_boundary():
 def test_bisection_reports_no_boundary_when_nothing_is_stable():
     lo, hi, probes = find_tau_max(lambda tau: False, 1.0, 0.02)
     assert np.isnan(lo) and hi == pytest.approx(2.0**-10)
-
-
-def test_smoothing_symbol_matches_the_kernels():
-    """The remap alone (tau = 0) multiplies a Fourier mode by S(theta) = 1 - beta (1 - cos theta):
-    measured on the planar kernels, 64 cells, 8 cells per wavelength, away from the walls."""
-    scene = get_scene("sod", rho_right=1.0, p_right=1.0)
-    h, ppc, n = 1 / 64, 4, 64
-    edges, centres, _, vol = mesh(scene, h)
-    x, m, _, _ = particles(scene, edges, ppc)
-    theta = 2 * np.pi / 8
-    v = np.sin(theta * np.arange(n))
-    eps = np.ones(n)
-    mass, mom, etot, rho, v_out, eps_out = (np.empty(n) for _ in range(6))
-    cell, frac = np.empty(x.size, np.int64), np.empty(x.size)
-    k.particle_weights(x, h, 1.0, n, False, cell, frac)
-    up, qp = np.empty(x.size), np.empty(x.size)  # read only by FLIP-like transfers
-    k.lagrangian_stage(x, m, up, qp, cell, frac, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, mass, mom, etot)
-    k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
-    inner = slice(16, 48)
-    ratio = np.dot(v_out[inner], v[inner]) / np.dot(v[inner], v[inner])
-    assert ratio == pytest.approx(1 - smoothing_beta(ppc) * (1 - np.cos(theta)), rel=1e-12)
-
-
-def test_von_neumann_limit():
-    """Long waves set the limit sigma_max = sqrt(2 beta); one centred particle per cell has none."""
-    assert smoothing_beta(1) == 0 and sigma_max(1) == 0
-    assert smoothing_beta(4) == pytest.approx(0.34375)
-    assert sigma_max(4) == pytest.approx(np.sqrt(2 * 0.34375), rel=1e-3)
-    assert sigma_max(64) == pytest.approx(np.sqrt(2 / 3), rel=1e-3)
-
-
-def test_von_neumann_estimate_predicts_the_acoustic_boundary():
-    """For the linear pulse (max sound speed = c0) the bisected boundary approaches the estimate
-    as a run takes more steps: a verdict is finite-time stability, and an instability seeded by
-    round-off needs many steps of growth to show. Measured sigma_max: 1.28 at h = 0.01 (~30 steps
-    near the limit), 0.89 at h = 0.0025 (~150 steps), against 0.82 from the estimate; 15% is the
-    allowance for the remaining finite-time and spherical effects."""
-    scene = get_scene("acoustic")
-    c = scene.max_signal_speed()
-    measured = {}
-    for h in (0.01, 0.0025):
-        stable = lambda tau: run(scene, "pic", h=h, tau=tau, ppc=8).attrs["status"] == "ok"
-        lo, hi, _ = find_tau_max(stable, h / c, 0.02)
-        measured[h] = lo * c / h
-    assert measured[0.0025] == pytest.approx(sigma_max(8), rel=0.15)
-    assert measured[0.01] > measured[0.0025]
 
 
 def _plan(**tuning):

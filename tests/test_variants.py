@@ -19,6 +19,7 @@ VARIANTS = {
     "pic-internal": {"energy_carrier": "internal"},
     "blend-internal": {"transfer": "blend", "energy_carrier": "internal"},
     "flip-internal": {"transfer": "flip", "energy_carrier": "internal"},
+    "pic-resampled": {"resampling": "split_merge"},
 }
 TOTAL = [k for k in VARIANTS if not k.endswith("internal")]
 
@@ -92,11 +93,12 @@ def _sod_l1(h, **kw):
     return float(np.abs(f["density"] - ex["density"]).mean())
 
 
-@pytest.mark.parametrize("name", ["pic", "blend", "pic-internal", "blend-internal"])
+@pytest.mark.parametrize("name", ["pic", "blend", "pic-internal", "blend-internal", "pic-resampled"])
 def test_sod_converges_under_refinement(name):
     """The density's L1 error against the exact Riemann solution falls at each halving of h
     (tau = 0.2 h, ppc 8). Measured: PIC 0.0228, 0.0147, 0.0096; blend 0.0163, 0.0100, 0.0065;
-    PIC-internal 0.0234, 0.0157, 0.0111; blend-internal 0.0172, 0.0114, 0.0083: a ratio of 0.63 to
+    PIC-internal 0.0234, 0.0157, 0.0111; blend-internal 0.0172, 0.0114, 0.0083; PIC resampled
+    0.0228, 0.0147, 0.0095 (186 splits and 485 merges on the finest grid): a ratio of 0.63 to
     0.73 per halving (a shock-dominated L1 error converges at order 1/2 to 1); 0.8 allows for that.
     Pure FLIP is not convergent here: at h = 0.0025 it ends nonphysical (grid-scale ringing)."""
     errs = [_sod_l1(h, **VARIANTS[name]) for h in (0.01, 0.005, 0.0025)]

@@ -182,6 +182,22 @@ PIC = {
             "that kinetic energy is lost)",
             choices=("total", "internal"),
         ),
+        Param(
+            "resampling",
+            "none",
+            str,
+            "'none' (the paper: the particles made at t = 0 are all there is) or 'split_merge' (every "
+            "resample_every steps, the particles of a cell with fewer than ppc/2 are split in two and those of "
+            "a cell with more than 2 ppc merged in pairs; mass, momentum and energy exact)",
+            choices=("none", "split_merge"),
+        ),
+        Param(
+            "resample_every",
+            10,
+            int,
+            "steps between two resamplings of resampling='split_merge'; only with resampling='split_merge'",
+            minimum=1,
+        ),
     )
 }
 PIC.update(LIMITS)
@@ -229,6 +245,15 @@ def _check_timestep(given: dict, out: dict) -> None:
         raise ParameterError("tau", why + "'fixed' (an adaptive step is set by courant)")
 
 
+def _check_resampling(given: dict, out: dict) -> None:
+    """resample_every goes with resampling = 'split_merge' and is recorded as None without it."""
+    if out["resampling"] == "none":
+        if given.get("resample_every") is not None:
+            why = f"resample_every = {given['resample_every']!r} is given with resampling = 'none'; valid: "
+            raise ParameterError("resample_every", why + "resample_every only with resampling = 'split_merge'")
+        out["resample_every"] = None
+
+
 def resolve(method: str, params: dict) -> dict:
     """Complete and check the parameters of ``method``; unknown and missing keys are refused by name."""
     if method not in METHODS:
@@ -256,6 +281,8 @@ def resolve(method: str, params: dict) -> dict:
         if out["transfer"] == "apic" and out["kernel"] == "ngp":
             raise ParameterError("kernel", "kernel = 'ngp' has no velocity gradient within a particle for "
                                  "transfer = 'apic'; valid: 'tophat' or 'quadratic' with 'apic'")  # fmt: skip
+    if method == "pic":
+        _check_resampling(params, out)
     if method == "pic" and out["transfer"] != "blend":
         alpha = {"pic": 0.0, "apic": 0.0, "flip": 1.0}[out["transfer"]]
         # A run file records the alpha in use, so a recorded (pic, 0) or (flip, 1) resolves again.

@@ -15,6 +15,7 @@ import numpy as np
 from . import status as st
 from .gas import pressure, temperature
 from .kernels import pic as k
+from .kernels import resample as resample_kernels
 from .scenes import Scene, cell_volumes
 
 # Particle-steps per call of the kernel: about 0.1 s, so the wall-time limit is checked often
@@ -163,13 +164,57 @@ def initial_state(
     )  # fmt: skip
 
 
+class Resampler:
+    """Conservative split/merge of the particles (:mod:`pictune.kernels.resample`) every ``every``
+    steps, keeping the particles per cell in [ppc/2, 2 ppc] where the flow allows.
+
+    Owns the particle arrays at a capacity of 2 ppc per cell plus one cell's worth (a cell above
+    2 ppc is merged, one below ppc/2 split to less than ppc, so the count stays below that in all but
+    transients; a split that would not fit is skipped), and hands the solver views of the particles
+    in use.
+    """
+
+    def __init__(self, s: State, ppc: int, every: int, kernel: int, internal: bool):
+        self.count = s.x.size
+        self.capacity = 2 * ppc * (s.rho.size + 1)
+        self.arrays = []
+        for a in (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2):
+            full = np.zeros(self.capacity, a.dtype)
+            full[: self.count] = a
+            self.arrays.append(full)
+        self.work = [np.empty(self.capacity) for _ in range(4)] + [np.empty(s.rho.size) for _ in range(3)]
+        self.touched = np.zeros(s.rho.size, np.bool_)
+        self.lo, self.hi = max(1, ppc // 2), 2 * ppc
+        self.every, self.kernel, self.internal = every, kernel, internal
+        self.splits = self.merges = 0
+
+    def particles(self):
+        """Views of the particles in use: x, m, up, qp, cell, frac, frac2."""
+        return tuple(a[: self.count] for a in self.arrays)
+
+    def __call__(self, s: State) -> int:
+        """Resample (particles sorted first) and update the grid state of ``s``; returns a code."""
+        x, m, up, qp = self.arrays[:4]
+        c = self.count
+        if not k.sort_particles(x[:c], m[:c], up[:c], qp[:c], 64 * c):
+            return k.OK  # particles scrambled: the run is blowing up, order only matters for speed
+        code, self.count, splits, merges = resample_kernels.resample(
+            x, m, up, qp, c, s.h, s.length, s.sph, self.kernel, self.lo, self.hi, self.internal,
+            s.rho, s.v, s.eps, s.vol, *self.work, self.touched,
+        )  # fmt: skip
+        self.splits += splits
+        self.merges += merges
+        return code
+
+
 def solve(scene: Scene, p: dict) -> dict:
     """Run the PIC method on ``scene`` with resolved parameters ``p``; returns the raw arrays of a
     result (see :func:`pictune.results.make_dataset`) and its verdict.
 
     Time step: ``timestep='fixed'`` takes steps of ``tau`` (the paper; a snapshot is the step nearest
     its time, recorded in ``time_actual``); ``'adaptive'`` takes tau = courant h / max(c + |v|) at
-    every step and lands on each snapshot time exactly."""
+    every step and lands on each snapshot time exactly. With ``resampling='split_merge'`` the
+    particles are resampled every ``resample_every`` steps (:class:`Resampler`)."""
     t_start = _time.perf_counter()
     h = p["h"]
     adaptive = p["timestep"] == "adaptive"
@@ -179,8 +224,16 @@ def solve(scene: Scene, p: dict) -> dict:
     rho, v, eps, vol_eff, centres = s.rho, s.v, s.eps, s.vol, s.centres
     n = centres.size
     work = s.work()
-    # The arguments every kernel call shares: particles and grid first, the scheme's options last.
-    state = (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, rho, v, eps, s.area, vol_eff, h, scene.length)
+    resampler = None
+    if p["resampling"] == "split_merge":
+        resampler = Resampler(s, p["ppc"], p["resample_every"], KERNELS[p["kernel"]], internal)
+
+    def state():
+        """The arguments every kernel call shares: particles and grid first (then the scheme's options)."""
+        particles = resampler.particles() if resampler else (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2)
+        return (*particles, rho, v, eps, s.area, vol_eff, h, scene.length)
+
+    args = state()
     scheme = (
         scene.gamma,
         s.sph,
@@ -199,6 +252,8 @@ def solve(scene: Scene, p: dict) -> dict:
     total_energy = np.full(snaps.size, np.nan)
     e0 = k.total_energy(rho, v, eps, vol_eff)
     chunk = max(1, _CHUNK_PARTICLE_STEPS // s.x.size)
+    # steps at which the particles are next resampled (never, without resampling)
+    next_resample = resampler.every if resampler else np.iinfo(np.int64).max
     steps, code, t, fail_time = 0, k.OK, 0.0, 0.0
     for j, target in enumerate(snap_steps):
         while code == k.OK and (t < snaps[j] if adaptive else steps < target):
@@ -208,18 +263,23 @@ def solve(scene: Scene, p: dict) -> dict:
             if _time.perf_counter() - t_start > p["max_wall_seconds"]:
                 code = st.WALL_LIMIT
                 break
+            limit = min(chunk, p["max_steps"] - steps, next_resample - steps)
             if adaptive:
-                nstep = int(min(chunk, p["max_steps"] - steps))
                 code, done, t, last = k.advance_to(
-                    *state, t, float(snaps[j]), p["courant"], *scheme, nstep, e0, p["energy_tol"], *work
+                    *args, t, float(snaps[j]), p["courant"], *scheme, int(limit), e0, p["energy_tol"], *work
                 )
                 fail_time = t + last if code not in (k.OK, k.ENERGY_GROWTH) else t
             else:
-                nstep = int(min(target - steps, chunk, p["max_steps"] - steps))
-                code, done = k.advance(*state, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
+                nstep = int(min(target - steps, limit))
+                code, done = k.advance(*args, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
                 # The failure time is the end of the failing step (an energy-bound failure completes it).
                 fail_time = (steps + done + (code not in (k.OK, k.ENERGY_GROWTH))) * p["tau"]
             steps += done
+            if code == k.OK and steps == next_resample:
+                code = resampler(s)
+                fail_time = t if adaptive else steps * p["tau"]
+                next_resample += resampler.every
+                args = state()
         if code != k.OK:
             break
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
@@ -230,6 +290,8 @@ def solve(scene: Scene, p: dict) -> dict:
     verdict = st.verdict(code, fail_time)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature(out["density"], out["pressure"])
+    counts = np.zeros(n, np.int64)
+    resample_kernels.cell_counts(args[0], h, n, counts)
     return dict(
         r=centres,
         fields=out,
@@ -239,5 +301,10 @@ def solve(scene: Scene, p: dict) -> dict:
         verdict=verdict,
         steps=steps,
         particles=int(s.x.size),
+        particles_final=int(args[0].size),
+        # fewest particles in a cell that holds mass at the end (the rarefied cavity's count)
+        particles_per_cell_min=int(counts[rho > 0].min()) if (rho > 0).any() else 0,
+        splits=resampler.splits if resampler else 0,
+        merges=resampler.merges if resampler else 0,
         wall_seconds=_time.perf_counter() - t_start,
     )

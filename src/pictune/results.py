@@ -12,7 +12,9 @@ Variables: ``density``, ``velocity``, ``pressure``, ``specific_internal_energy``
 ``units`` and ``long_name``. Snapshots after a failure are NaN. Attributes hold the scene, the
 method, every resolved parameter, the package version, git commit and ``code_hash`` (of the
 solver sources, :func:`pictune.provenance.solver_hash`), ``wall_seconds``, ``steps``,
-``particles``, ``status``, ``failure_time`` and ``failure_reason``.
+``particles``, ``status``, ``failure_time`` and ``failure_reason``; PIC runs also ``cells``,
+``particles_final`` (after resampling), ``particles_per_cell_min`` (fewest particles in a cell that
+holds mass at the end: the rarefied cavity's count) and ``splits`` and ``merges`` (by resampling).
 """
 
 from __future__ import annotations

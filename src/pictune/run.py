@@ -53,6 +53,8 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
     }
     if method == "pic":
         attrs["cells"] = raw["r"].size
+        for key in ("particles_final", "particles_per_cell_min", "splits", "merges"):
+            attrs[key] = raw[key]
     ds = make_dataset(
         times=scene.snapshots,
         time_actual=raw["time_actual"],

@@ -1,50 +1,127 @@
-"""Linear (von Neumann) stability estimate of the full two-stage PIC scheme.
+"""Linear (von Neumann) stability estimate of the full two-stage PIC scheme and its variants.
 
 Derivation (docs/stability.md): for small disturbances of a uniform gas at rest in planar
 geometry, with sigma = c tau / h the Courant number on the local sound speed c and a Fourier mode
 of phase angle theta per cell,
 
 - stage one (eq. 9 with the time-centred theta) has the amplification matrix
-  [[1, -i sigma s], [-i sigma s, 1 - sigma^2 s^2 / 2]], s = sin theta, whose determinant is
+  G1 = [[1, -i sigma s], [-i sigma s, 1 - sigma^2 s^2 / 2]], s = sin theta, whose determinant is
   1 + sigma^2 s^2 / 2 > 1: alone it is unconditionally unstable;
 - stage two, with particles at rest to first order, is the composition of the grid-to-particle and
-  particle-to-grid interpolations with the top-hat kernel: a smoothing with symbol
-  S(theta) = 1 - beta (1 - cos theta), beta = (4 / ppc) sum over the particles of one half-cell
-  of a (1 - a), a the particle's offset from the cell centre in cell widths;
-- the full step multiplies both by S, so the eigenvalues' modulus squared is
-  S^2 (1 + sigma^2 s^2 / 2), and the scheme is stable when, for every theta,
-  sigma^2 <= 2 (S^-2 - 1) / sin^2 theta.
+  particle-to-grid transfers: a smoothing of symbol S(theta) (:func:`remap_symbol`). For the
+  paper's top-hat kernel, S = 1 - beta (1 - cos theta), beta = (2 / ppc) sum_k |a_k| (1 - |a_k|)
+  over the offsets a_k of one cell's particles from its centre, in cell widths;
+- with a FLIP fraction alpha the grid after the step is alpha (1 - S) g + S G1 g (the particles
+  keep alpha of their own values, which project back to the grid g, and receive S of the grid's new
+  values and increments; a particle's sub-cell structure is multiplied by alpha and never reaches
+  the grid), so the eigenvalues are alpha (1 - S) + S lambda, lambda those of G1.
 
-The long waves set the limit: sigma_max -> sqrt(2 beta), 0.83 for ppc = 4 and sqrt(2/3) = 0.816
-for many particles per cell. With one particle per cell at the cell centre (beta = 0) nothing
-damps stage one's growth. The estimate ignores the particles' motion (which adds smoothing), the
-spherical terms and the nonlinearity; it is a local criterion to be applied with the largest
-sound speed of the flow.
+PIC (alpha = 0) is stable when S^2 (1 + sigma^2 s^2 / 2) <= 1 for every theta; the long waves set
+the limit, sigma_max = sqrt(2 beta): 0.83 for ppc = 4, sqrt(2/3) = 0.816 for many particles per
+cell. A FLIP fraction keeps only 1 - alpha of the remap's damping of long waves:
+sigma_max = sqrt(2 beta (1 - alpha)), and FLIP itself (alpha = 1) is unstable at every sigma.
+So are APIC with the top-hat (its affine transfer reproduces the grid's values exactly, S = 1),
+NGP (S = 1) and one centred particle per cell (beta = 0): nothing damps stage one's growth, and
+their runs are stable only for as long as that growth takes to show. The estimate ignores the
+particles' motion (which adds smoothing), the spherical terms and the nonlinearity; it is a local
+criterion to be applied with the largest sound speed of the flow.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+_KERNEL_CODES = {"tophat": 0, "ngp": 1, "quadratic": 2}  # as pictune.pic.KERNELS
+
 
 def smoothing_beta(ppc: int, offsets=None) -> float:
-    """beta of the remap smoothing S(theta) = 1 - beta (1 - cos theta) for the even layout of
-    ``ppc`` particles per cell (or the given offsets from the cell centre, in cell widths)."""
+    """beta of the top-hat remap's symbol S(theta) = 1 - beta (1 - cos theta) for the even layout
+    of ``ppc`` particles per cell (or the given offsets from the cell centre, in cell widths)."""
     a = np.abs(np.asarray(offsets, float)) if offsets is not None else np.abs((np.arange(ppc) + 0.5) / ppc - 0.5)
     return float(2.0 / a.size * np.sum(a * (1.0 - a)))
 
 
-def sigma_max(ppc: int, samples: int = 4000) -> float:
-    """Largest Courant number c tau / h for which every Fourier mode is damped (see module doc)."""
-    beta = smoothing_beta(ppc)
-    if beta <= 0:
+def _cell_weights(ppc: int, kernel: str):
+    """Weights of the even layout's particles of one interior planar cell: for each particle its
+    offsets j (cells relative to its own) and weights w_j, from the solver's own kernels (loaded
+    here, not at import, so that table jobs importing this module do not load numba)."""
+    from .kernels import pic as k
+
+    n, h = 9, 1.0
+    cell = 4
+    rows = []
+    for a in (np.arange(ppc) + 0.5) / ppc:
+        x = (cell + a) * h
+        if kernel == "tophat":
+            left, wl = k._weights(x, h, 1.0 / h, n * h, n, False)
+            cells, w = [left, left + 1], [wl, 1.0 - wl]
+        else:
+            left, w0, w1 = k._weights3(x, h, 1.0 / h, n * h, n, False, _KERNEL_CODES[kernel])
+            cells, w = [left, left + 1, left + 2], [w0, w1, 1.0 - w0 - w1]
+        rows.append((np.array(cells) - cell, np.array(w), x - (cell + 0.5) * h))
+    return rows
+
+
+def remap_symbol(theta, ppc: int, kernel: str = "tophat", affine: bool = False):
+    """Symbol S(theta) of stage two's transfer grid -> particles -> grid for the even layout of
+    ``ppc`` particles per cell at rest, planar and away from the walls: the factor by which it
+    multiplies a Fourier mode exp(i theta j). ``affine`` adds APIC's affine velocity (each particle
+    also takes the weighted least-squares slope of the grid values over its cells, and deposits
+    u_p + c_p (x_i - x_c) with x_c the weights' centre)."""
+    theta = np.asarray(theta, float)
+    total = np.zeros(theta.shape, complex)
+    for j, w, _ in _cell_weights(ppc, kernel):
+        centre = float(np.dot(w, j))  # the weights' centre, in cells from the particle's cell centre
+        d = j - centre
+        mode = np.exp(1j * np.multiply.outer(theta, j))  # (theta, cells) grid values e^{i theta j}
+        u = mode @ w  # the particle's gathered value
+        spread = float(np.dot(w, d * d))
+        c = (mode @ (w * d)) / spread if affine and spread > 0 else 0.0 * u
+        # deposit to cell i of w_i (u + c d_i); the response of cell 0 is the sum over cells i of
+        # that deposit times e^{-i theta i} (translation invariance)
+        total += ((u[..., None] + c[..., None] * d) * w * np.conj(mode)).sum(axis=-1)
+    return total / ppc
+
+
+def amplification(theta, sigma: float, ppc: int, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False):
+    """Largest modulus of the full step's eigenvalues, alpha (1 - S) + S lambda, for each theta."""
+    theta = np.asarray(theta, float)
+    s = np.sin(theta)
+    # eigenvalues of G1: 1 - sigma^2 s^2 / 4 +- i sigma s sqrt(1 - sigma^2 s^2 / 16)
+    re = 1.0 - sigma**2 * s**2 / 4.0
+    im = sigma * s * np.sqrt(np.maximum(1.0 - sigma**2 * s**2 / 16.0, 0.0) + 0j)
+    S = remap_symbol(theta, ppc, kernel, affine)
+    return np.maximum(*(np.abs(alpha * (1.0 - S) + S * (re + sign * 1j * im)) for sign in (1.0, -1.0)))
+
+
+def sigma_max(
+    ppc: int, samples: int = 4000, *, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False
+) -> float:
+    """Largest Courant number c tau / h for which no Fourier mode grows (see module doc); 0 when
+    every sigma > 0 lets some mode grow (FLIP, APIC with the top-hat, NGP, one centred particle)."""
+    theta = np.linspace(1e-3, np.pi - 1e-4, samples)
+
+    def stable(sigma):
+        return bool(np.all(amplification(theta, sigma, ppc, alpha, kernel, affine) <= 1.0 + 1e-13))
+
+    if not stable(1e-3):
         return 0.0
-    theta = np.linspace(1e-4, np.pi - 1e-4, samples)
-    s = 1.0 - beta * (1.0 - np.cos(theta))
-    bound = 2.0 * (1.0 / s**2 - 1.0) / np.sin(theta) ** 2
-    return float(np.sqrt(bound.min()))
+    lo, hi = 1e-3, 4.0
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
 
 
-def tau_max_estimate(h: float, ppc: int, max_signal_speed: float) -> float:
+def variant_sigma_max(ppc: int, options: dict) -> float:
+    """sigma_max of a PIC variant given by its options (pictune.params.PIC names: transfer,
+    flip_fraction, kernel; the energy carrier, resampling and time step do not enter the linear
+    analysis)."""
+    transfer = options.get("transfer", "pic")
+    alpha = {"pic": 0.0, "apic": 0.0, "flip": 1.0}.get(transfer, options.get("flip_fraction", 0.5))
+    return sigma_max(ppc, alpha=alpha, kernel=options.get("kernel", "tophat"), affine=transfer == "apic")
+
+
+def tau_max_estimate(h: float, ppc: int, max_signal_speed: float, options: dict | None = None) -> float:
     """Von Neumann estimate of the largest stable time step: sigma_max h / max(c + |v|)."""
-    return sigma_max(ppc) * h / max_signal_speed
+    return variant_sigma_max(ppc, options or {}) * h / max_signal_speed

@@ -254,7 +254,8 @@ def lagrangian_stage(
     Parameters
     ----------
     x, m : (np,) particle positions (updated in place) and masses.
-    up, qp : (np,) particle velocity and specific energy (updated in place; read only if alpha > 0).
+    up, qp : (np,) particle velocity and specific energy: read if alpha > 0, and set to the values
+        the particle deposits (so resampling, :mod:`pictune.kernels.resample`, knows them for PIC too).
     cell, frac : (np,) left cell and left fraction of each particle's kernel (updated in place).
     v_old, v_new, theta : (n,) grid velocity at t^n and t^{n+1}, and the time-centred velocity.
     q_old, q_new : (n,) the carried specific energy on the grid at t^n and t^{n+1}.
@@ -293,8 +294,8 @@ def lagrangian_stage(
         if flip:
             vp = _blend(alpha, beta, up[p], vp, wl * v_old[k] + wr * v_old[k2])
             ep = _blend(alpha, beta, qp[p], ep, wl * q_old[k] + wr * q_old[k2])
-            up[p] = vp
-            qp[p] = ep
+        up[p] = vp  # what the particle deposits: carried by FLIP, kept for resampling by every transfer
+        qp[p] = ep
         # APIC's affine velocity: the gradient of the grid velocity between the particle's cells
         grad = (v_new[k2] - v_new[k]) * inv_h if affine and k2 != k else 0.0
         xn, escaped = _push(x[p], tau * u, length)
@@ -384,8 +385,8 @@ def lagrangian_stage3(
         if flip:
             vp = _blend(alpha, beta, up[p], vp, w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2])
             ep = _blend(alpha, beta, qp[p], ep, w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])
-            up[p] = vp
-            qp[p] = ep
+        up[p] = vp
+        qp[p] = ep
         grad = 0.0
         if affine:
             # APIC's gradient: c_p = sum_i w_i v_i d_i / sum_i w_i d_i^2, d_i = x_i - sum_j w_j x_j (the

@@ -235,7 +235,9 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "tau_max is the largest stable tau, bisected to a bracket of "
         f"{100 * float(b['tolerance'].iloc[0]):.0f}%; sigma_max = c0 tau_max / h; courant_max = "
         "max(c + |v|) tau_max / h on the initial state; tau_cfl = h / max(c + |v|); tau_von_neumann is the "
-        "linear estimate (docs/stability.md).",
+        "linear estimate of the variant (docs/stability.md; 0 where every step lets some mode grow). A variant "
+        "with an adaptive step is bisected in its Courant number (sigma_max = courant_max), its tau columns "
+        "the nominal steps sigma h / c0.",
         "",
         _md_table(
             b[["variant", "h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]
@@ -243,13 +245,25 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "",
     ]
     r_cfl = b["tau_max"] / b["tau_cfl"]
-    r_vn = b["tau_max"] / b["tau_von_neumann"]
+    estimated = b["tau_von_neumann"] > 0
+    r_vn = b["tau_max"][estimated] / b["tau_von_neumann"][estimated]
     lines += [
         f"tau_max / tau_cfl: median {r_cfl.median():.3g} (range {r_cfl.min():.3g} to {r_cfl.max():.3g}); "
-        f"tau_max / tau_von_neumann (PIC transfer only): median {r_vn.median():.3g} "
-        f"(range {r_vn.min():.3g} to {r_vn.max():.3g}).",
+        + (
+            f"tau_max / tau_von_neumann where the estimate is positive: median {r_vn.median():.3g} "
+            f"(range {r_vn.min():.3g} to {r_vn.max():.3g})."
+            if len(r_vn)
+            else "no variant has a positive linear estimate."
+        ),
         "",
     ]
+    unconditional = sorted(set(b.loc[~estimated, "variant"]))
+    if unconditional:
+        lines += [
+            f"Linearly unstable at every step ({', '.join(unconditional)}): their tau_max is how long the growth "
+            "takes to show within the run, so it shrinks as runs take more steps.",
+            "",
+        ]
     merged = m.merge(b[["variant", "h", "ppc", "tau_max"]], on=["variant", "h", "ppc"])
     above = merged[merged["tau"] > merged["tau_max"] * (1 + b["tolerance"].max())]
     lines += [

@@ -1,4 +1,5 @@
-"""The stability boundary located by bisection: tau_max, the largest stable tau, per (h, ppc).
+"""The stability boundary located by bisection: tau_max, the largest stable tau, per (variant, h, ppc)
+(for a variant with an adaptive step: the largest stable Courant number).
 
 Stable means the run's verdict is ``ok``: it reached the end time, stayed physical (positive
 density and internal energy, finite values) and kept its total energy within ``energy_tol`` of
@@ -19,7 +20,7 @@ from collections.abc import Callable
 
 import pandas as pd
 
-from ..stability import sigma_max, tau_max_estimate
+from ..stability import variant_sigma_max
 from .config import Point, ScenePlan
 from .evaluate import evaluate, reference_values
 from .store import RunStore, stamp
@@ -87,42 +88,56 @@ def find_tau_max(
 def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
     """Locate tau_max for the (variant, h, ppc) ``pair`` (an id of ``plan.boundary_pairs``) and write
     one row (plus the metrics of the run at tau_max) to ``out_csv``; the probes' runs go to
-    ``runs_dir``. The probes are runs of the variant with the sweep's options (those of its points)."""
+    ``runs_dir``. The probes are runs of the variant with the sweep's options (those of its points).
+
+    A variant with an adaptive step is bisected in its Courant number on max(c + |v|) instead,
+    starting at 1; its row gives that Courant number as ``sigma_max`` and ``courant_max`` (the sweep's
+    sigma means the same for it) and, in the tau columns, the nominal steps sigma h / c0 that place
+    it in the (h, tau) maps."""
     q = plan.boundary_pairs[pair]
     h, ppc = q.h, q.ppc
     extra = next(p.extra for p in plan.points if p.variant == q.variant)
-    # The linear estimate (docs/stability.md) is derived for the paper's PIC transfer only.
-    pic_transfer = dict(extra).get("transfer", "pic") == "pic"
+    options = dict(extra)
+    adaptive = options.get("timestep") == "adaptive"
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
     cmax = scene.max_signal_speed()
     c0 = scene.ambient_sound_speed
     store = RunStore(runs_dir, cache)
     results = {}
+    # the probed quantity: tau (fixed step) or the Courant number (adaptive step), and its nominal tau
+    nominal = (lambda courant: courant * h / c0) if adaptive else (lambda tau: tau)
 
-    def stable(tau):
-        point = Point(h, float(f"{tau:.10g}"), c0 * tau / h, ppc, extra, q.variant)
+    def stable(value):
+        value = float(f"{value:.10g}")
+        tau = nominal(value)
+        sigma = value if adaptive else c0 * tau / h
+        point = Point(h, tau, sigma, ppc, extra, q.variant)
         ds, reused = store.get(point.id, scene, "pic", {**point.params(), **plan.limits})
-        results[tau] = (point, ds)
-        log.info("%s, h = %g, ppc = %d, tau = %.6g: %s%s", q.variant, h, ppc, tau, ds.attrs["status"],
-                 " (stored)" if reused else "")  # fmt: skip
+        results[value] = (point, ds)
+        log.info("%s, h = %g, ppc = %d, %s = %.6g: %s%s", q.variant, h, ppc, "courant" if adaptive else "tau", value,
+                 ds.attrs["status"], " (stored)" if reused else "")  # fmt: skip
         return ds.attrs["status"] == "ok"
 
     tolerance = plan.boundary["tolerance"]
-    lo, hi, probes = find_tau_max(stable, h / cmax, tolerance)
+    lo, hi, probes = find_tau_max(stable, 1.0 if adaptive else h / cmax, tolerance)
+    lo, hi = (float(f"{v:.10g}") if v == v else v for v in (lo, hi))
+    # The linear estimate (docs/stability.md), in the local Courant number; per variant
+    sigma_vn = variant_sigma_max(ppc, options)
     row = {
         "scene": plan.name,
         "variant": q.variant,
+        "timestep": "adaptive" if adaptive else "fixed",
         "h": h,
         "ppc": ppc,
-        "tau_max": lo,
-        "tau_unstable": hi,
-        "sigma_max": c0 * lo / h,
-        "courant_max": cmax * lo / h,
+        "tau_max": nominal(lo),
+        "tau_unstable": nominal(hi),
+        "sigma_max": lo if adaptive else c0 * lo / h,
+        "courant_max": lo if adaptive else cmax * lo / h,
         "runs": len(probes),
-        "tau_cfl": h / cmax,
-        "tau_von_neumann": tau_max_estimate(h, ppc, cmax) if pic_transfer else float("nan"),
-        "sigma_von_neumann": sigma_max(ppc) * c0 / cmax if pic_transfer else float("nan"),
+        "tau_cfl": nominal(1.0) if adaptive else h / cmax,
+        "tau_von_neumann": nominal(sigma_vn) if adaptive else sigma_vn * h / cmax,
+        "sigma_von_neumann": sigma_vn if adaptive else sigma_vn * c0 / cmax,
         "failure_reason_above": results[hi][1].attrs["failure_reason"] if hi in results else "",
         "tolerance": tolerance,
     }

@@ -75,7 +75,8 @@ class Point:
 
 @dataclass(frozen=True, order=True)
 class Pair:
-    """A (variant, h, ppc) whose stability boundary in tau is located."""
+    """A (variant, h, ppc) whose stability boundary is located (in tau, or in the Courant number of an
+    adaptive step)."""
 
     variant: str
     h: float
@@ -132,9 +133,8 @@ class ScenePlan:
     def boundary_pairs(self) -> dict:
         """{pair id: :class:`Pair`} of the (variant, h, ppc) whose tau_max is located: every one of
         the sweep, by variant, ppc, h. The id is exact (:func:`exact_id`): a file name for any h."""
-        # Bisection in tau is for fixed steps; an adaptive variant's stability is read off its sigma sweep.
-        fixed = {Pair(p.variant, p.h, p.ppc) for p in self.points if not p.adaptive}
-        pairs = sorted(fixed, key=lambda q: (q.variant, q.ppc, q.h))
+        # A fixed-step variant is bisected in tau, an adaptive one in its Courant number.
+        pairs = sorted({Pair(p.variant, p.h, p.ppc) for p in self.points}, key=lambda q: (q.variant, q.ppc, q.h))
         return {exact_id(f"{q.variant}-h{_short(q.h)}-ppc{q.ppc}", q.variant, q.h, q.ppc): q for q in pairs}
 
     def fingerprint(self) -> str:
