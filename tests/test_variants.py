@@ -206,6 +206,40 @@ def test_the_planar_quadratic_kernel_is_the_textbook_tsc_spline():
         np.testing.assert_allclose(got[rows, idx], w, atol=1e-13)
 
 
+@pytest.mark.parametrize("spherical", [True, False])
+def test_the_quadratic_weights_are_the_triangles_mass_in_each_cell(spherical):
+    """Each weight is the mass of the triangle of half-width h centred on x that lies in the cell,
+    with the volume element r^2 (spherical) or 1, clipped to [0, L] and renormalised: integrated
+    here by 3-point Gauss-Legendre on each polynomial piece (exact for these cubics), an independent
+    evaluation of the closed forms the kernel uses away from the walls and of its cumulative sums
+    near them; to round-off, at positions all over the domain including within h of both ends."""
+    from pictune.kernels import pic as k
+
+    n, h, length = 40, 0.025, 1.0
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.uniform(0, length, 300), [1e-9, 0.5 * h, h, 1.5 * h, length - 0.5 * h, length - 1e-9]])
+    cell, w0, w1 = np.empty(x.size, np.int64), np.empty(x.size), np.empty(x.size)
+    k.particle_weights3(x, h, length, n, spherical, 2, cell, w0, w1)
+    nodes, gw = np.polynomial.legendre.leggauss(3)
+
+    def mass(xp, lo, hi):
+        total = 0.0
+        for a, b in ((lo, min(hi, xp)), (max(lo, xp), hi)):  # the triangle's two linear pieces
+            if b > a:
+                r = 0.5 * (b - a) * nodes + 0.5 * (a + b)
+                shape = (1 - np.abs(r - xp) / h) * (r**2 if spherical else 1.0)
+                total += 0.5 * (b - a) * np.dot(gw, shape)
+        return total
+
+    for p, xp in enumerate(x):
+        a, b = max(xp - h, 0.0), min(xp + h, length)
+        cells = [min(cell[p] + i, n - 1) for i in range(3)]
+        want = np.array([mass(xp, max(a, c * h), min(b, (c + 1) * h)) if c == cell[p] + i else 0.0
+                         for i, c in enumerate(cells)]) / mass(xp, a, b)  # fmt: skip
+        got = np.array([w0[p], w1[p], 1.0 - w0[p] - w1[p]])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-13, err_msg=f"x = {xp!r}")
+
+
 @pytest.mark.parametrize("kernel", ["tophat", "ngp", "quadratic"])
 def test_every_kernel_reads_a_uniform_gas_exactly(kernel):
     """The density is the deposit over the deposit of a uniform gas of the same layout (Verboncoeur's

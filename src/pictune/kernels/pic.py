@@ -85,8 +85,26 @@ def _weights3(x, h, inv_h, length, n, sph, kernel):
     """
     if kernel == 1:
         return min(int(x * inv_h), n - 1), 1.0, 0.0
-    a = max(x - h, 0.0)
-    b = min(x + h, length)
+    y = x - h  # the support [y, z] of the triangle
+    z = x + h
+    if y > 0.0 and z < length:
+        # Unclipped (every particle but those within h of r = 0 or the wall): the two tails in cells
+        # k and k + 2 have lengths d0 and d2 = h - d0, and their masses in closed form,
+        # int_0^d t/h^2 (e -+ t)^2 dt from the support's ends e = y, z, over the total x^2 + h^2/6
+        # (spherical; planar: d^2 / 2h^2, the TSC weights), no branch and one division.
+        k = int(y * inv_h)
+        d0 = (k + 1) * h - y
+        d2 = h - d0
+        if sph:
+            scale = inv_h * inv_h / (x * x + h * h / 6.0)
+            w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
+            w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
+        else:
+            w0 = 0.5 * d0 * d0 * inv_h * inv_h
+            w2 = 0.5 * d2 * d2 * inv_h * inv_h
+        return k, w0, 1.0 - w0 - w2
+    a = max(y, 0.0)
+    b = min(z, length)
     k = min(int(a * inv_h), n - 1)
     # cumulative masses at the support's ends and the two faces inside it (clipped to the support)
     ca = _tri_cumulative(a - x, x, h, inv_h, sph)
