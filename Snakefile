@@ -10,6 +10,14 @@ wildcard_constraints:
     stamp=r"[0-9]+",
 
 
+# The report opens on the study's answer: the front page that rule headline writes from the tables
+# (absolute: the study folder, -d, need not be the Snakefile's). Only once it exists, that is when
+# `snakemake --report` runs after the study.
+if Path("reports/headline.rst").exists():
+
+    report: str(Path("reports/headline.rst").resolve())
+
+
 include: "workflow/rules/reference.smk"
 include: "workflow/rules/sweep.smk"
 include: "workflow/rules/figures.smk"

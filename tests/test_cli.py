@@ -182,3 +182,63 @@ def test_installed_console_script_refuses_an_invalid_value(tmp_path):
     assert err.count("\n") == 0 and err.startswith("pictune: error: --tau")
     assert "-1" in err and "valid" in err
     assert bad.stdout == "" and list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A stable resampled FLIP-blend run, a run that fails, and a reference, from the command line."""
+    d = tmp_path_factory.mktemp("runs")
+    common = ["--h", "0.05", "--ppc", "4", "--set", "t_end=0.1", "--set", "snapshots=0,0.05,0.1"]
+    assert main([*PIC, *common, "--tau", "0.002", "--transfer", "blend", "--resampling", "split_merge",
+                 "--out", str(d / "ok.nc")]) == 0  # fmt: skip
+    assert main([*PIC, *common, "--tau", "0.05", "--out", str(d / "bad.nc")]) == 0
+    ref = ["run", "--scene", "paper", "--method", "lagrangian", "--cells", "200", "--set", "t_end=0.1"]
+    assert main([*ref, "--set", "snapshots=0,0.05,0.1", "--out", str(d / "ref.nc")]) == 0
+    return d
+
+
+def test_info_shows_parameters_verdict_and_provenance(runs, capsys):
+    capsys.readouterr()
+    assert main(["info", str(runs / "ok.nc")]) == 0
+    out = capsys.readouterr().out
+    assert "PIC (blend 0.5, resampled), h = 0.05, tau = 0.002, ppc = 4" in out
+    assert "transfer=blend" in out and "resampling=split_merge" in out  # the options that differ from the paper's
+    assert "verdict   ok" in out and "splits" in out and "git " in out and "code " in out
+    assert len(out.strip().splitlines()) <= 10  # a few lines
+    assert main(["info", str(runs / "bad.nc")]) == 0
+    bad = read(runs / "bad.nc").attrs
+    assert (
+        f"verdict   {bad['status']} at t = {bad['failure_time']:.4g} ({bad['failure_reason']})"
+        in capsys.readouterr().out
+    )
+    assert main(["info", str(runs / "ref.nc")]) == 0
+    assert "Lagrangian, 200 zones, VNR viscosity" in capsys.readouterr().out
+
+
+def test_plot_draws_runs_and_reference(runs, tmp_path, capsys):
+    out = tmp_path / "fig.png"
+    assert main(["plot", str(runs / "ok.nc"), str(runs / "ref.nc"), "--time", "0.06", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "no snapshot at t = 0.06" in text and "t = 0.05" in text  # the nearest snapshot, said so
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    assert out.with_suffix(".pdf").read_bytes()[:4] == b"%PDF"
+    # a run that failed before the time asked for is drawn as absent and named as failed
+    assert main(["plot", str(runs / "bad.nc"), "--out", str(tmp_path / "bad.png")]) == 0
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["info", "missing.nc"], "result file missing.nc does not exist"),
+        (["plot", "missing.nc", "--out", "x.png"], "result file missing.nc does not exist"),
+        (["plot", "RUN", "--out", "fig.jpg"], "valid: a .png file name"),
+        (["plot", "RUN", "--out", "no/such/folder/fig.png"], "does not exist"),
+    ],
+)
+def test_info_and_plot_refuse_bad_input_in_one_line(runs, tmp_path, capsys, argv, needle):
+    argv = [str(runs / "ok.nc") if a == "RUN" else a for a in argv]
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.glob("*.png"))

@@ -40,6 +40,7 @@ TEST_YAML_JOBS = {
     "summary": 1,
     "fig1": 1,
     "fig2": 1,
+    "headline": 1,  # the report's front page, for the whole study
     "all": 1,
 }
 
@@ -118,6 +119,31 @@ def test_metrics_table(study):
     assert df.loc[df["status"] != "ok", "failure_time"].notna().all()
 
 
+@pytest.mark.parametrize("scene, axis", [("paper", "sigma"), ("sedov", "tau")])
+def test_the_metrics_cube_holds_the_table(study, scene, axis):
+    """results/{scene}/metrics.nc: dims (variant, h, step axis, ppc), every table value in its cell,
+    units and long names on every variable, the verdict as a variable, provenance as attributes."""
+    import numpy as np
+    import xarray as xr
+
+    df = pd.read_csv(study / "results" / scene / "metrics.csv")
+    with xr.open_dataset(study / "results" / scene / "metrics.nc") as ds:
+        assert list(ds["status"].dims) == ["variant", "h", axis, "ppc"]
+        assert all("units" in ds[v].attrs and ds[v].attrs["long_name"] for v in [*ds.data_vars, *ds.coords])
+        assert ds.attrs["scene"] == scene and ds.attrs["git_commit"] and ds.attrs["code_hash"]
+        assert int((ds["status"] != "").sum()) == len(df)  # every run in one cell, no cell twice
+        for _, row in df.iterrows():
+            cell = ds.sel(variant=row["variant"], h=row["h"], ppc=row["ppc"], **{axis: row[axis]})
+            assert cell["status"].item() == row["status"]
+            for col in ("wall_seconds", "energy_err", "shock_radius_err"):
+                assert np.array_equal(cell[col].item(), row[col], equal_nan=True), (col, row["run_file"])
+        if scene == "paper":
+            assert set(ds["noisy"].values[np.isfinite(ds["noisy"].values)]) <= {0.0, 1.0}
+            assert list(ds["transfer"].values) == ["pic", "blend"]  # the variants' options, along variant
+            assert list(ds["flip_fraction"].values) == [0.0, 0.5]  # the alpha in use
+            ds["shock_radius_err"].sel(variant="pic", ppc=4).plot()  # the documented one-liner works
+
+
 def test_every_map_is_a_nonempty_image(study):
     for scene in ("paper", "acoustic"):
         figs = list((study / "reports" / scene).glob("*.png"))
@@ -161,6 +187,16 @@ def test_report_renders(study):
     assert out.returncode == 0, out.stderr[-2000:]
     html = (study / "reports" / "report.html").read_text()
     assert "stability map" in html and "metrics table" in html
+    # it opens on the answer: the front page, read from the tables, with each scene's headline
+    front = (study / "reports" / "headline.rst").read_text()
+    df = pd.read_csv(study / "results" / "paper" / "metrics.csv")
+    ok = int((df["status"] == "ok").sum())
+    assert f"**paper** (`paper`_): {len(df)} PIC runs: {ok} ok" in front
+    tuned = pd.read_csv(study / "results" / "paper" / "tuning.csv")
+    best = tuned[tuned["kind"] == "best_for_ppc"]["combined_error"].min()
+    assert f"Tuned (combined error {best:.2g})" in front
+    assert all(f"**{scene}**" in front for scene in ("acoustic", "stiff", "sedov", "extremes"))
+    assert "PIC discretisation tuned against a Lagrangian reference" in html  # the description is in the report
 
 
 def _refused(tmp_path, cfg, *needles):

@@ -1,7 +1,9 @@
-"""Command line: ``pictune run``, ``pictune scenes``.
+"""Command line: ``pictune run``, ``pictune info``, ``pictune plot``, ``pictune scenes``.
 
     pictune run --scene paper --method pic --h 0.005 --tau 0.0005 --ppc 8 --out run.nc
     pictune run --scene paper --method lagrangian --cells 2000 --out ref.nc
+    pictune info run.nc
+    pictune plot run.nc ref.nc --time 0.35 --out fig.png
     pictune scenes
 
 Invalid input gives a one-line error naming the option and what is valid, exit status 2, and no
@@ -46,6 +48,12 @@ def _parser() -> argparse.ArgumentParser:
     for name, p in seen.items():
         default = "" if p.default is REQUIRED else f" (default {p.default})"
         r.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, help=p.description + default)
+    i = sub.add_parser("info", help="a result file's parameters, verdict and provenance in a few lines")
+    i.add_argument("run", help="result file (netCDF4, from pictune run or a study)")
+    p = sub.add_parser("plot", help="the profiles of one or more result files at one time (as the paper's Fig. 2)")
+    p.add_argument("runs", nargs="+", metavar="RUN", help="result files; the first is drawn in black (a reference)")
+    p.add_argument("--time", type=float, default=None, help="snapshot time (the nearest is drawn; default: the last)")
+    p.add_argument("--out", required=True, help="figure file (.png; a .pdf is written beside it)")
     sub.add_parser("scenes", help="list the scenes and their parameters")
     return ap
 
@@ -132,10 +140,79 @@ def _scenes() -> int:
     return 0
 
 
+def _read(path):
+    from .results import ResultError, read
+
+    try:
+        return read(path)
+    except ResultError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _info(args) -> int:
+    ds = _read(args.run)
+    a = ds.attrs
+    from .params import METHODS
+    from .scenes import get_scene
+
+    method = a.get("method", "?")
+    table = METHODS.get(method, {})
+    scene = {k[len("scene_") :]: v for k, v in a.items() if k.startswith("scene_")}
+    changed = []
+    for name, p in table.items():
+        value = a.get(name, "")
+        if value not in ("", None) and not (p.default is not REQUIRED and value == p.default):
+            changed.append(f"{name}={value:g}" if isinstance(value, float) else f"{name}={value}")
+    verdict = a.get("status", "?")
+    if verdict != "ok" and a.get("failure_reason"):
+        verdict += f" at t = {a.get('failure_time'):.4g} ({a.get('failure_reason')})"
+    try:
+        description = get_scene(a.get("scene", "")).description
+    except Exception:  # a scene this version does not know
+        description = ""
+    from .plots import run_label
+
+    size = f"{a.get('cells')} cells, {a.get('particles')} particles" if method == "pic" else f"{a.get('cells')} zones"
+    lines = [
+        f"{args.run}: {run_label(a, tex=False)}",
+        f"  scene     {a.get('scene')} ({', '.join(f'{k}={v:g}' for k, v in scene.items())}, t_end={a.get('t_end'):g})"
+        + (f": {description}" if description else ""),
+        f"  options   {', '.join(changed) or 'all defaults'}",
+        f"  verdict   {verdict}",
+        f"  cost      {a.get('steps')} steps, {size}, {a.get('wall_seconds'):.3g} s",
+        f"  snapshots {ds.sizes['time']}, t = {float(ds['time'][0]):g} to {float(ds['time'][-1]):g}",
+        f"  made by   pictune {a.get('package_version')}, git {a.get('git_commit') or 'unknown'}, "
+        f"code {a.get('code_hash')}",
+    ]
+    if method == "pic" and a.get("resampling", "none") != "none":
+        resampled = (
+            f"{a.get('splits')} splits, {a.get('merges')} merges, {a.get('particles_final')} particles at the end"
+        )
+        lines.insert(5, f"  resampled {resampled}, at least {a.get('particles_per_cell_min')} in a cell with mass")
+    print("\n".join(lines))
+    return 0
+
+
+def _plot(args) -> int:
+    out = _check_out(args.out)
+    if out.suffix.lower() != ".png":
+        raise CLIError(f"--out {args.out!r} is invalid; valid: a .png file name (a .pdf is written beside it)")
+    datasets = [_read(path) for path in args.runs]
+    from .plots import profiles, save, snapshot_time
+
+    t = snapshot_time(datasets[0], args.time)
+    if args.time is not None and abs(t - args.time) > 1e-9 * max(1.0, abs(args.time)):
+        print(f"pictune: no snapshot at t = {args.time:g} in {args.runs[0]}; drawing the nearest, t = {t:g}")
+    save(profiles(datasets, t), out)
+    print(f"{out} (and {out.with_suffix('.pdf')}): {len(datasets)} run(s) at t = {t:g}")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    commands = {"run": _run, "info": _info, "plot": _plot, "scenes": lambda _: _scenes()}
     try:
-        return _run(args) if args.command == "run" else _scenes()
+        return commands[args.command](args)
     except CLIError as exc:
         print(f"pictune: error: {exc}", file=sys.stderr)
         return 2

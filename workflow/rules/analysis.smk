@@ -96,6 +96,23 @@ rule summary:
         "../scripts/summary.py"
 
 
+rule headline:
+    """The report's front page (Snakemake's global report description): every scene's answer from its
+    tables, with links to its figures."""
+    input:
+        headline_inputs,
+    output:
+        "reports/headline.rst",
+    params:
+        code=code("headline"),
+    log:
+        "results/logs/headline.log",
+    benchmark:
+        "results/benchmarks/headline.tsv"
+    script:
+        "../scripts/headline.py"
+
+
 rule fig1:
     """Fig. 1: the initial profiles, from the reference run's t = 0 snapshot."""
     input:

@@ -69,12 +69,24 @@ def batch_files(wildcards):
     return expand("results/{scene}/batches/{batch}.csv", scene=wildcards.scene, batch=PLANS[wildcards.scene].batches)
 
 
+def headline_inputs(wildcards):
+    """Every scene's tables that the report's front page reads."""
+    out = []
+    for name, p in PLANS.items():
+        out.append(f"results/{name}/metrics.csv")
+        if p.boundary:
+            out.append(f"results/{name}/boundary.csv")
+        if p.tuning:
+            out.append(f"results/{name}/tuning.csv")
+    return out
+
+
 def all_outputs():
     """Every final output of the study: per scene its tables, maps and, where enabled, the
     boundary, the claim, the tuning, the summary and the paper's figures."""
-    out = []
+    out = ["reports/headline.rst"]
     for name, p in PLANS.items():
-        out += [f"results/{name}/metrics.csv", f"reports/{name}/metrics.html"]
+        out += [f"results/{name}/metrics.csv", f"results/{name}/metrics.nc", f"reports/{name}/metrics.html"]
         out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
                       fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns])
         if p.boundary:

@@ -19,11 +19,13 @@ rule sweep_batch:
 
 
 rule metrics:
-    """One row per run: the scene's metrics table, and the same as an HTML table for the report."""
+    """One row per run: the scene's metrics table, the same as an xarray cube (netCDF) and as an HTML
+    table for the report."""
     input:
         batch_files,
     output:
         csv="results/{scene}/metrics.csv",
+        nc="results/{scene}/metrics.nc",
         html=report("reports/{scene}/metrics.html", caption="../report/metrics.rst", category="{scene}",
                     subcategory="table", labels={"scene": "{scene}", "figure": "metrics table"}),
     params:

@@ -98,6 +98,7 @@ class ScenePlan:
     boundary: dict | None = None  # bisection settings, or None when the scene does not locate tau_max
     tuning: dict | None = None  # tuning settings, or None
     paper_figures: bool = False
+    step_axis: str = "sigma"  # the sweep's step axis: 'tau' (steps given) or 'sigma' (Courant numbers given)
 
     @property
     def has_reference_run(self) -> bool:
@@ -252,6 +253,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
             raise _err(f"{key}.sweep.variants", unknown[0], f"a variant of the study: {', '.join(variants)}")
         sp.variants = {v: variants[v] for v in dict.fromkeys(names)}
         sp.batches = _batches(key, scene, sc["sweep"], batch_size, sp.variants)
+        sp.step_axis = "tau" if sc["sweep"].get("tau") else "sigma"
         if sc.get("boundary", {}).get("enabled"):
             sp.boundary = dict(sc["boundary"])
         if sc.get("tuning", {}).get("enabled"):

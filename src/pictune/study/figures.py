@@ -7,8 +7,6 @@ papers), with the same deterministic content.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import matplotlib
 
 matplotlib.use("Agg")
@@ -18,24 +16,9 @@ import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
 
+from ..plots import STYLE, save  # noqa: E402
 from .analysis import pareto_front  # noqa: E402
 
-STYLE = {
-    "font.size": 9,
-    "axes.labelsize": 9,
-    "axes.titlesize": 9,
-    "legend.fontsize": 8,
-    "xtick.labelsize": 8,
-    "ytick.labelsize": 8,
-    "figure.dpi": 150,
-    "savefig.dpi": 150,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "lines.linewidth": 1.2,
-    # Fixed metadata so that two renderings of the same data give the same PDF bytes.
-    "pdf.compression": 6,
-    "svg.hashsalt": "pictune",
-}
 STATUS_STYLE = {
     "ok": dict(marker="o", color="tab:green", label="ok"),
     "unstable": dict(marker="x", color="tab:red", label="unstable"),
@@ -56,16 +39,6 @@ LABELS = {
     "l1_pressure": "pressure, relative L1 error",
     "energy_err": "total energy, relative change",
 }
-
-
-def save(fig, out_png, out_pdf=None):
-    """Write PNG and PDF (the PDF next to the PNG unless given) without timestamps."""
-    out_png = Path(out_png)
-    out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, metadata={"Software": None}, bbox_inches="tight")
-    fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches="tight")
-    plt.close(fig)
 
 
 def log_or_empty(ax, points: int) -> None:

@@ -65,10 +65,11 @@ def batch(smk):
 
 
 def metrics(smk):
-    from . import tables
+    from . import cube, tables
 
     p = _setup(smk)
     tables.aggregate(p, list(smk.input), smk.output.csv)
+    cube.write_cube(p, smk.output.csv, smk.output.nc)
     tables.metrics_html(smk.output.csv, p, smk.output.html)
 
 
@@ -128,6 +129,23 @@ def summary(smk):
     analysis.summary(
         p, smk.input.metrics, smk.input.boundary, smk.input.tuning, smk.input.claim, smk.output.md, smk.output.html
     )
+
+
+def headline(smk):
+    """The report's front page: every scene's answer, from its tables."""
+    from . import headline as front
+
+    configure_logging(smk.log[0] if smk.log else None)
+    if smk.log:
+        atexit.register(_log_modules, smk.log[0])
+    plans = plan(dict(smk.config))
+    tables = {name: {"metrics": f"results/{name}/metrics.csv"} for name in plans}
+    for name, p in plans.items():
+        if p.boundary:
+            tables[name]["boundary"] = f"results/{name}/boundary.csv"
+        if p.tuning:
+            tables[name]["tuning"] = f"results/{name}/tuning.csv"
+    front.headline(plans, tables, smk.output[0])
 
 
 def fig1(smk):

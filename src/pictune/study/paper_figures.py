@@ -19,18 +19,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .. import metrics  # noqa: E402
+from ..plots import COLUMN, PANELS, STYLE, profiles, save  # noqa: E402
 from ..results import profile, read  # noqa: E402
-from .figures import STYLE, log_or_empty, save  # noqa: E402
-
-PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity", "$v$"), ("pressure", "$P$"))
-COLUMN = {
-    **STYLE,
-    "font.size": 8,
-    "axes.labelsize": 8,
-    "legend.fontsize": 7,
-    "xtick.labelsize": 7,
-    "ytick.labelsize": 7,
-}
+from .figures import log_or_empty  # noqa: E402
 
 
 def tuned_run(tuning_csv) -> pd.Series:
@@ -40,13 +31,6 @@ def tuned_run(tuning_csv) -> pd.Series:
     if not len(best):
         raise ValueError(f"{tuning_csv} has no tuned run (no stable run with every metric)")
     return best.loc[best["combined_error"].idxmin()]
-
-
-def _variant_label(attrs) -> str:
-    """The PIC variant of a run, from its file: 'pic', 'blend 0.5', 'flip, internal energy'."""
-    transfer = attrs.get("transfer", "pic")
-    out = f"blend {attrs['flip_fraction']:g}" if transfer == "blend" else transfer
-    return out + (", internal energy" if attrs.get("energy_carrier", "total") == "internal" else "")
 
 
 def _stack(height=5.2):
@@ -75,29 +59,9 @@ def fig1_initial(reference_file, scene, out_png, out_pdf=None):
 
 
 def fig2_final(run_file, reference_file, scene, out_png, out_pdf=None):
-    run, ref = read(run_file), read(reference_file)
-    t = scene.t_end
-    xp, fp = profile(run, t)
-    xr, fr = profile(ref, t)
-    a = run.attrs
-    fig, axes = _stack()
-    with plt.rc_context(COLUMN):
-        for ax, (name, label) in zip(axes, PANELS):
-            ax.plot(xr, fr[name], "k-", lw=1.0, label=f"Lagrangian, {ref.sizes['r']} zones")
-            ax.plot(
-                xp,
-                fp[name],
-                "-",
-                color="tab:red",
-                lw=0.9,
-                label=f"PIC ({_variant_label(a)}), h = {a['h']:g}, $\\tau$ = {a['tau']:.3g}, ppc = {a['ppc']}",
-            )
-            ax.set_ylabel(label)
-        axes[0].legend(loc="upper right", frameon=False)
-        axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
-        axes[0].set_title(f"t = {t:g}; ambient sound speed {scene.ambient_sound_speed:.4g}", fontsize=8)
-        fig.tight_layout(h_pad=0.3)
-    save(fig, out_png, out_pdf)
+    """The reference and the tuned run at the end time (:func:`pictune.plots.profiles`)."""
+    title = f"t = {scene.t_end:g}; ambient sound speed {scene.ambient_sound_speed:.4g}"
+    save(profiles([read(reference_file), read(run_file)], scene.t_end, title), out_png, out_pdf)
 
 
 def time_series(run_file, reference_file, scene, out_png, out_pdf=None, options=None):

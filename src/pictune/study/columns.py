@@ -1,0 +1,52 @@
+"""Units and long names of the metrics table's columns: one home for what each column is (the
+measured quantities themselves are defined in :mod:`pictune.metrics` and docs/metrics.md).
+
+Lengths, times and densities are in the scene's units (the paper's problem is dimensionless);
+errors are relative (dimensionless, "1")."""
+
+from __future__ import annotations
+
+COLUMNS = {
+    "variant": ("", "PIC variant (a named set of PIC options of the study's config)"),
+    "h": ("length", "cell size"),
+    "tau": ("time", "time step (nominal sigma h / c0 for an adaptive step)"),
+    "sigma": ("1", "Courant number on the ambient sound speed c0 (on max(c + |v|) for an adaptive step)"),
+    "ppc": ("1", "particles per cell at t = 0"),
+    "status": ("", "verdict: ok, unstable (energy bound or a limit) or nonphysical"),
+    "failure_time": ("time", "time of the failing step (empty for ok runs)"),
+    "failure_reason": ("", "why the run stopped early"),
+    "wall_seconds": ("s", "wall time of the solver"),
+    "steps": ("1", "time steps taken"),
+    "particles": ("1", "particles at t = 0"),
+    "run_file": ("", "the run's result file, relative to the study folder"),
+    "mass_err": ("1", "relative change of total mass over the run"),
+    "energy_err": ("1", "relative change of total energy over the run"),
+    "shock_radius": ("length", "shock radius at the end time"),
+    "shock_radius_err": ("1", "largest relative error of the shock radius over the snapshots from shock_from"),
+    "front_speed": ("length / time", "speed of the leading front, fitted over the snapshots"),
+    "cavity_radius": ("length", "hot-cavity radius at the end time"),
+    "central_density": ("mass / length^3", "mean density of the core at the end time"),
+    "central_temperature": ("energy / mass", "mass-weighted temperature P / rho of the core at the end time"),
+    "central_entropy": ("pressure / density^gamma", "entropy function P / rho^gamma of the core at the end time"),
+    "density_jump": ("1", "peak density over ambient density at the end time"),
+    "l1_density": ("1", "relative L1 error of the density profile at the end time"),
+    "l1_velocity": ("1", "relative L1 error of the velocity profile at the end time"),
+    "l1_pressure": ("1", "relative L1 error of the pressure profile at the end time"),
+    "velocity_noise": ("1", "RMS grid-scale velocity noise inside the cavity, over the local sound speed"),
+    "density_noise": ("1", "relative RMS grid-scale density noise inside the cavity"),
+    "noisy": ("1", "1 if an ok run's noise is above the threshold (docs/metrics.md), else 0"),
+}
+
+
+def describe(name: str) -> tuple[str, str]:
+    """(units, long_name) of a metrics-table column: the table above, a relative error ``X_err`` of
+    a quantity X, or a PIC option (pictune.params.PIC) that a variant sets."""
+    if name in COLUMNS:
+        return COLUMNS[name]
+    if name.endswith("_err") and name[: -len("_err")] in COLUMNS:
+        return "1", f"relative error of the {COLUMNS[name[: -len('_err')]][1]} against the reference"
+    from ..params import PIC
+
+    if name in PIC:
+        return ("1" if PIC[name].kind in (int, float) else ""), f"PIC option {name}: {PIC[name].description}"
+    return "", name

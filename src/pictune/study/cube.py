@@ -1,0 +1,105 @@
+"""The metrics table as an xarray cube: ``results/{scene}/metrics.nc``.
+
+Dimensions ``variant``, ``h``, the sweep's step axis (``sigma`` or ``tau``, whichever the config
+gives; the other is a coordinate over (h, axis)) and ``ppc``. Every metric is a variable with
+``units`` and ``long_name`` (from :data:`pictune.study.columns.COLUMNS`); the verdict is the string
+variable ``status``; the variant's options are variables along ``variant``; the study's provenance
+(scene, problem, reference, metrics, package version, git commit, solver code hash) are attributes.
+The CSV stays for spreadsheets. For example::
+
+    import xarray as xr
+    ds = xr.open_dataset("results/paper/metrics.nc")
+    ds.shock_radius_err.sel(variant="pic", ppc=8).plot()       # an accuracy map over (h, sigma)
+    (ds.status == "ok").sum(["h", "sigma"])                      # stable runs per variant and ppc
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..atomic import atomic_write
+from ..params import PIC, resolve
+from ..provenance import git_commit, solver_hash
+from .columns import describe
+from .config import ScenePlan
+
+# Columns that are the cube's coordinates or that only locate a run's file.
+_INDEX = ("variant", "h", "tau", "sigma", "ppc")
+_DROP = ("scene", "method", "run_bytes", "run_mtime_ns")
+
+
+def metrics_cube(plan: ScenePlan, metrics_csv):
+    """The scene's metrics table as an xarray Dataset (see the module docstring)."""
+
+    df = pd.read_csv(metrics_csv, keep_default_na=False, na_values=[""])
+    axis = plan.step_axis
+    other = "tau" if axis == "sigma" else "sigma"
+    # The sweep's values exactly as planned (the CSV's floats round-trip exactly).
+    df = df.drop(columns=[c for c in _DROP if c in df])
+    per_variant = [c for c in df.columns if c not in _INDEX and c in _variant_columns(plan)]
+    values = [c for c in df.columns if c not in _INDEX and c not in per_variant and c != other]
+    index = ["variant", "h", axis, "ppc"]
+    if df.duplicated(index).any():
+        raise ValueError(f"scene {plan.name!r}: two runs at one (variant, h, {axis}, ppc)")
+    cube = df.set_index(index)[values].to_xarray()
+    for name in values:
+        column = df[name].dropna()
+        if len(column) and column.isin([True, False]).all():  # flags (noisy): 1 or 0, NaN without a value
+            cube[name] = df.set_index(index)[name].map({True: 1.0, False: 0.0}).astype(float).to_xarray()
+        elif not pd.api.types.is_numeric_dtype(df[name]):  # strings: status, failure reasons, run files
+            cube[name] = cube[name].fillna("").astype(str)
+    cube = cube.reindex(variant=list(plan.variants))  # the config's order of the variants
+    coord = df.groupby(["h", axis])[other].first().to_xarray()
+    cube = cube.assign_coords({other: coord})
+    # The options some variant sets, as each variant's run resolves them (an option a variant does not
+    # set has the paper's value; flip_fraction is the alpha in use, 0 for PIC)
+    resolved = {v: _resolved(dict(opts)) for v, opts in plan.variants.items()}
+    for name in per_variant:
+        column = [resolved[v][name] for v in plan.variants]
+        cube[name] = ("variant", np.array(["" if c is None else c for c in column] if PIC[name].kind is str else
+                                          [np.nan if c is None else c for c in column]))  # fmt: skip
+    for name in [*cube.data_vars, *cube.coords]:
+        units, long_name = describe(name)
+        cube[name].attrs.update(units=units, long_name=long_name)
+    cube.attrs.update(
+        {
+            "title": f"pictune metrics of scene {plan.name}",
+            "scene": plan.name,
+            "problem": plan.problem,
+            "overrides": json.dumps(plan.overrides, sort_keys=True),
+            "reference": json.dumps(plan.reference, sort_keys=True),
+            "metrics": ", ".join(plan.metrics),
+            "variants": json.dumps({k: dict(v) for k, v in plan.variants.items()}, sort_keys=True),
+            "step_axis": axis,
+            "package_version": __version__,
+            "git_commit": git_commit(),
+            "code_hash": solver_hash(),
+            "plan_fingerprint": plan.fingerprint(),
+        }
+    )
+    return cube
+
+
+def _resolved(options: dict) -> dict:
+    """A variant's PIC options completed as its runs resolve them (h, ppc and the step are dummies)."""
+    step = {} if options.get("timestep") == "adaptive" else {"tau": 1.0}
+    return resolve("pic", {"h": 1.0, "ppc": 1, **step, **options})
+
+
+def _variant_columns(plan: ScenePlan) -> set:
+    """The metrics table's columns that hold a variant's options (constant along the variant)."""
+    return {k for opts in plan.variants.values() for k, _ in opts}
+
+
+def write_cube(plan: ScenePlan, metrics_csv, out_nc):
+    """Write :func:`metrics_cube` to ``out_nc`` atomically (netCDF4)."""
+    cube = metrics_cube(plan, metrics_csv)
+    encoding = {n: {"zlib": True, "complevel": 4} for n, v in cube.data_vars.items() if v.dtype.kind == "f"}
+    return atomic_write(out_nc, lambda tmp: cube.to_netcdf(tmp, engine="netcdf4", encoding=encoding), make_folder=True)
+
+
+__all__ = ["metrics_cube", "write_cube"]

@@ -1,0 +1,83 @@
+"""The report's front page (``reports/headline.rst``, Snakemake's global ``report:`` description):
+each scene's answer in a few lines, read from its tables only, with a link to its figures.
+
+Per scene: how many runs are ok (and of those noisy), unstable or nonphysical; where the scene
+bisects its stability boundary, sigma_max per variant; and its best run: the tuned run (smallest
+combined error, results/{scene}/tuning.csv) where the scene tunes, else the stable run with the
+smallest first error column, with its errors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..atomic import atomic_write
+from .analysis import combined_error
+from .config import ScenePlan
+
+
+def _counts(m: pd.DataFrame) -> str:
+    ok = m["status"] == "ok"
+    noisy = int((ok & m["noisy"].astype(str).eq("True")).sum()) if "noisy" in m else 0
+    parts = [f"{int(ok.sum())} ok" + (f" ({noisy} noisy)" if "noisy" in m else "")]
+    parts += [f"{n} {s}" for s, n in sorted(m.loc[~ok, "status"].value_counts().items())]
+    return f"{len(m)} PIC runs: " + ", ".join(parts)
+
+
+def _run(row, columns) -> str:
+    step = f"sigma {row['sigma']:.3g}" if row.get("timestep", "") == "adaptive" else f"tau {row['tau']:.3g}"
+    errs = ", ".join(f"{c} {row[c]:.2g}" for c in columns if c in row and np.isfinite(row[c]))
+    return f"{row['variant']}, h {row['h']:g}, {step}, ppc {int(row['ppc'])} ({errs}; {row['wall_seconds']:.2g} s)"
+
+
+def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None) -> list[str]:
+    """The headline of one scene, as reStructuredText lines."""
+    m = pd.read_csv(metrics_csv)
+    lines = [f"- **{plan.name}** (`{plan.name}`_): {_counts(m)}."]
+    if boundary_csv:
+        b = pd.read_csv(boundary_csv)
+        ranges = [
+            f"{v} {g['sigma_max'].min():.2g} to {g['sigma_max'].max():.2g}"
+            for v, g in b.groupby("variant", sort=False)
+            if np.isfinite(g["sigma_max"]).any()
+        ]
+        if ranges:
+            lines.append(f"  Stability boundary sigma_max over h and ppc: {'; '.join(ranges)}.")
+    columns = plan.error_columns
+    if tuning_csv:
+        t = pd.read_csv(tuning_csv)
+        best = t[t["kind"] == "best_for_ppc"].dropna(subset=["combined_error"])
+        combine = (plan.tuning or {}).get("combine") or columns
+        if len(best):
+            row = best.loc[best["combined_error"].idxmin()]
+            lines.append(f"  Tuned (combined error {row['combined_error']:.2g}): {_run(row, combine)}.")
+            return lines
+    ok = m[m["status"] == "ok"].copy()
+    if len(ok) and columns:
+        ok["combined"] = combined_error(ok, columns)
+        ok = ok[np.isfinite(ok["combined"])]
+        if len(ok):
+            lines.append(f"  Best run (RMS of the errors): {_run(ok.loc[ok['combined'].idxmin()], columns)}.")
+    return lines
+
+
+def headline(plans: dict, inputs: dict, out_rst) -> str:
+    """Write the front page for every scene of ``plans``; ``inputs`` maps a scene to its tables
+    (``metrics``, and ``boundary`` and ``tuning`` where the scene has them)."""
+    lines = [
+        "pictune: PIC discretisation tuned against a Lagrangian reference",
+        "=================================================================",
+        "",
+        "Each scene's answer, from its tables (``results/{scene}/metrics.csv``, ``metrics.nc``, "
+        "``boundary.csv``, ``tuning.csv``); the link opens the scene's figures and tables. sigma is the "
+        "Courant number on the ambient sound speed (on max(c + |v|) for an adaptive step); errors are "
+        "relative to the reference (docs/metrics.md).",
+        "",
+    ]
+    for name, plan in plans.items():
+        f = inputs[name]
+        lines += scene_lines(plan, f["metrics"], f.get("boundary"), f.get("tuning"))
+    text = "\n".join(lines) + "\n"
+    atomic_write(out_rst, lambda tmp: open(tmp, "w").write(text), make_folder=True)
+    return text
