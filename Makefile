@@ -14,7 +14,7 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: study test lint bench install clean report
+.PHONY: study test test-cluster lint bench install clean report
 
 install: $(STAMP)
 
@@ -42,6 +42,11 @@ reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# A real single-node SLURM on this machine (root, Debian's packages), the test study through the
+# executor plugin against a local run, then the daemons stopped (tests/cluster/run.sh).
+test-cluster: $(STAMP)
+	bash tests/cluster/run.sh
 
 # The same checks run inside `make test` (tests/test_lint.py); this target shows them plainly.
 lint: $(STAMP)

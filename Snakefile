@@ -24,6 +24,10 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/analysis.smk"
 
 
+localrules:
+    all,
+
+
 rule all:
     input:
         all_outputs(),

@@ -248,3 +248,31 @@ def test_scene_name_with_a_slash_is_refused(tmp_path):
     cfg = _base()
     cfg["scenes"]["pa/per"] = cfg["scenes"].pop("paper")
     _refused(tmp_path, cfg, "pa/per")
+
+
+def test_every_job_asks_for_resources_that_cover_what_it_used(study):
+    """Each job's mem_mb, runtime and cpus_per_task come from the plan (pictune.study.resources);
+    in the test study every job's measured wall time and peak memory (Snakemake's benchmark files)
+    are below what it asks for (memory: the script's peak; on a cluster Snakemake's own process
+    comes on top, which BASE_MB allows for)."""
+    from pictune.study import resources
+    from pictune.study.config import plan
+    from pictune.study.schema import validate
+
+    plans = plan(validate(load(study / "test.yaml"), root=ROOT), root=study)
+    checked = 0
+    for name, p in plans.items():
+        bench = study / "results" / name / "benchmarks"
+        asked = {f"batch-{b}.tsv": resources.batch(p, b) for b in p.batches}
+        if p.boundary:
+            asked.update({f"boundary-{q}.tsv": resources.boundary_pair(p, q) for q in p.boundary_pairs})
+        if p.has_reference_run:
+            asked["reference.tsv"] = resources.reference(p)
+        asked["metrics.tsv"] = resources.table(p)
+        asked["figures.tsv"] = resources.table(p, figures=True)
+        for f, res in asked.items():
+            row = pd.read_csv(bench / f, sep="\t").iloc[0]
+            assert row["s"] < 60 * res["runtime"] and row["max_rss"] < res["mem_mb"], (name, f, dict(row), res)
+            assert res["cpus_per_task"] == 1
+            checked += 1
+    assert checked >= 20

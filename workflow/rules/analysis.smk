@@ -16,6 +16,9 @@ rule boundary_pair:
         "results/{scene}/logs/boundary-{pair}.log",
     benchmark:
         "results/{scene}/benchmarks/boundary-{pair}.tsv"
+    threads: 1
+    resources:
+        **job_resources("boundary_pair"),
     script:
         "../scripts/boundary_pair.py"
 
@@ -32,6 +35,9 @@ rule boundary:
         "results/{scene}/logs/boundary.log",
     benchmark:
         "results/{scene}/benchmarks/boundary.tsv"
+    threads: 1
+    resources:
+        **job_resources("table"),
     script:
         "../scripts/boundary_table.py"
 
@@ -53,6 +59,9 @@ rule claim:
         "results/{scene}/logs/claim.log",
     benchmark:
         "results/{scene}/benchmarks/claim.tsv"
+    threads: 1
+    resources:
+        **job_resources("figures"),
     script:
         "../scripts/claim.py"
 
@@ -71,6 +80,9 @@ rule tuning:
         "results/{scene}/logs/tuning.log",
     benchmark:
         "results/{scene}/benchmarks/tuning.tsv"
+    threads: 1
+    resources:
+        **job_resources("table"),
     script:
         "../scripts/tuning.py"
 
@@ -92,6 +104,9 @@ rule summary:
         "results/{scene}/logs/summary.log",
     benchmark:
         "results/{scene}/benchmarks/summary.tsv"
+    threads: 1
+    resources:
+        **job_resources("table"),
     script:
         "../scripts/summary.py"
 
@@ -109,6 +124,9 @@ rule headline:
         "results/logs/headline.log",
     benchmark:
         "results/benchmarks/headline.tsv"
+    threads: 1
+    resources:
+        **job_resources("study"),
     script:
         "../scripts/headline.py"
 
@@ -127,6 +145,9 @@ rule fig1:
         "results/{scene}/logs/fig1.log",
     benchmark:
         "results/{scene}/benchmarks/fig1.tsv"
+    threads: 1
+    resources:
+        **job_resources("figures"),
     script:
         "../scripts/fig1.py"
 
@@ -151,5 +172,8 @@ rule fig2:
         "results/{scene}/logs/fig2-t{stamp}.log",
     benchmark:
         "results/{scene}/benchmarks/fig2-t{stamp}.tsv"
+    threads: 1
+    resources:
+        **job_resources("figures"),
     script:
         "../scripts/fig2.py"

@@ -6,6 +6,7 @@ from snakemake.logging import logger
 from snakemake.utils import min_version
 
 from pictune.provenance import job_hash, script_job
+from pictune.study import resources as _resources
 from pictune.study.config import ConfigError, job_key, load, plan
 from pictune.study.schema import validate
 
@@ -29,6 +30,21 @@ def code(script):
     (pictune.provenance), so any edit of one of them reruns the rule. (Snakemake's own code trigger
     sees the one-line script only.)"""
     return job_hash(script_job(Path(workflow.basedir) / "workflow" / "scripts" / f"{script}.py"))
+
+
+def job_resources(kind, scene=None):
+    """mem_mb, runtime (minutes) and cpus_per_task of a job, derived from the plan by
+    pictune.study.resources (a batch's planned particle-steps, the largest run's arrays). ``scene``
+    for the rules generated per scene (their outputs have no scene wildcard)."""
+    of = {
+        "sweep_batch": lambda w: _resources.batch(PLANS[w.scene], w.batch),
+        "boundary_pair": lambda w: _resources.boundary_pair(PLANS[w.scene], w.pair),
+        "reference": lambda w: _resources.reference(PLANS[w.scene]),
+        "figures": lambda w: _resources.table(PLANS[scene or w.scene], figures=True),
+        "table": lambda w: _resources.table(PLANS[w.scene]),
+        "study": lambda w: _resources.table(None),
+    }[kind]
+    return {key: (lambda w, key=key: of(w)[key]) for key in ("mem_mb", "runtime", "cpus_per_task")}
 
 
 # A stored run that changed after its job recorded it (truncated, overwritten, deleted) must not

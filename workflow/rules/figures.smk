@@ -28,5 +28,8 @@ for _scene, _plan in PLANS.items():
             f"results/{_scene}/logs/figures.log",
         benchmark:
             f"results/{_scene}/benchmarks/figures.tsv"
+        threads: 1
+        resources:
+            **job_resources("figures", _scene),
         script:
             "../scripts/figures.py"

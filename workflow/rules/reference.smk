@@ -12,5 +12,8 @@ rule reference:
         "results/{scene}/logs/reference.log",
     benchmark:
         "results/{scene}/benchmarks/reference.tsv"
+    threads: 1
+    resources:
+        **job_resources("reference"),
     script:
         "../scripts/reference.py"

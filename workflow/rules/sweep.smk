@@ -14,6 +14,8 @@ rule sweep_batch:
     benchmark:
         "results/{scene}/benchmarks/batch-{batch}.tsv"
     threads: 1
+    resources:
+        **job_resources("sweep_batch"),
     script:
         "../scripts/sweep_batch.py"
 
@@ -34,5 +36,8 @@ rule metrics:
         "results/{scene}/logs/metrics.log",
     benchmark:
         "results/{scene}/benchmarks/metrics.tsv"
+    threads: 1
+    resources:
+        **job_resources("table"),
     script:
         "../scripts/metrics.py"

@@ -1,0 +1,38 @@
+# Snakemake workflow profile for a SLURM cluster, through snakemake-executor-plugin-slurm (pinned in
+# requirements.lock; installed by `make install`). From the project folder, on a login node:
+#
+#   .venv/bin/snakemake --workflow-profile profiles/slurm                            # the default study
+#   .venv/bin/snakemake --workflow-profile profiles/slurm --configfile config/paper.yaml
+#
+# Every rule asks for mem_mb, runtime (minutes) and cpus_per_task derived from the plan
+# (pictune.study.resources: a batch's planned particle-steps, the largest run's arrays); README,
+# "On a SLURM cluster", says what each asks for. Tested against a real single-node SLURM by
+# `make test-cluster` (tests/cluster/).
+executor: slurm
+# Jobs in the queue at once (each batch, bisection, reference or figure job is one SLURM job).
+jobs: 100
+# Where the study's folder is on a shared file system, outputs may show up late on the login node.
+latency-wait: 60
+rerun-incomplete: true
+printshellcmds: false
+# A job killed by the scheduler (time or memory limit) fails the study with SLURM's reason; the
+# runs it had finished are kept in the run cache, so a rerun with more resources
+# (--set-resources sweep_batch:runtime=120) redoes only the rest.
+retries: 0
+default-resources:
+  # --- change for your site ---------------------------------------------------------------
+  # slurm_partition: "compute"
+  # slurm_account: "myproject"         # only where the site has accounting (slurmdbd)
+  # ------------------------------------------------------------------------------------------
+  # every rule sets its own mem_mb, runtime and cpus_per_task; these are never used
+  mem_mb: 1000
+  runtime: 30
+  cpus_per_task: 1
+# SLURM job status: 'sacct' where the site runs slurmdbd (most do), else 'squeue', which needs
+# finished jobs kept visible (MinJobAge of at least 600 s in slurm.conf).
+slurm-status-command: sacct
+# First status check after submission, then every seconds-between-status-checks.
+slurm-init-seconds-before-status-checks: 40
+seconds-between-status-checks: 30
+# Keep the SLURM logs of jobs that succeeded too (in .snakemake/slurm_logs/).
+slurm-keep-successful-logs: true

@@ -1,0 +1,122 @@
+"""What each job of the workflow asks a scheduler for (``mem_mb``, ``runtime`` in minutes,
+``cpus_per_task``), derived from the plan: a batch's planned particle-steps give its runtime, the
+largest run's arrays its memory. Locally these only bound what runs at once (``--resources``);
+on a cluster they are the job's request (profiles/slurm).
+
+The costs below are upper bounds of measured figures, each with its source; the margins cover a
+slower node. A run never outlasts its ``max_wall_seconds`` limit (the solver stops it and records
+it as unstable), so a job's runtime is capped by the sum of its runs' limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .config import Point, ScenePlan
+
+# Cost of one particle-step of the PIC step: measured 6 to 45 ns over the variants at (20000, 32)
+# and (200, 4) (make bench, keys pic and variants); 100 ns bounds them on a slower node.
+NS_PER_PARTICLE_STEP = 100.0
+# Cost of one zone-step of the Lagrangian reference: measured 15 ns (2000 zones, 4660 steps, 0.14 s).
+NS_PER_ZONE_STEP = 100.0
+# Per run: result file, metrics (measured 0.02 to 0.05 s); per job: Python start-up, imports, the
+# plan and the numba cache (measured 1.5 to 3 s a job locally; a cluster job pays it twice, sbatch
+# then srun: ../shared/CLUSTER.md).
+SECONDS_PER_RUN = 0.5
+SECONDS_PER_JOB = 60.0
+MARGIN = 2.0
+# Resident memory of a job before its arrays. The job's script process: measured max_rss 190 to
+# 218 MB for solver jobs and figures, 85 MB for table jobs (results/*/benchmarks/*.tsv of the
+# default study). On a cluster the job step also holds Snakemake's own process, measured 144 to
+# 151 MB (/usr/bin/time -v of snakemake -n on the test and paper studies); SLURM counts both (a
+# reference job asking for 321 MB was killed at 337 MB on the test cluster).
+BASE_MB = {"solver": 512, "table": 320}  # solver jobs and figures; jobs that only read tables
+# Bytes per particle (x, m, u, q, cell, two weights; twice with resampling's capacity) and per cell
+# and snapshot (density, velocity, energy and the derived fields), with room for copies.
+BYTES_PER_PARTICLE = 2 * 7 * 8
+BYTES_PER_CELL_SNAPSHOT = 8 * 8
+# Bisection probes at most: the bracketing (doublings or halvings) and the bisection to the tolerance.
+_MAX_BRACKET_STEPS = 10
+
+
+def _minutes(seconds: float) -> int:
+    return max(1, math.ceil(MARGIN * seconds / 60.0))
+
+
+_SPEEDS: dict = {}
+
+
+def _speeds(plan: ScenePlan):
+    """(max(c + |v|) of the initial state, domain length, end time, snapshots) of the plan's scene."""
+    key = plan.fingerprint()
+    if key not in _SPEEDS:
+        scene = plan.scene()
+        _SPEEDS[key] = scene.max_signal_speed(), scene.length, scene.t_end, len(plan.snapshots)
+    return _SPEEDS[key]
+
+
+def point_seconds(plan: ScenePlan, point: Point) -> float:
+    """Upper estimate of one run's solver time: planned particle-steps at NS_PER_PARTICLE_STEP,
+    capped by the run's limits (max_steps, max_wall_seconds)."""
+    cmax, length, t_end, _ = _speeds(plan)
+    cells = round(length / point.h)
+    # an adaptive step's first step is its smallest while the flow cools: an upper bound on steps
+    steps = t_end * cmax / (point.sigma * point.h) if point.adaptive else t_end / point.tau
+    steps = min(math.ceil(steps), plan.limits.get("max_steps", 5_000_000))
+    seconds = cells * point.ppc * steps * NS_PER_PARTICLE_STEP * 1e-9
+    return min(seconds, plan.limits.get("max_wall_seconds", 900.0)) + SECONDS_PER_RUN
+
+
+def point_mb(plan: ScenePlan, point: Point) -> float:
+    _, length, _, snapshots = _speeds(plan)
+    cells = round(length / point.h)
+    return (cells * point.ppc * BYTES_PER_PARTICLE + cells * snapshots * BYTES_PER_CELL_SNAPSHOT) / 1e6
+
+
+def batch(plan: ScenePlan, batch_id: str) -> dict:
+    """Resources of a sweep batch: its points' time, the largest point's memory."""
+    points = plan.batches[batch_id]
+    seconds = SECONDS_PER_JOB + sum(point_seconds(plan, p) for p in points)
+    mb = BASE_MB["solver"] + MARGIN * max(point_mb(plan, p) for p in points)
+    return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
+
+
+def boundary_pair(plan: ScenePlan, pair_id: str) -> dict:
+    """Resources of one bisection: at most every probe, each no longer than the run at the
+    smallest step the bracketing can reach (2^-10 of the start) or its wall-time limit."""
+    q = plan.boundary_pairs[pair_id]
+    point = next(p for p in plan.points if p.variant == q.variant and p.h == q.h and p.ppc == q.ppc)
+    tolerance = plan.boundary["tolerance"]
+    probes = _MAX_BRACKET_STEPS + math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))) + 1
+    cmax, _, _, _ = _speeds(plan)
+    start = 1.0 if point.adaptive else q.h / cmax  # the first probe (pictune.study.boundary)
+    smallest = start / 2.0**_MAX_BRACKET_STEPS
+    probe = Point(q.h, smallest if not point.adaptive else smallest * q.h / cmax,
+                  smallest if point.adaptive else cmax * smallest / q.h, q.ppc, point.extra, q.variant)  # fmt: skip
+    # the bracketing halves the step: the probes cost a geometric series below twice the smallest
+    seconds = SECONDS_PER_JOB + min(2 * point_seconds(plan, probe), probes * point_seconds(plan, probe))
+    seconds += probes * SECONDS_PER_RUN
+    mb = BASE_MB["solver"] + MARGIN * point_mb(plan, point)
+    return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
+
+
+def reference(plan: ScenePlan) -> dict:
+    """Resources of the Lagrangian reference: zones times steps (CFL on the initial signal speed,
+    twice for the shock's viscosity limit)."""
+    cmax, length, t_end, snapshots = _speeds(plan)
+    cells = int(plan.reference.get("cells", 0) or 0)
+    cfl = float(plan.reference.get("cfl", 0.4))
+    steps = 2.0 * t_end * cmax * cells / (cfl * length) if cells else 0.0
+    seconds = SECONDS_PER_JOB + cells * steps * NS_PER_ZONE_STEP * 1e-9
+    mb = BASE_MB["solver"] + MARGIN * cells * snapshots * BYTES_PER_CELL_SNAPSHOT * 2 / 1e6
+    return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
+
+
+def table(plan: ScenePlan | None = None, figures: bool = False) -> dict:
+    """Resources of a job that reads tables (and, with ``figures``, draws them; no solver): measured
+    on the default study, the paper scene's metrics job (288 rows) 0.7 s and 85 MB, its figures job
+    34 s and 192 MB; per row 0.05 s of tables or 0.2 s of figures bounds both."""
+    rows = len(plan.points) if plan else 0
+    seconds = SECONDS_PER_JOB + (0.2 if figures else 0.05) * rows
+    mb = BASE_MB["solver" if figures else "table"] + math.ceil(0.05 * rows)
+    return {"runtime": _minutes(seconds), "mem_mb": mb, "cpus_per_task": 1}

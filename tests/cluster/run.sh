@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# make test-cluster: start a single-node SLURM on this machine (tests/cluster/slurm.sh), run the
+# cluster tests (tests/cluster/test_slurm.py: config/test.yaml through the SLURM executor against a
+# local run, a failing job, a study killed mid-run and resumed, a job killed by the scheduler),
+# then stop the daemons by their PIDs, whatever happened.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+if ! reason=$(bash tests/cluster/slurm.sh check); then
+    echo "test-cluster: skipped: this machine cannot run SLURM ($reason)"
+    exit 0
+fi
+export PICTUNE_SLURM_DIR=${PICTUNE_SLURM_DIR:-/tmp/pictune-slurm}
+trap 'bash tests/cluster/slurm.sh stop' EXIT
+start=$(date +%s%N)
+bash tests/cluster/slurm.sh start
+echo "test-cluster: SLURM started in $(( ($(date +%s%N) - start) / 1000000 )) ms"
+export PATH="$PWD/.venv/bin:$PATH"  # cluster jobs inherit it (sbatch --export=ALL)
+.venv/bin/python -m pytest -q -p no:cacheprovider tests/cluster "$@"

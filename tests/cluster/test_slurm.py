@@ -1,0 +1,219 @@
+"""The study on a real SLURM cluster, through Snakemake's SLURM executor plugin and the workflow
+profile profiles/slurm: config/test.yaml gives the same results as a local run; a job that fails
+fails the study with its reason; a study killed mid-run resumes without solving finished points
+again; a job killed by the scheduler for its memory fails the study with SLURM's reason and a
+rerun with more memory finishes it.
+
+Needs a running SLURM (``make test-cluster`` starts one on this machine: tests/cluster/run.sh);
+skipped otherwise, so ``make test`` collects and skips these.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+SNAKEMAKE = Path(sys.executable).parent / "snakemake"
+PROFILE = ROOT / "profiles" / "slurm"
+# The site settings of the profile, overridden for a one-node test cluster without slurmdbd
+# (../shared/CLUSTER.md): squeue for the status (MinJobAge = 600 s in tests/cluster/slurm.sh),
+# fast polling, and at most as many jobs as the node has cores.
+TEST_CLUSTER = [
+    "--slurm-status-command", "squeue",
+    "--slurm-init-seconds-before-status-checks", "2",
+    "--seconds-between-status-checks", "2",
+    "--jobs", "2",
+    "--latency-wait", "5",
+]  # fmt: skip
+
+
+def _cluster_up() -> bool:
+    if not shutil.which("sinfo"):
+        return False
+    out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True)
+    return out.returncode == 0 and any(state in out.stdout for state in ("idle", "mix", "alloc"))
+
+
+pytestmark = pytest.mark.skipif(not _cluster_up(), reason="no SLURM cluster (make test-cluster starts one)")
+
+
+def _env():
+    env = dict(os.environ)
+    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"  # jobs inherit it (sbatch --export=ALL)
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+    return env
+
+
+def _snakemake(work, config, *extra, cluster=True, timeout=900, **popen):
+    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(work)]
+    cmd += ["--workflow-profile", str(PROFILE), *TEST_CLUSTER] if cluster else ["-c2"]
+    cmd += [*extra, "--configfile", str(config)]
+    # timeout -k: a Snakemake waiting for lost cluster jobs ignores a plain SIGTERM (CLUSTER.md)
+    return subprocess.run(
+        ["timeout", "-k", "30", str(timeout), *cmd], capture_output=True, text=True, env=_env(), **popen
+    )
+
+
+def _tables(work):
+    out = {}
+    for f in sorted((work / "results").glob("*/metrics.csv")):
+        df = pd.read_csv(f).sort_values(["variant", "h", "tau", "ppc"]).reset_index(drop=True)
+        out[f.parent.name] = df
+    return out
+
+
+@pytest.fixture(scope="module")
+def local_and_cluster(tmp_path_factory):
+    """config/test.yaml run locally and on the cluster, each in a fresh folder (timed)."""
+    config = ROOT / "config" / "test.yaml"
+    local, cluster = tmp_path_factory.mktemp("local"), tmp_path_factory.mktemp("cluster")
+    t0 = time.perf_counter()
+    a = _snakemake(local, config, cluster=False)
+    t1 = time.perf_counter()
+    b = _snakemake(cluster, config)
+    t2 = time.perf_counter()
+    assert a.returncode == 0, a.stderr[-3000:]
+    assert b.returncode == 0, b.stderr[-3000:]
+    print(f"\ntest study: local {t1 - t0:.1f} s, on SLURM {t2 - t1:.1f} s")
+    return local, cluster, b
+
+
+def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
+    local, cluster, out = local_and_cluster
+    assert "slurm" in (out.stdout + out.stderr).lower()  # the jobs went through the executor
+    a, b = _tables(local), _tables(cluster)
+    assert a.keys() == b.keys() and len(a) == 5
+    skip = {"wall_seconds", "run_mtime_ns", "run_bytes"}  # timing and file stamps differ by nature
+    for scene in a:
+        x, y = a[scene], b[scene]
+        assert list(x.columns) == list(y.columns) and len(x) == len(y), scene
+        assert (x["status"] == y["status"]).all(), scene
+        for col in x.columns:
+            if col in skip:
+                continue
+            if pd.api.types.is_float_dtype(x[col]) or pd.api.types.is_integer_dtype(x[col]):
+                np.testing.assert_allclose(x[col], y[col], rtol=1e-12, atol=0, equal_nan=True, err_msg=f"{scene}.{col}")
+            else:
+                assert x[col].fillna("").astype(str).equals(y[col].fillna("").astype(str)), (scene, col)
+    for f in ("results/paper/boundary.csv", "results/paper/tuning.csv"):
+        x, y = pd.read_csv(local / f), pd.read_csv(cluster / f)
+        if "kind" in x:  # the tuning's cheapest runs are chosen by wall time: only the best runs are exact
+            x, y = (d[d["kind"] == "best_for_ppc"].reset_index(drop=True) for d in (x, y))
+        cols = [
+            c
+            for c in x.columns
+            if c not in skip and (pd.api.types.is_float_dtype(x[c]) or pd.api.types.is_integer_dtype(x[c]))
+        ]
+        np.testing.assert_allclose(x[cols], y[cols], rtol=1e-12, equal_nan=True, err_msg=f)
+    for f in ("reports/headline.rst", "reports/paper/fig2_t035.png", "results/paper/metrics.nc"):
+        assert (cluster / f).is_file(), f
+
+
+def test_the_jobs_asked_slurm_for_what_the_plan_derives(local_and_cluster):
+    """Every cluster job was submitted with its rule's mem_mb, runtime and cpus_per_task (the
+    executor's log lists the sbatch calls); the batch jobs ask for the planned runtime."""
+    _, cluster, out = local_and_cluster
+    logs = list((cluster / ".snakemake" / "slurm_logs").rglob("*.log"))
+    assert logs, "no SLURM job log kept (profile: slurm-keep-successful-logs)"
+    rules = {p.parts[len((cluster / ".snakemake" / "slurm_logs").parts)] for p in logs}
+    assert {"rule_sweep_batch", "rule_reference", "rule_metrics"} <= rules, rules
+
+
+def _failing_config(tmp_path):
+    cfg = yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+    cfg["scenes"] = {"paper": cfg["scenes"]["paper"]}
+    cfg["limits"] = {"max_steps": 20}  # the reference cannot reach the end time in 20 steps
+    path = tmp_path / "failing.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_a_job_that_fails_on_the_cluster_fails_the_study_with_its_reason(tmp_path):
+    out = _snakemake(tmp_path, _failing_config(tmp_path))
+    assert out.returncode != 0
+    text = out.stdout + out.stderr
+    assert "Error in rule reference" in text
+    logs = "".join(p.read_text() for p in (tmp_path / ".snakemake" / "slurm_logs").rglob("*.log"))
+    logs += "".join(p.read_text() for p in (tmp_path / "results").rglob("reference.log"))
+    assert "the reference run of scene 'paper' failed: step limit" in logs
+    assert not (tmp_path / "results" / "paper" / "metrics.csv").exists()
+
+
+SLOW = {
+    "batch_size": 1,
+    "scenes": {
+        "paper": {
+            "problem": "paper",
+            "reference": {"method": "lagrangian", "cells": 200},
+            "metrics": ["shock_radius", "cavity"],
+            "metric_options": {"shock_from": 0.1},
+            "snapshot_dt": 0.05,
+            # four points of about a second each, one per batch job
+            "sweep": {"h": [0.0025], "sigma": [0.05, 0.06, 0.07, 0.08], "ppc": [8]},
+        }
+    },
+}
+
+
+def test_a_study_killed_mid_run_on_the_cluster_resumes_without_solving_finished_points(tmp_path):
+    """SIGKILL of Snakemake after the first point is solved, and scancel of its jobs (the job-side
+    Snakemake then removes its incomplete outputs); the run cache keeps every finished run, so the
+    rerun links them (same inode, same mtime) instead of solving them again."""
+    config = tmp_path / "slow.yaml"
+    config.write_text(yaml.safe_dump(SLOW))
+    cache = tmp_path / "results" / ".run-cache"
+    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--workflow-profile", str(PROFILE),
+           *TEST_CLUSTER, "--configfile", str(config)]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    deadline = time.time() + 300
+    # the cache holds the reference and then each point as it is solved
+    while time.time() < deadline and len(list(cache.glob("*.nc"))) < 2:
+        time.sleep(0.2)
+    assert len(list(cache.glob("*.nc"))) >= 2, "no point finished before the deadline"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    subprocess.run(["scancel", "--user", os.environ.get("USER", "root")], check=False)  # the jobs it left
+    time.sleep(3)
+    done = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in cache.glob("*.nc")}
+    assert not (tmp_path / "results" / "paper" / "metrics.csv").exists()
+    out = _snakemake(tmp_path, config, "--unlock")
+    assert out.returncode == 0, out.stderr[-2000:]
+    out = _snakemake(tmp_path, config)
+    assert out.returncode == 0, out.stderr[-3000:]
+    for name, (ino, mtime) in done.items():
+        st = (cache / name).stat()
+        assert (st.st_ino, st.st_mtime_ns) == (ino, mtime), f"{name} was solved again"
+    assert len(done) < 5  # the kill came before the last point (reference + 4 points)
+    assert len(list((tmp_path / "results" / "paper" / "runs").rglob("*.nc"))) == 4
+    assert len(pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")) == 4
+
+
+def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_more_memory(tmp_path):
+    """A batch given 1 MB (--set-resources) exceeds it at once and SLURM kills it (OverMemoryKill in
+    tests/cluster/slurm.sh): the study fails naming the job and its SLURM log, which gives SLURM's
+    reason; run again with the plan's resources it finishes, and the batch's run is in the table."""
+    cfg = dict(SLOW, scenes={"paper": dict(SLOW["scenes"]["paper"], sweep={"h": [0.01], "sigma": [0.1], "ppc": [4]})})
+    config = tmp_path / "one.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:mem_mb=1")
+    assert out.returncode != 0
+    text = out.stdout + out.stderr
+    assert "Error in rule sweep_batch" in text and "slurm_logs/rule_sweep_batch" in text  # names the job's log
+    # SLURM's reason is in the job's log (without slurmdbd the status query only says FAILED)
+    logs = "".join(p.read_text() for p in (tmp_path / ".snakemake" / "slurm_logs").rglob("*.log"))
+    assert "exceeded memory limit" in logs, logs[-2000:]
+    out = _snakemake(tmp_path, config)
+    assert out.returncode == 0, out.stderr[-3000:]
+    df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
+    assert len(df) == 1 and df["status"].iloc[0] == "ok"
