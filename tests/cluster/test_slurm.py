@@ -4,8 +4,8 @@ fails the study with its reason; a study killed mid-run resumes without solving 
 again; a job killed by the scheduler for its memory fails the study with SLURM's reason and a
 rerun with more memory finishes it.
 
-Needs a running SLURM (``make test-cluster`` starts one on this machine: tests/cluster/run.sh);
-skipped otherwise, so ``make test`` collects and skips these.
+Needs a running SLURM and PICTUNE_TEST_CLUSTER=1 (``make test-cluster`` starts one on this machine
+and sets it: tests/cluster/run.sh); skipped otherwise, so ``make test`` collects and skips these.
 """
 
 import os
@@ -37,7 +37,9 @@ TEST_CLUSTER = [
 
 
 def _cluster_up() -> bool:
-    if not shutil.which("sinfo"):
+    """Opted in by tests/cluster/run.sh (never by a plain pytest on a machine that happens to have a
+    SLURM), and the cluster answers."""
+    if os.environ.get("PICTUNE_TEST_CLUSTER") != "1" or not shutil.which("sinfo"):
         return False
     out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True)
     return out.returncode == 0 and any(state in out.stdout for state in ("idle", "mix", "alloc"))
