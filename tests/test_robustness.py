@@ -149,6 +149,16 @@ BAD = [
         "variants.a",
     ),
     (
+        "unknown resampling",
+        lambda c: c.__setitem__("variants", {"r": {"resampling": "bogus"}}),
+        "variants.r.resampling': 'bogus' is not one of ['none', 'split_merge']",
+    ),
+    (
+        "resample_every without resampling",
+        lambda c: c.__setitem__("variants", {"r": {"resample_every": 5}}),
+        "variants.r.resample_every': resample_every = 5 is given with resampling = 'none'",
+    ),
+    (
         "exact without solution",
         lambda c: c["scenes"]["paper"].__setitem__("reference", {"method": "exact"}),
         "exact solution",
