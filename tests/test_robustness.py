@@ -312,3 +312,45 @@ def test_a_second_study_in_the_same_folder_refuses(tmp_path):
         timeout=120,
     )
     assert third.returncode == 0, third.stderr[-2000:]
+
+
+def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp_path):
+    """Under a scheduler a batch gets its job's runtime as a time limit: a point whose planned cost
+    (an upper bound) does not fit in what is left is recorded as not_run with the reason, the
+    others are solved and recorded as usual; rerun with the same limit, the solved point comes from
+    the cache and the other is still not run (on the cluster, tests/cluster, a rerun with more
+    runtime solves it)."""
+    from pictune.study import resources, sweep
+    from pictune.study.config import plan
+    from pictune.study.schema import validate
+
+    cfg = {
+        "batch_size": 2,
+        "scenes": {
+            "paper": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 100},
+                "metrics": ["shock_radius"],
+                "snapshot_dt": 0.05,
+                # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 1.2e9 particle-steps
+                "sweep": {"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]},
+            }
+        },
+    }
+    p = plan(validate(cfg, root=ROOT), root=tmp_path)["paper"]
+    ((batch, points),) = p.batches.items()
+    cost = {pt.sigma: resources.point_seconds(p, pt) for pt in points}
+    assert cost[0.02] > 60 > 10 > cost[2.0]  # the planned costs the limit is judged by
+    ref = tmp_path / "reference.nc"
+    sweep.run_reference(p, ref, cache=tmp_path / "cache")
+    for attempt in range(2):
+        df = sweep.run_batch(p, batch, tmp_path / f"m{attempt}.csv", tmp_path / f"runs{attempt}", ref,
+                             cache=tmp_path / "cache", time_limit=30.0)  # fmt: skip
+        rows = df.set_index("sigma")
+        assert rows.loc[2.0, "status"] != sweep.NOT_RUN and rows.loc[2.0, "run_file"]
+        assert rows.loc[0.02, "status"] == sweep.NOT_RUN
+        assert "planned cost (120 s at most) exceeds what is left" in rows.loc[0.02, "failure_reason"]
+        assert "the job's time limit (30 s)" in rows.loc[0.02, "failure_reason"]
+        assert "--set-resources sweep_batch:runtime" in rows.loc[0.02, "failure_reason"]
+    a, b = (next((tmp_path / f"runs{i}").glob("*.nc")) for i in (0, 1))
+    assert a.stat().st_ino == b.stat().st_ino  # the second attempt took the solved run from the cache

@@ -15,9 +15,9 @@ jobs: 100
 latency-wait: 60
 rerun-incomplete: true
 printshellcmds: false
-# A job killed by the scheduler (time or memory limit) fails the study with SLURM's reason; the
-# runs it had finished are kept in the run cache, so a rerun with more resources
-# (--set-resources sweep_batch:runtime=120) redoes only the rest.
+# A batch keeps within its runtime (points that would not fit are recorded as not_run; rerun with
+# --set-resources sweep_batch:runtime=120 to solve them, the rest comes from the run cache). A job
+# killed for its memory fails the study with SLURM's reason (--set-resources sweep_batch:mem_mb=...).
 retries: 0
 default-resources:
   # --- change for your site ---------------------------------------------------------------

@@ -219,3 +219,36 @@ def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
     assert len(df) == 1 and df["status"].iloc[0] == "ok"
+
+
+def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_runtime_finishes(tmp_path):
+    """A batch asked to fit in 1 minute (--set-resources) solves the point that fits and records the
+    other (1.2e9 particle-steps, 120 s at most by the plan) as not_run with the reason: the study
+    completes. Run again with the plan's runtime, the batch reruns (its runtime is a param), takes
+    the solved point from the cache and solves the other."""
+    cfg = {
+        "batch_size": 2,
+        "scenes": {
+            "paper": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 100},
+                "metrics": ["shock_radius"],
+                "snapshot_dt": 0.05,
+                "sweep": {"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]},
+            }
+        },
+    }
+    config = tmp_path / "limit.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:runtime=1")
+    assert out.returncode == 0, out.stderr[-3000:]
+    df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("sigma")
+    assert df.loc[0.02, "status"] == "not_run" and "time limit (60 s)" in df.loc[0.02, "failure_reason"]
+    assert df.loc[2.0, "status"] != "not_run"
+    solved = tmp_path / df.loc[2.0, "run_file"]
+    ino = solved.stat().st_ino
+    out = _snakemake(tmp_path, config)
+    assert out.returncode == 0, out.stderr[-3000:]
+    df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("sigma")
+    assert (df["status"] != "not_run").all(), df["status"]
+    assert (tmp_path / df.loc[2.0, "run_file"]).stat().st_ino == ino  # from the cache, not solved again

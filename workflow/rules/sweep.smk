@@ -9,6 +9,9 @@ rule sweep_batch:
     params:
         key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
         code=code("sweep_batch"),
+        # under a scheduler the batch keeps within its runtime (points that would not fit are
+        # recorded as not_run); a rerun with more runtime must rerun it
+        runtime=lambda w, resources: resources.runtime,
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:

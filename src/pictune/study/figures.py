@@ -23,6 +23,7 @@ STATUS_STYLE = {
     "ok": dict(marker="o", color="tab:green", label="ok"),
     "unstable": dict(marker="x", color="tab:red", label="unstable"),
     "nonphysical": dict(marker="^", color="tab:orange", label="nonphysical"),
+    "not_run": dict(marker="s", color="0.6", label="not run (job's time limit)"),
 }
 LABELS = {
     "shock_radius_err": "shock radius, max relative error",

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import os
 import sys
 
 from .config import plan
@@ -61,7 +62,9 @@ def batch(smk):
     p = _setup(smk)
     warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
-    sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref)
+    # Under a scheduler the job's runtime is a hard limit: the batch stays within it (sweep.run_batch).
+    limit = 60.0 * smk.resources.runtime if os.environ.get("SLURM_JOB_ID") else None
+    sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref, time_limit=limit)
 
 
 def metrics(smk):

@@ -61,6 +61,10 @@ class RunStore:
     def path(self, name: str) -> Path:
         return self.folder / f"{name}.nc"
 
+    def has(self, name: str, scene, method: str, params: dict) -> bool:
+        """Whether the cache holds this run (a cheap look: the file exists; :meth:`get` checks it)."""
+        return (self.cache / f"{run_key(scene, method, params)}.nc").exists()
+
     def get(self, name: str, scene, method: str, params: dict):
         """The run ``name`` of ``method`` on ``scene`` with ``params``: from the cache when a
         complete run with the same key is there, else solved and stored. Returns (dataset, reused)."""

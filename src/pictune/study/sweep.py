@@ -9,6 +9,7 @@ metrics table (its manifest), each row naming its run file with the file's size 
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,9 +59,11 @@ def copy_reference(plan: ScenePlan, path, out) -> None:
     write(ds.sel(time=list(scene.snapshots), method="nearest"), out)
 
 
-def run_row(plan: ScenePlan, point, ds, path) -> dict:
-    """The identifying columns of a run's metrics row (the metrics themselves come from evaluate)."""
-    a = ds.attrs
+# The status of a point a batch did not solve because its job's time limit would not allow it.
+NOT_RUN = "not_run"
+
+
+def _point_columns(plan: ScenePlan, point) -> dict:
     return {
         "scene": plan.name,
         "variant": point.variant,
@@ -69,6 +72,14 @@ def run_row(plan: ScenePlan, point, ds, path) -> dict:
         "tau": point.tau,
         "sigma": point.sigma,
         "ppc": point.ppc,
+    }
+
+
+def run_row(plan: ScenePlan, point, ds, path) -> dict:
+    """The identifying columns of a run's metrics row (the metrics themselves come from evaluate)."""
+    a = ds.attrs
+    return {
+        **_point_columns(plan, point),
         "status": a["status"],
         "failure_time": a["failure_time"],
         "failure_reason": a["failure_reason"],
@@ -80,14 +91,35 @@ def run_row(plan: ScenePlan, point, ds, path) -> dict:
     }
 
 
-def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
-    """Run (or take from the cache) every point of one batch and write its rows of the metrics table."""
+def run_batch(
+    plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=None, cache=None, time_limit=None
+) -> pd.DataFrame:
+    """Run (or take from the cache) every point of one batch and write its rows of the metrics table.
+
+    ``time_limit``: seconds this job may take (its scheduler's limit; None: no limit). A point that
+    is not in the cache and whose planned cost (:func:`pictune.study.resources.point_seconds`, an
+    upper bound) no longer fits in what is left is not solved: its row has status ``not_run`` and
+    says why, so the job ends within its limit with every finished run recorded. The job's params
+    carry its runtime, so a rerun with more (``--set-resources sweep_batch:runtime=...``) reruns it,
+    taking the finished runs from the cache and solving the rest."""
+    from .resources import point_seconds
+
+    start = time.monotonic()
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
     store = RunStore(runs_dir, cache)
     rows = []
     for point in plan.batches[batch]:
-        ds, reused = store.get(point.id, scene, "pic", {**point.params(), **plan.limits})
+        params = {**point.params(), **plan.limits}
+        left = None if time_limit is None else time_limit - (time.monotonic() - start)
+        if left is not None and not store.has(point.id, scene, "pic", params) and point_seconds(plan, point) > left:
+            reason = (f"not run: its planned cost ({point_seconds(plan, point):.0f} s at most) exceeds what is left "
+                      f"({max(left, 0):.0f} s) of the job's time limit ({time_limit:.0f} s); rerun with more "
+                      f"runtime (--set-resources sweep_batch:runtime=...)")  # fmt: skip
+            log.warning("%s: %s", point.id, reason)
+            rows.append({**_point_columns(plan, point), "status": NOT_RUN, "failure_reason": reason})
+            continue
+        ds, reused = store.get(point.id, scene, "pic", params)
         a = ds.attrs
         log.info(
             "%s: %s%s, %.3f s%s",
@@ -105,4 +137,4 @@ def run_batch(plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=Non
     return df
 
 
-__all__ = ["run_reference", "copy_reference", "run_batch", "run_row"]
+__all__ = ["run_reference", "copy_reference", "run_batch", "run_row", "NOT_RUN"]
