@@ -11,7 +11,7 @@ rule sweep_batch:
         code=code("sweep_batch"),
         # under a scheduler the batch keeps within its runtime (points that would not fit are
         # recorded as not_run); a rerun with more runtime must rerun it
-        runtime=lambda w, resources: resources.runtime,
+        runtime=batch_runtime,
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:
