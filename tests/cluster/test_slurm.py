@@ -9,6 +9,7 @@ and sets it: tests/cluster/run.sh); skipped otherwise, so ``make test`` collects
 """
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -26,9 +27,11 @@ SNAKEMAKE = Path(sys.executable).parent / "snakemake"
 PROFILE = ROOT / "profiles" / "slurm"
 # The site settings of the profile, overridden for a one-node test cluster without slurmdbd
 # (../shared/CLUSTER.md): squeue for the status (MinJobAge = 600 s in tests/cluster/slurm.sh),
-# fast polling, and at most as many jobs as the node has cores.
+# fast polling, at most as many jobs as the node has cores, and job groups of two batches (the
+# profile's eight would ask for eight CPUs, more than this node has).
 TEST_CLUSTER = [
     "--slurm-status-command", "squeue",
+    "--group-components", "sweeps=2", "bisections=2",
     "--slurm-init-seconds-before-status-checks", "2",
     "--seconds-between-status-checks", "2",
     "--jobs", "2",
@@ -121,13 +124,25 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
 
 
 def test_the_jobs_asked_slurm_for_what_the_plan_derives(local_and_cluster):
-    """Every cluster job was submitted with its rule's mem_mb, runtime and cpus_per_task (the
-    executor's log lists the sbatch calls); the batch jobs ask for the planned runtime."""
+    """The reference job of the paper scene was submitted with the time limit and memory that
+    pictune.study.resources derives from the plan (read back from slurmctld, which keeps finished
+    jobs for MinJobAge = 600 s); the sweep batches ran as job groups (the profile's groups)."""
+    from pictune.study import resources
+    from pictune.study.config import load, plan
+    from pictune.study.schema import validate
+
     _, cluster, out = local_and_cluster
-    logs = list((cluster / ".snakemake" / "slurm_logs").rglob("*.log"))
-    assert logs, "no SLURM job log kept (profile: slurm-keep-successful-logs)"
-    rules = {p.parts[len((cluster / ".snakemake" / "slurm_logs").parts)] for p in logs}
-    assert {"rule_sweep_batch", "rule_reference", "rule_metrics"} <= rules, rules
+    text = out.stdout + out.stderr
+    submitted = dict(re.findall(r"submitted with SLURM jobid (\d+) \(log: ([^)]*)\)", text))
+    assert submitted, text[-2000:]
+    assert any("group_sweeps_sweep_batch" in log for log in submitted.values())  # batches grouped
+    (ref_id,) = [i for i, log in submitted.items() if "rule_reference/paper/" in log]
+    job = subprocess.run(["scontrol", "show", "job", "-o", ref_id], capture_output=True, text=True).stdout
+    p = plan(validate(load(ROOT / "config" / "test.yaml"), root=ROOT), root=cluster)["paper"]
+    want = resources.reference(p)
+    assert f"TimeLimit=00:{want['runtime']:02d}:00" in job, job
+    assert re.search(rf"MinMemory(Node|CPU)={want['mem_mb']}M", job), job
+    assert "NumCPUs=1" in job or f"CPUs/Task={want['cpus_per_task']}" in job, job
 
 
 def _failing_config(tmp_path):
