@@ -226,7 +226,9 @@ def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_
     out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:mem_mb=1")
     assert out.returncode != 0
     text = out.stdout + out.stderr
-    assert "Error in rule sweep_batch" in text and "slurm_logs/rule_sweep_batch" in text  # names the job's log
+    # the batch ran in a job group (the profile's groups): the error names the group and its SLURM log
+    assert re.search(r"Error in (rule sweep_batch|group sweeps)", text), text[-3000:]
+    assert re.search(r"slurm_logs/(rule|group_sweeps)_sweep_batch", text), text[-3000:]
     # SLURM's reason is in the job's log (without slurmdbd the status query only says FAILED)
     logs = "".join(p.read_text() for p in (tmp_path / ".snakemake" / "slurm_logs").rglob("*.log"))
     assert "exceeded memory limit" in logs, logs[-2000:]
