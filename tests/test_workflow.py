@@ -197,6 +197,11 @@ def test_report_renders(study):
     assert f"Tuned (combined error {best:.2g})" in front
     assert all(f"**{scene}**" in front for scene in ("acoustic", "stiff", "sedov", "extremes"))
     assert "PIC discretisation tuned against a Lagrangian reference" in html  # the description is in the report
+    # valid reStructuredText: no warning (Snakemake adds the scenes' link targets)
+    from docutils.core import publish_parts
+
+    targets = "".join(f"\n.. _{scene}: #\n" for scene in ("paper", "acoustic", "stiff", "sedov", "extremes"))
+    publish_parts(front + targets, writer_name="html", settings_overrides={"halt_level": 2, "report_level": 5})
 
 
 def _refused(tmp_path, cfg, *needles):

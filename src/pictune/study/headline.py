@@ -71,7 +71,7 @@ def headline(plans: dict, inputs: dict, out_rst) -> str:
         "",
         "Each scene's answer, from its tables (``results/{scene}/metrics.csv``, ``metrics.nc``, "
         "``boundary.csv``, ``tuning.csv``); the link opens the scene's figures and tables. sigma is the "
-        "Courant number on the ambient sound speed (on max(c + |v|) for an adaptive step); errors are "
+        "Courant number on the ambient sound speed (on ``max(c + |v|)`` for an adaptive step); errors are "
         "relative to the reference (docs/metrics.md).",
         "",
     ]
