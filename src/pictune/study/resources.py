@@ -82,20 +82,21 @@ def batch(plan: ScenePlan, batch_id: str) -> dict:
 
 
 def boundary_pair(plan: ScenePlan, pair_id: str) -> dict:
-    """Resources of one bisection: at most every probe, each no longer than the run at the
-    smallest step the bracketing can reach (2^-10 of the start) or its wall-time limit."""
+    """Resources of one bisection, in the worst case: the bracketing halves the step down to the
+    smallest it can reach (2^-10 of the start), costing less than two runs at that step, then the
+    bisection's probes, each no longer than that run (or its wall-time limit)."""
     q = plan.boundary_pairs[pair_id]
     point = next(p for p in plan.points if p.variant == q.variant and p.h == q.h and p.ppc == q.ppc)
     tolerance = plan.boundary["tolerance"]
-    probes = _MAX_BRACKET_STEPS + math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))) + 1
+    bisections = math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))) + 1
+    probes = _MAX_BRACKET_STEPS + 1 + bisections
     cmax, _, _, _ = _speeds(plan)
     start = 1.0 if point.adaptive else q.h / cmax  # the first probe (pictune.study.boundary)
     smallest = start / 2.0**_MAX_BRACKET_STEPS
     probe = Point(q.h, smallest if not point.adaptive else smallest * q.h / cmax,
                   smallest if point.adaptive else cmax * smallest / q.h, q.ppc, point.extra, q.variant)  # fmt: skip
-    # the bracketing halves the step: the probes cost a geometric series below twice the smallest
-    seconds = SECONDS_PER_JOB + min(2 * point_seconds(plan, probe), probes * point_seconds(plan, probe))
-    seconds += probes * SECONDS_PER_RUN
+    # the bracketing's probes cost a geometric series below twice the smallest step's run
+    seconds = SECONDS_PER_JOB + (2 + bisections) * point_seconds(plan, probe) + probes * SECONDS_PER_RUN
     mb = BASE_MB["solver"] + MARGIN * point_mb(plan, point)
     return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
 
