@@ -83,14 +83,17 @@ def remap_symbol(theta, ppc: int, kernel: str = "tophat", affine: bool = False):
     return total / ppc
 
 
-def amplification(theta, sigma: float, ppc: int, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False):
-    """Largest modulus of the full step's eigenvalues, alpha (1 - S) + S lambda, for each theta."""
+def amplification(
+    theta, sigma: float, ppc: int, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False, symbol=None
+):
+    """Largest modulus of the full step's eigenvalues, alpha (1 - S) + S lambda, for each theta
+    (``symbol``: S at these theta when the caller has it, else computed)."""
     theta = np.asarray(theta, float)
     s = np.sin(theta)
     # eigenvalues of G1: 1 - sigma^2 s^2 / 4 +- i sigma s sqrt(1 - sigma^2 s^2 / 16)
     re = 1.0 - sigma**2 * s**2 / 4.0
     im = sigma * s * np.sqrt(np.maximum(1.0 - sigma**2 * s**2 / 16.0, 0.0) + 0j)
-    S = remap_symbol(theta, ppc, kernel, affine)
+    S = remap_symbol(theta, ppc, kernel, affine) if symbol is None else symbol
     return np.maximum(*(np.abs(alpha * (1.0 - S) + S * (re + sign * 1j * im)) for sign in (1.0, -1.0)))
 
 
@@ -101,8 +104,10 @@ def sigma_max(
     every sigma > 0 lets some mode grow (FLIP, APIC with the top-hat, NGP, one centred particle)."""
     theta = np.linspace(1e-3, np.pi - 1e-4, samples)
 
+    symbol = remap_symbol(theta, ppc, kernel, affine)  # independent of sigma: once for the bisection
+
     def stable(sigma):
-        return bool(np.all(amplification(theta, sigma, ppc, alpha, kernel, affine) <= 1.0 + 1e-13))
+        return bool(np.all(amplification(theta, sigma, ppc, alpha, kernel, affine, symbol) <= 1.0 + 1e-13))
 
     if not stable(1e-3):
         return 0.0

@@ -97,15 +97,10 @@ def batch_files(wildcards):
 
 
 def headline_inputs(wildcards):
-    """Every scene's tables that the report's front page reads."""
-    out = []
-    for name, p in PLANS.items():
-        out.append(f"results/{name}/metrics.csv")
-        if p.boundary:
-            out.append(f"results/{name}/boundary.csv")
-        if p.tuning:
-            out.append(f"results/{name}/tuning.csv")
-    return out
+    """Every scene's tables that the report's front page reads (pictune.study.headline.tables)."""
+    from pictune.study.headline import tables
+
+    return [path for scene in tables(PLANS).values() for path in scene.values()]
 
 
 def all_outputs():

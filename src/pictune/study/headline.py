@@ -62,6 +62,19 @@ def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None
     return lines
 
 
+def tables(plans: dict) -> dict:
+    """{scene: {"metrics": path, and "boundary", "tuning" where the scene has them}}: the tables
+    the front page reads (rule headline's inputs)."""
+    out = {}
+    for name, p in plans.items():
+        out[name] = {"metrics": f"results/{name}/metrics.csv"}
+        if p.boundary:
+            out[name]["boundary"] = f"results/{name}/boundary.csv"
+        if p.tuning:
+            out[name]["tuning"] = f"results/{name}/tuning.csv"
+    return out
+
+
 def headline(plans: dict, inputs: dict, out_rst) -> str:
     """Write the front page for every scene of ``plans``; ``inputs`` maps a scene to its tables
     (``metrics``, and ``boundary`` and ``tuning`` where the scene has them)."""

@@ -34,10 +34,15 @@ def _log_modules(path):
         fh.write(f"modules loaded: {' '.join(used)}\n")
 
 
-def _setup(smk):
+def _logging(smk):
+    """The job's log file, ending with the modules the job loaded."""
     configure_logging(smk.log[0] if smk.log else None)
     if smk.log:
         atexit.register(_log_modules, smk.log[0])
+
+
+def _setup(smk):
+    _logging(smk)
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
     return plan(dict(smk.config))[scene]
 
@@ -138,17 +143,9 @@ def headline(smk):
     """The report's front page: every scene's answer, from its tables."""
     from . import headline as front
 
-    configure_logging(smk.log[0] if smk.log else None)
-    if smk.log:
-        atexit.register(_log_modules, smk.log[0])
+    _logging(smk)
     plans = plan(dict(smk.config))
-    tables = {name: {"metrics": f"results/{name}/metrics.csv"} for name in plans}
-    for name, p in plans.items():
-        if p.boundary:
-            tables[name]["boundary"] = f"results/{name}/boundary.csv"
-        if p.tuning:
-            tables[name]["tuning"] = f"results/{name}/tuning.csv"
-    front.headline(plans, tables, smk.output[0])
+    front.headline(plans, front.tables(plans), smk.output[0])
 
 
 def fig1(smk):
