@@ -354,3 +354,46 @@ def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp
         assert "--set-resources sweep_batch:runtime" in rows.loc[0.02, "failure_reason"]
     a, b = (next((tmp_path / f"runs{i}").glob("*.nc")) for i in (0, 1))
     assert a.stat().st_ino == b.stat().st_ino  # the second attempt took the solved run from the cache
+
+
+def test_a_batch_keeps_within_its_memory_limit_and_records_what_it_did_not_run(tmp_path):
+    """Under a scheduler a batch gets its job's memory as a limit: a point whose planned arrays
+    beside the job's resident base (resources.BASE_MB) would pass it is recorded as not_run with the
+    reason, the sparser point is solved; with the plan's own memory both are solved, the sparse
+    one from the cache (on the cluster, tests/cluster, the same through --set-resources)."""
+    from pictune.study import resources, sweep
+    from pictune.study.config import plan
+    from pictune.study.schema import validate
+
+    cfg = {
+        "batch_size": 2,
+        "scenes": {
+            "paper": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 100},
+                "metrics": ["shock_radius"],
+                "snapshot_dt": 0.05,
+                "sweep": {"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]},
+            }
+        },
+    }
+    p = plan(validate(cfg, root=ROOT), root=tmp_path)["paper"]
+    ((batch, points),) = p.batches.items()
+    need = {pt.ppc: resources.point_mb(p, pt) for pt in points}
+    limit = resources.BASE_MB["solver"] + 1.0  # MB: room for the sparse point only
+    assert need[32] > 1.0 > need[2]  # the planned memory the limit is judged by
+    ref = tmp_path / "reference.nc"
+    sweep.run_reference(p, ref, cache=tmp_path / "cache")
+    df = sweep.run_batch(p, batch, tmp_path / "m0.csv", tmp_path / "runs0", ref,
+                         cache=tmp_path / "cache", mem_limit_mb=limit)  # fmt: skip
+    rows = df.set_index("ppc")
+    assert rows.loc[2, "status"] != sweep.NOT_RUN and rows.loc[2, "run_file"]
+    assert rows.loc[32, "status"] == sweep.NOT_RUN
+    reason = rows.loc[32, "failure_reason"]
+    assert f"exceeds the job's memory limit ({limit:.0f} MB)" in reason, reason
+    assert "--set-resources sweep_batch:mem_mb" in reason
+    df = sweep.run_batch(p, batch, tmp_path / "m1.csv", tmp_path / "runs1", ref, cache=tmp_path / "cache",
+                         mem_limit_mb=resources.batch(p, batch)["mem_mb"])  # fmt: skip
+    assert (df["status"] != sweep.NOT_RUN).all(), df[["ppc", "status", "failure_reason"]]
+    a, b = (next((tmp_path / f"runs{i}").glob("*.nc")) for i in (0, 1))
+    assert a.stat().st_ino == b.stat().st_ino  # the sparse run came from the cache

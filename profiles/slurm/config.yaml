@@ -15,9 +15,10 @@ jobs: 100
 latency-wait: 60
 rerun-incomplete: true
 printshellcmds: false
-# A batch keeps within its runtime (points that would not fit are recorded as not_run; rerun with
-# --set-resources sweep_batch:runtime=120 to solve them, the rest comes from the run cache). A job
-# killed for its memory fails the study with SLURM's reason (--set-resources sweep_batch:mem_mb=...).
+# A batch keeps within its runtime and memory (points that would not fit are recorded as not_run;
+# rerun with --set-resources sweep_batch:runtime=120 or sweep_batch:mem_mb=4000 to solve them, the
+# rest comes from the run cache). A job killed for its memory all the same fails the study with
+# SLURM's reason; rerun with more.
 retries: 0
 default-resources:
   # --- change for your site ---------------------------------------------------------------

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # make test-cluster: start a single-node SLURM on this machine (tests/cluster/slurm.sh), run the
 # cluster tests (tests/cluster/test_slurm.py: config/test.yaml through the SLURM executor against a
-# local run, a failing job, a study killed mid-run and resumed, a job killed by the scheduler),
+# local run, a failing job, a study killed mid-run and resumed, batches at their time and memory
+# limits, a job killed by the scheduler),
 # then stop the daemons by their PIDs, whatever happened.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -1,8 +1,9 @@
 """The study on a real SLURM cluster, through Snakemake's SLURM executor plugin and the workflow
 profile profiles/slurm: config/test.yaml gives the same results as a local run; a job that fails
 fails the study with its reason; a study killed mid-run resumes without solving finished points
-again; a job killed by the scheduler for its memory fails the study with SLURM's reason and a
-rerun with more memory finishes it.
+again; a batch keeps within its job's time and memory limits (the points that would not fit are
+recorded not_run, and a rerun with more solves them); a job killed by the scheduler for its
+memory anyway fails the study with SLURM's reason, and a rerun with more memory finishes it.
 
 Needs a running SLURM and PICTUNE_TEST_CLUSTER=1 (``make test-cluster`` starts one on this machine
 and sets it: tests/cluster/run.sh); skipped otherwise, so ``make test`` collects and skips these.
@@ -269,3 +270,41 @@ def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_ru
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("sigma")
     assert (df["status"] != "not_run").all(), df["status"]
     assert (tmp_path / df.loc[2.0, "run_file"]).stat().st_ino == ino  # from the cache, not solved again
+
+
+def test_a_batch_at_its_memory_limit_records_what_it_left_and_a_rerun_with_more_memory_finishes(tmp_path):
+    """A batch given 1 MB beyond the resident base the plan allows for (--set-resources; the job's
+    processes use less than the base, so SLURM does not kill it) solves the sparse point and records
+    the dense one, whose arrays would not fit, as not_run with the reason: the study completes. Run
+    again with the plan's memory, the batch reruns (its memory is a param), takes the sparse point
+    from the cache and solves the other."""
+    from pictune.study.resources import BASE_MB
+
+    cfg = {
+        "batch_size": 2,
+        "scenes": {
+            "paper": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 100},
+                "metrics": ["shock_radius"],
+                "snapshot_dt": 0.05,
+                # planned arrays: 0.3 MB at ppc 2, 1.6 MB at ppc 32 (tests/test_robustness.py)
+                "sweep": {"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]},
+            }
+        },
+    }
+    config = tmp_path / "memory.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    limit = BASE_MB["solver"] + 1
+    out = _snakemake(tmp_path, config, "--set-resources", f"sweep_batch:mem_mb={limit}")
+    assert out.returncode == 0, out.stderr[-3000:]
+    df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("ppc")
+    assert df.loc[32, "status"] == "not_run", df
+    assert f"memory limit ({limit} MB)" in df.loc[32, "failure_reason"]
+    assert df.loc[2, "status"] != "not_run"
+    ino = (tmp_path / df.loc[2, "run_file"]).stat().st_ino
+    out = _snakemake(tmp_path, config)
+    assert out.returncode == 0, out.stderr[-3000:]
+    df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("ppc")
+    assert (df["status"] != "not_run").all(), df["status"]
+    assert (tmp_path / df.loc[2, "run_file"]).stat().st_ino == ino  # from the cache, not solved again

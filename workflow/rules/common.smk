@@ -47,15 +47,19 @@ def job_resources(kind, scene=None):
     return {key: (lambda w, key=key: of(w)[key]) for key in ("mem_mb", "runtime", "cpus_per_task")}
 
 
-def batch_runtime(wildcards):
-    """A batch's runtime in minutes: what --set-resources gives for sweep_batch, else the plan's. A
-    param of the batch, so that a rerun with another runtime reruns it (Snakemake does not compare
-    params computed from resources)."""
-    given = workflow.resource_settings.overwrite_resources.get("sweep_batch", {}).get("runtime")
-    given = getattr(given, "value", given)
-    if isinstance(given, (int, float)):
-        return given
-    return _resources.batch(PLANS[wildcards.scene], wildcards.batch)["runtime"]
+def batch_limit(resource):
+    """A batch's ``resource`` (runtime in minutes, mem_mb): what --set-resources gives for
+    sweep_batch, else the plan's. A param of the batch, so that a rerun with another limit reruns it
+    (Snakemake does not compare params computed from resources)."""
+
+    def limit(wildcards):
+        given = workflow.resource_settings.overwrite_resources.get("sweep_batch", {}).get(resource)
+        given = getattr(given, "value", given)
+        if isinstance(given, (int, float)):
+            return given
+        return _resources.batch(PLANS[wildcards.scene], wildcards.batch)[resource]
+
+    return limit
 
 
 # A stored run that changed after its job recorded it (truncated, overwritten, deleted) must not

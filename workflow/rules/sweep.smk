@@ -9,9 +9,10 @@ rule sweep_batch:
     params:
         key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
         code=code("sweep_batch"),
-        # under a scheduler the batch keeps within its runtime (points that would not fit are
-        # recorded as not_run); a rerun with more runtime must rerun it
-        runtime=batch_runtime,
+        # under a scheduler the batch keeps within its runtime and memory (points that would not
+        # fit are recorded as not_run); a rerun with more of either must rerun it
+        runtime=batch_limit("runtime"),
+        mem_mb=batch_limit("mem_mb"),
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:

@@ -67,9 +67,12 @@ def batch(smk):
     p = _setup(smk)
     warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
-    # Under a scheduler the job's runtime is a hard limit: the batch stays within it (sweep.run_batch).
-    limit = 60.0 * smk.resources.runtime if os.environ.get("SLURM_JOB_ID") else None
-    sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref, time_limit=limit)
+    # Under a scheduler the job's runtime and memory are hard limits: the batch stays within them
+    # (sweep.run_batch records the points that would not fit as not_run).
+    limits = {}
+    if os.environ.get("SLURM_JOB_ID"):
+        limits = {"time_limit": 60.0 * smk.resources.runtime, "mem_limit_mb": smk.resources.mem_mb}
+    sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref, **limits)
 
 
 def metrics(smk):

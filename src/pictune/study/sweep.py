@@ -59,7 +59,7 @@ def copy_reference(plan: ScenePlan, path, out) -> None:
     write(ds.sel(time=list(scene.snapshots), method="nearest"), out)
 
 
-# The status of a point a batch did not solve because its job's time limit would not allow it.
+# The status of a point a batch did not solve because its job's time or memory limit would not allow it.
 NOT_RUN = "not_run"
 
 
@@ -91,19 +91,41 @@ def run_row(plan: ScenePlan, point, ds, path) -> dict:
     }
 
 
+def _refusal(plan: ScenePlan, point, left, time_limit, mem_limit_mb) -> str | None:
+    """Why a point must not be solved within its job's limits (None: it fits)."""
+    from .resources import BASE_MB, point_mb, point_seconds
+
+    if left is not None and point_seconds(plan, point) > left:
+        return (f"not run: its planned cost ({point_seconds(plan, point):.0f} s at most) exceeds what is left "
+                f"({max(left, 0):.0f} s) of the job's time limit ({time_limit:.0f} s); rerun with more "
+                f"runtime (--set-resources sweep_batch:runtime=...)")  # fmt: skip
+    if mem_limit_mb is not None and BASE_MB["solver"] + point_mb(plan, point) > mem_limit_mb:
+        return (f"not run: its planned memory ({point_mb(plan, point):.1f} MB of arrays beside the job's "
+                f"{BASE_MB['solver']} MB) exceeds the job's memory limit ({mem_limit_mb:.0f} MB); rerun with "
+                f"more memory (--set-resources sweep_batch:mem_mb=...)")  # fmt: skip
+    return None
+
+
 def run_batch(
-    plan: ScenePlan, batch: str, out_csv, runs_dir, reference_file=None, cache=None, time_limit=None
+    plan: ScenePlan,
+    batch: str,
+    out_csv,
+    runs_dir,
+    reference_file=None,
+    cache=None,
+    time_limit=None,
+    mem_limit_mb=None,
 ) -> pd.DataFrame:
     """Run (or take from the cache) every point of one batch and write its rows of the metrics table.
 
-    ``time_limit``: seconds this job may take (its scheduler's limit; None: no limit). A point that
-    is not in the cache and whose planned cost (:func:`pictune.study.resources.point_seconds`, an
-    upper bound) no longer fits in what is left is not solved: its row has status ``not_run`` and
-    says why, so the job ends within its limit with every finished run recorded. The job's params
-    carry its runtime, so a rerun with more (``--set-resources sweep_batch:runtime=...``) reruns it,
-    taking the finished runs from the cache and solving the rest."""
-    from .resources import point_seconds
-
+    ``time_limit`` (seconds) and ``mem_limit_mb``: the limits of this job's scheduler, which kills a
+    job that passes either (None: no limit). A point that is not in the cache and whose planned
+    cost (:func:`pictune.study.resources.point_seconds`, an upper bound) no longer fits in what is
+    left of the time, or whose planned arrays (:func:`pictune.study.resources.point_mb`) beside the
+    job's resident base do not fit in its memory, is not solved: its row has status ``not_run`` and
+    says why, so the job ends within its limits with every finished run recorded. The job's params
+    carry its runtime and memory, so a rerun with more (``--set-resources sweep_batch:runtime=...``
+    or ``mem_mb=...``) reruns it, taking the finished runs from the cache and solving the rest."""
     start = time.monotonic()
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
@@ -112,10 +134,11 @@ def run_batch(
     for point in plan.batches[batch]:
         params = {**point.params(), **plan.limits}
         left = None if time_limit is None else time_limit - (time.monotonic() - start)
-        if left is not None and not store.has(point.id, scene, "pic", params) and point_seconds(plan, point) > left:
-            reason = (f"not run: its planned cost ({point_seconds(plan, point):.0f} s at most) exceeds what is left "
-                      f"({max(left, 0):.0f} s) of the job's time limit ({time_limit:.0f} s); rerun with more "
-                      f"runtime (--set-resources sweep_batch:runtime=...)")  # fmt: skip
+        limited = left is not None or mem_limit_mb is not None
+        reason = None
+        if limited and not store.has(point.id, scene, "pic", params):
+            reason = _refusal(plan, point, left, time_limit, mem_limit_mb)
+        if reason:
             log.warning("%s: %s", point.id, reason)
             rows.append({**_point_columns(plan, point), "status": NOT_RUN, "failure_reason": reason})
             continue
