@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -48,7 +49,7 @@ def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0, affine=False):
     """The leading arguments of pictune.kernels.pic.advance for state ``s``: particles, grid, the
     step, and the scheme (the paper's gradient; the transfer's FLIP fraction, the energy carrier,
     the kernel's code of pictune.pic.KERNELS)."""
-    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
+    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
             scene.gamma, s.sph, True, alpha, internal, kernel, affine)  # fmt: skip
 
 
@@ -88,6 +89,7 @@ def bench_pic(cases, target_particle_steps=2e7):
                 "particles": npart,
                 "steps": steps,
                 "pic_particle_steps_per_second": pic_rate,
+                "pic_ns_per_particle_step": 1e9 / pic_rate,
                 "streaming_particle_steps_per_second": npart * steps / t_stream,
                 "numpy_particle_steps_per_second": npart * np_steps / t_numpy,
                 "pic_vs_streaming_ratio": (npart * steps / t_stream) / pic_rate,
@@ -122,30 +124,36 @@ def bench_lagrangian(sizes, target_zone_steps=2e7):
     return rows
 
 
-def bench_scaling():
-    """PIC cost against particle count at fixed steps, and against steps at fixed particles."""
+def bench_scaling(variants=None, repeats=3):
+    """Cost against particle count at fixed steps, and against steps at fixed particles, for every
+    variant: the fitted exponents (1 when the cost is linear)."""
     from pictune.kernels import pic as k
 
-    def cost(cells, ppc, steps):
+    def cost(cells, ppc, steps, flags):
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
-        run = lambda: k.advance(*pic_args(scene, s, tau), steps, 1.0, 1e9, *work)
+        run = lambda: k.advance(*pic_args(scene, s, tau, *flags), steps, 1.0, 1e9, *work)
         run()
-        return median_time(run)
+        return median_time(run, repeats)
 
-    particles = [(1250, 8), (2500, 8), (5000, 8), (12500, 8), (25000, 8), (50000, 8), (125000, 8)]
-    tp = [cost(c, p, 20) for c, p in particles]
+    particles = [(2500, 8), (10000, 8), (40000, 8), (160000, 8)]
+    steps = [10, 40, 160]
     nparts = [c * p for c, p in particles]
-    steps = [10, 20, 40, 80, 160]
-    ts = [cost(5000, 8, n) for n in steps]
-    return {
-        "particles": nparts,
-        "seconds_at_20_steps": tp,
-        "scaling_exponent_particles": float(np.polyfit(np.log(nparts), np.log(tp), 1)[0]),
-        "steps": steps,
-        "seconds_at_40000_particles": ts,
-        "scaling_exponent_steps": float(np.polyfit(np.log(steps), np.log(ts), 1)[0]),
-    }
+    out = {"particles": nparts, "steps": steps, "variants": {}}
+    for name, flags in (variants or VARIANTS).items():
+        tp = [cost(c, p, 20, flags) for c, p in particles]
+        ts = [cost(5000, 8, n, flags) for n in steps]
+        out["variants"][name] = {
+            "seconds_at_20_steps": tp,
+            "seconds_at_40000_particles": ts,
+            "exponent_particles": float(np.polyfit(np.log(nparts), np.log(tp), 1)[0]),
+            "exponent_steps": float(np.polyfit(np.log(steps), np.log(ts), 1)[0]),
+        }
+    exps = [e for r in out["variants"].values() for e in (r["exponent_particles"], r["exponent_steps"])]
+    out["scaling_exponent_min"], out["scaling_exponent_max"] = min(exps), max(exps)
+    out["scaling_exponent_particles"] = out["variants"]["pic"]["exponent_particles"]
+    out["scaling_exponent_steps"] = out["variants"]["pic"]["exponent_steps"]
+    return out
 
 
 STARTUP = (
@@ -209,6 +217,11 @@ def bench_memory():
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+# the fixed-cost lines of the jobs' logs (pictune.study.jobs)
+READY = re.compile(r"ready for the first solve after ([0-9.]+) s")
+WROTE = re.compile(r"wrote (\d+) figures \(PNG and PDF\) in ([0-9.]+) s")
+
+
 def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
     """The default study in a fresh folder (numba cache shared and warm): wall time, the sum of
     solver times (every run's wall_seconds), the share of the cores' time outside the solvers,
@@ -254,7 +267,18 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
         for f in (work / "results").glob("*/benchmarks/*.tsv"):
             jobs += float(pd.read_csv(f, sep="\t")["s"].iloc[0])
             njobs += 1
+        # fixed costs, from the jobs' own logs (pictune.study.jobs): a batch job's process start to
+        # its first solve, and one figure (PNG and PDF) of a scene's figure job
+        logs = work / "results"
+        ready = [float(m) for f in logs.glob("*/logs/batch-*.log") for m in READY.findall(f.read_text())]
+        wrote = [m for f in logs.glob("*/logs/figures.log") for m in WROTE.findall(f.read_text())]
+        per_figure = [float(t) / int(n) for n, t in wrote]
         return {
+            "batch_fixed_seconds": float(np.median(ready)) if ready else float("nan"),
+            "batch_fixed_seconds_max": max(ready, default=float("nan")),
+            "figure_seconds": float(np.median(per_figure)) if per_figure else float("nan"),
+            "batch_jobs": len(ready),
+            "figures": len(per_figure),
             "study_wall_seconds": wall,
             "study_solver_seconds": solver,
             "study_job_seconds": jobs,
@@ -281,32 +305,68 @@ VARIANTS = {
 }
 
 
+def step_bytes(alpha, internal, kernel, affine) -> int:
+    """Bytes a step must move per particle, whatever the implementation: its position read and
+    written, its mass read, its kernel weights read and written (left cell and fraction; the
+    second fraction of a three-cell kernel), and for FLIP-like transfers (alpha > 0) and APIC the
+    carried velocity and energy read and written. The grid is a few cells' worth and stays in cache."""
+    weights = 2 * 8 + 2 * 8 + (2 * 8 if kernel != 0 else 0)
+    carried = 4 * 8 if (alpha > 0 or affine) else 0
+    return 2 * 8 + 8 + weights + carried
+
+
+def streaming_bandwidth(particles, steps):
+    """Bytes per second of the streaming kernel on arrays of ``particles`` (reads x and m, writes x)."""
+    from benchmarks.kernels import streaming_bound
+
+    x, m = np.random.default_rng(0).random(particles), np.full(particles, 1e-3)
+    streaming_bound(x, m, 1, 0.0)
+    t = median_time(lambda: streaming_bound(x, m, steps, 0.0))
+    return 3 * 8 * particles * steps / t
+
+
 def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
-    """Cost per particle-step of every variant's step, and its ratio to the paper's PIC step."""
+    """Cost per particle-step of every variant's step, its ratio to the paper's PIC step, and its
+    ratio to the bound of moving the bytes it must move (step_bytes) at the bandwidth the streaming
+    kernel measures on arrays of that size."""
     from pictune.kernels import pic as k
 
     out = {}
-    for name, (alpha, internal, kernel, affine) in VARIANTS.items():
+    bandwidth = None
+    for name, flags in VARIANTS.items():
         scene, s, tau = pic_case(cells, ppc)
         steps = max(2, int(target_particle_steps / s.x.size))
+        if bandwidth is None:
+            bandwidth = streaming_bandwidth(s.x.size, steps)
         work = s.work()
-        args = pic_args(scene, s, tau, alpha, internal, kernel, affine)
+        args = pic_args(scene, s, tau, *flags)
         k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
-        out[name] = {"ns_per_particle_step": 1e9 * t / (steps * s.x.size)}
+        ns = 1e9 * t / (steps * s.x.size)
+        bound = 1e9 * step_bytes(*flags) / bandwidth
+        out[name] = {"ns_per_particle_step": ns, "bytes": step_bytes(*flags), "bound_ns": bound, "vs_bound": ns / bound}
     for row in out.values():
         row["vs_pic"] = row["ns_per_particle_step"] / out["pic"]["ns_per_particle_step"]
-    return {"cells": cells, "ppc": ppc, "variants": out, "max_variant_vs_pic": max(r["vs_pic"] for r in out.values())}
+    return {
+        "cells": cells,
+        "ppc": ppc,
+        "bandwidth_bytes_per_second": bandwidth,
+        "variants": out,
+        "max_variant_vs_pic": max(r["vs_pic"] for r in out.values()),
+    }
 
 
+# Targets (docs/performance.md): ratios and costs measured side by side in one run.
 TARGETS = {
+    "pic_ns_per_particle_step": ("<=", 6.0),
+    "pic_vs_numpy_speedup": (">=", 20.0),
+    "pic_vs_numpy_speedup_min": (">=", 10.0),
     "max_variant_vs_pic": ("<=", 1.5),
-    "pic_vs_streaming_ratio": ("<=", 3.0),
-    "pic_vs_numpy_speedup": (">=", 10.0),
-    "scaling_exponent_particles": ("within", (0.9, 1.1)),
+    "scaling_exponent_min": ("within", (0.9, 1.1)),
+    "scaling_exponent_max": ("within", (0.9, 1.1)),
     "warm_start_seconds": ("<", 2.0),
     "study_outside_solver_fraction": ("<=", 0.15),
-    "core_utilisation": (">=", 0.80),
+    "core_utilisation": (">=", 0.85),
     "peak_memory_ratio": ("<", 4.0),
 }
 
@@ -319,10 +379,21 @@ def verdict(key, value):
     return ok, f"{kind} {target}"
 
 
+def _commit() -> str:
+    """The checkout's commit, with '+changes' when its tracked files differ from it."""
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD"], cwd=ROOT, capture_output=True).returncode != 0
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return sha.stdout.strip() + ("+changes" if dirty else "")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "bench.json"))
     ap.add_argument("--skip-study", action="store_true", help="do not run the default study (saves ~2 min)")
+    ap.add_argument("--readme", default=str(ROOT / "README.md"), help="README whose table is rewritten ('' for none)")
     args = ap.parse_args(argv)
     import numba
     import xarray
@@ -343,6 +414,8 @@ def main(argv=None):
             "xarray": xarray.__version__,
         },
         "repeats": REPEATS,
+        "commit": _commit(),
+        "date": time.strftime("%Y-%m-%d"),
     }
     print("PIC step throughput ...", flush=True)
     pic = bench_pic([(200, 4), (200, 32), (2000, 4), (2000, 32), (20000, 4), (20000, 32)])
@@ -360,9 +433,16 @@ def main(argv=None):
     largest = pic[-1]
     out.update(
         {
+            "pic_ns_per_particle_step": largest["pic_ns_per_particle_step"],
+            "pic_vs_bandwidth_bound": variants["variants"]["pic"]["vs_bound"],
             "pic_vs_streaming_ratio": largest["pic_vs_streaming_ratio"],
             "pic_vs_numpy_speedup": largest["pic_vs_numpy_speedup"],
+            "pic_vs_numpy_speedup_min": min(r["pic_vs_numpy_speedup"] for r in pic),
             "scaling_exponent_particles": scaling["scaling_exponent_particles"],
+            "scaling_exponent_min": scaling["scaling_exponent_min"],
+            "scaling_exponent_max": scaling["scaling_exponent_max"],
+            "batch_fixed_seconds": study.get("batch_fixed_seconds", float("nan")),
+            "figure_seconds": study.get("figure_seconds", float("nan")),
             "warm_start_seconds": startup["warm_start_seconds"],
             "cold_start_seconds": startup["cold_start_seconds"],
             "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
@@ -409,6 +489,11 @@ def main(argv=None):
         mark = "" if t is None else f"   target {t['target']}: {'met' if t['met'] else 'MISSED'}"
         print(f"{key:34s} {out[key]:.4g}{mark}")
     print(f"\nwritten: {path}")
+    if args.readme:
+        from benchmarks.readme import update
+
+        update(Path(args.readme), out)
+        print(f"table rewritten: {args.readme}")
 
 
 if __name__ == "__main__":

@@ -325,11 +325,11 @@ def test_apic_moves_a_uniform_flow_as_a_uniform_flow(kernel, spherical):
     q[:] = 1.0
     if kernel == "tophat":
         k.particle_weights(s.x, s.h, s.length, n, s.sph, s.cell, s.frac)
-        k.lagrangian_stage(s.x, s.m, s.up, s.qp, s.cell, s.frac, v, v, v * 0.0, q, q, 0.0, s.h, s.length, 0.0, s.sph,
-                           mass, mom, qtot, True)  # fmt: skip
+        k.lagrangian_stage(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, v, v, v * 0.0, q, q, 0.0, s.h, s.length,
+                           0.0, s.sph, mass, mom, qtot, True)  # fmt: skip
     else:
         k.particle_weights3(s.x, s.h, s.length, n, s.sph, 2, s.cell, s.frac, s.frac2)
-        k.lagrangian_stage3(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, v, v, v * 0.0, q, q, 0.0, s.h, s.length,
-                            0.0, s.sph, 2, mass, mom, qtot, True)  # fmt: skip
+        k.lagrangian_stage3(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, v, v, v * 0.0, q, q, 0.0, s.h,
+                            s.length, 0.0, s.sph, 2, mass, mom, qtot, True)  # fmt: skip
     np.testing.assert_allclose(mom / mass, 1.0, rtol=1e-12)
     assert mom.sum() == pytest.approx(s.m.sum(), rel=1e-13)

@@ -118,6 +118,7 @@ class State:
     cell: np.ndarray  # (np,) work: left cell of each particle's kernel
     frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
     frac2: np.ndarray  # (np,) work: fraction in the next cell (three-cell kernels only)
+    grad: np.ndarray  # (np,) work: APIC's velocity gradient at each particle
     rho: np.ndarray  # (n,) cell density
     v: np.ndarray  # (n,) cell velocity
     eps: np.ndarray  # (n,) cell specific internal energy
@@ -158,7 +159,8 @@ def initial_state(
     k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
     return State(
-        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), np.zeros(x.size), rho, v, eps, area, vol_eff,
+        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), np.zeros(x.size), np.zeros(x.size), rho, v, eps,
+        area, vol_eff,
         centres, h,
         scene.length, sph,
     )  # fmt: skip
@@ -178,7 +180,7 @@ class Resampler:
         self.count = s.x.size
         self.capacity = 2 * ppc * (s.rho.size + 1)
         self.arrays = []
-        for a in (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2):
+        for a in (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad):
             full = np.zeros(self.capacity, a.dtype)
             full[: self.count] = a
             self.arrays.append(full)
@@ -189,7 +191,7 @@ class Resampler:
         self.splits = self.merges = 0
 
     def particles(self):
-        """Views of the particles in use: x, m, up, qp, cell, frac, frac2."""
+        """Views of the particles in use: x, m, up, qp, cell, frac, frac2, grad."""
         return tuple(a[: self.count] for a in self.arrays)
 
     def __call__(self, s: State) -> int:
@@ -230,7 +232,7 @@ def solve(scene: Scene, p: dict) -> dict:
 
     def state():
         """The arguments every kernel call shares: particles and grid first (then the scheme's options)."""
-        particles = resampler.particles() if resampler else (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2)
+        particles = resampler.particles() if resampler else (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad)
         return (*particles, rho, v, eps, s.area, vol_eff, h, scene.length)
 
     args = state()

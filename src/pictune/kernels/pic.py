@@ -15,7 +15,7 @@ Every kernel works on preallocated arrays and allocates nothing, so the time loo
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
 
@@ -43,11 +43,12 @@ def _weights(x, h, inv_h, length, n, sph):
     b = min(x + 0.5 * h, length)
     left = min(int(a * inv_h), n - 1)
     face = (left + 1) * h
-    if left == n - 1 or b <= face:
-        return left, 1.0
     if sph:
-        return left, (face - a) * (face * face + a * face + a * a) / ((b - a) * (b * b + a * b + a * a))
-    return left, (face - a) / (b - a)
+        wl = (face - a) * (face * face + a * face + a * a) / ((b - a) * (b * b + a * b + a * a))
+    else:
+        wl = (face - a) / (b - a)
+    # a select, not a branch, so that loops over particles vectorise
+    return left, 1.0 if (left == n - 1) | (b <= face) else wl
 
 
 @njit(cache=True, inline="always")
@@ -199,45 +200,128 @@ def _blend(alpha, beta, own, new, old):
     return alpha * (own + new - old) + beta * new
 
 
-@njit(cache=True, inline="always")
-def _push(x, dx, length):
-    """Move a particle by dx, reflected at r = 0 and at the wall; a move longer than the domain
-    (a blow-up) is clipped into it and reported. Returns (new position, escaped)."""
-    xn = x + dx
-    if xn < 0.0:
-        xn = -xn
-    if xn > length:
-        xn = 2.0 * length - xn
-    if xn < 0.0 or xn > length or not np.isfinite(xn):
-        return (min(max(xn, 0.0), length) if np.isfinite(xn) else x), True
-    return xn, False
-
-
-@njit(cache=True, inline="always")
-def _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, etot):
-    """Add the register sums of cell pair (cur, cur + 1) to the grid totals (nothing if cur < 0)."""
-    if cur < 0:
-        return
-    mass[cur] += ml
-    mom[cur] += pl
-    etot[cur] += el
-    if cur + 1 < n:
-        mass[cur + 1] += mr
-        mom[cur + 1] += pr
-        etot[cur + 1] += er
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def particle_weights(x, h, length, n, sph, cell, frac):
     """Kernel weights of every particle at its position: left cell and fraction in it."""
     inv_h = 1.0 / h
-    for p in range(x.shape[0]):
+    for p in range(uint64(x.shape[0])):  # unsigned: no wraparound check, so the loop vectorises
         cell[p], frac[p] = _weights(x[p], h, inv_h, length, n, sph)
 
 
-@njit(cache=True)
+# Stage two runs over *segments*: runs of consecutive particles that share a kernel cell (with the
+# particles ordered by position, a cell's particles). Within a segment the grid values a particle
+# interpolates are the same few numbers, so each loop below reads and writes only contiguous
+# particle arrays, with no gather and no scatter, and the compiler vectorises it. Loops index
+# with unsigned integers (numba adds no negative-index wraparound, which would stop the
+# vectoriser), and the module's kernels use numpy's error model (a division by zero gives inf, not
+# an exception check in the loop; the stages test for non-finite values themselves).
+_NUMPY_ERRORS = {"cache": True, "error_model": "numpy"}
+# The segment sums may be reassociated (SIMD partial sums): round-off differs from a sequential sum,
+# the conservation of the deposit does not (every particle's shares are added exactly once).
+_SUMS = {**_NUMPY_ERRORS, "fastmath": {"reassoc", "contract"}}
+
+
+@njit(**_NUMPY_ERRORS)
+def _segment_end(cell, p, count):
+    """One past the last particle of the segment that starts at particle p."""
+    k = cell[p]
+    q = p + 1
+    while q < count and cell[q] == k:
+        q += 1
+    return q
+
+
+@njit(**_NUMPY_ERRORS)
+def _ascending(x):
+    """Whether the particle positions are in ascending order."""
+    down = 0
+    for p in range(uint64(1), uint64(x.shape[0])):
+        down += 1 if x[p] < x[p - uint64(1)] else 0
+    return down == 0
+
+
+@njit(**_NUMPY_ERRORS)
+def _move(x, lo, hi, u0, u1, u2, w_a, w_b, three, tau, length):
+    """Push the particles of one segment by tau times the interpolated velocity (weights w_a, w_b of
+    the cells whose velocities are u0, u1, and for three-cell kernels 1 - w_a - w_b of u2),
+    reflected at r = 0 (x -> -x) and at the wall (x -> 2L - x). A move that leaves the domain even so
+    (a blow-up) is clipped into it (a non-finite one keeps its old position) and counted."""
+    escaped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        wa = w_a[p]
+        if three:
+            wb = w_b[p]
+            u = wa * u0 + wb * u1 + (1.0 - wa - wb) * u2
+        else:
+            u = wa * u0 + (1.0 - wa) * u1
+        x0 = x[p]
+        xn = x0 + tau * u
+        xn = -xn if xn < 0.0 else xn
+        xn = 2.0 * length - xn if xn > length else xn
+        inside = (xn >= 0.0) & (xn <= length)
+        escaped += 0 if inside else 1
+        clipped = min(max(xn, 0.0), length) if np.isfinite(xn) else x0
+        x[p] = xn if inside else clipped
+    return escaped
+
+
+@njit(**_NUMPY_ERRORS)
+def _take2(up, qp, frac, lo, hi, flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1):
+    """Two-cell transfer for one segment: each particle's velocity and carried energy from the grid's
+    new values (vn, qn) and, for FLIP-like transfers, its own plus the grid's increments (vo, qo:
+    the old values), with the left weights ``frac``."""
+    for p in range(uint64(lo), uint64(hi)):
+        wl = frac[p]
+        wr = 1.0 - wl
+        vp = wl * vn0 + wr * vn1
+        ep = wl * qn0 + wr * qn1
+        if flip:
+            vp = _blend(alpha, beta, up[p], vp, wl * vo0 + wr * vo1)
+            ep = _blend(alpha, beta, qp[p], ep, wl * qo0 + wr * qo1)
+        up[p] = vp
+        qp[p] = ep
+
+
+@njit(**_NUMPY_ERRORS)
+def _weigh2(x, cell, frac, lo, hi, h, inv_h, length, n, sph):
+    """Top-hat weights of one segment's particles at their (new) positions."""
+    for p in range(uint64(lo), uint64(hi)):
+        cell[p], frac[p] = _weights(x[p], h, inv_h, length, n, sph)
+
+
+@njit(**_SUMS)
+def _sums2(m, up, qp, frac, grad, lo, hi, affine, h):
+    """The segment's deposit to its cell pair: mass, momentum and carried energy, left and right.
+
+    APIC's affine velocity u_p + c_p d_i at the two centres, with d_i measured from the weights' own
+    centre (d_left = -w_r h, d_right = w_l h), adds -/+ m w_l w_r h c_p: no momentum in all."""
+    ml = mr = pl = pr = el = er = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        wl = frac[p]
+        a = m[p] * wl
+        b = m[p] * (1.0 - wl)
+        ml += a
+        mr += b
+        pl += a * up[p]
+        pr += b * up[p]
+        el += a * qp[p]
+        er += b * qp[p]
+        if affine:
+            c = a * (1.0 - wl) * h * grad[p]
+            pl -= c
+            pr += c
+    return ml, mr, pl, pr, el, er
+
+
+@njit(**_NUMPY_ERRORS)
+def _fill(a, lo, hi, value):
+    for p in range(uint64(lo), uint64(hi)):
+        a[p] = value
+
+
+@njit(**_NUMPY_ERRORS)
 def lagrangian_stage(
-    x, m, up, qp, cell, frac, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, qtot,
+    x, m, up, qp, cell, frac, grad, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, qtot,
     affine=False,
 ):  # fmt: skip
     """Stage two: particles take velocity and specific energy from the grid with the top-hat
@@ -264,10 +348,9 @@ def lagrangian_stage(
 
     ``cell`` and ``frac`` hold each particle's kernel weights at its position (from the previous
     step's projection, or :func:`particle_weights`) and are updated for the new position, so the
-    weights are computed once per particle and step. Deposits are accumulated in registers while
-    consecutive particles fall in the same cell pair and written when the pair changes: correct in
-    any particle order, and fast when the particles are ordered by position (see
-    :func:`sort_particles`), which removes the store-to-load chains of scattered accumulation.
+    weights are computed once per particle and step. The work runs segment by segment (see above):
+    correct in any particle order, and fast when the particles are ordered by position (see
+    :func:`sort_particles`), when a segment is a cell's particles.
 
     Parameters
     ----------
@@ -275,6 +358,7 @@ def lagrangian_stage(
     up, qp : (np,) particle velocity and specific energy: read if alpha > 0, and set to the values
         the particle deposits (so resampling, :mod:`pictune.kernels.resample`, knows them for PIC too).
     cell, frac : (np,) left cell and left fraction of each particle's kernel (updated in place).
+    grad : (np,) work (APIC's velocity gradient of each particle).
     v_old, v_new, theta : (n,) grid velocity at t^n and t^{n+1}, and the time-centred velocity.
     q_old, q_new : (n,) the carried specific energy on the grid at t^n and t^{n+1}.
     alpha : float in [0, 1], the FLIP fraction.
@@ -290,159 +374,126 @@ def lagrangian_stage(
         the moved particles are still in ascending order.
     """
     n = v_new.shape[0]
-    mass[:] = 0.0
-    mom[:] = 0.0
-    qtot[:] = 0.0
-    code = OK
-    ordered = True
-    prev = -1.0
-    cur = -1
+    count = x.shape[0]
     inv_h = 1.0 / h
     flip = alpha > 0.0
     beta = 1.0 - alpha
-    ml = mr = pl = pr = el = er = 0.0
-    for p in range(x.shape[0]):
+    escaped = 0
+    p = 0
+    while p < count:  # take and move, segment by segment of the old weights
+        q = _segment_end(cell, p, count)
         k = cell[p]
-        wl = frac[p]
-        wr = 1.0 - wl
         k2 = min(k + 1, n - 1)
-        u = wl * theta[k] + wr * theta[k2]
-        vp = wl * v_new[k] + wr * v_new[k2]
-        ep = wl * q_new[k] + wr * q_new[k2]
-        if flip:
-            vp = _blend(alpha, beta, up[p], vp, wl * v_old[k] + wr * v_old[k2])
-            ep = _blend(alpha, beta, qp[p], ep, wl * q_old[k] + wr * q_old[k2])
-        up[p] = vp  # what the particle deposits: carried by FLIP, kept for resampling by every transfer
-        qp[p] = ep
-        # APIC's affine velocity: the gradient of the grid velocity between the particle's cells
-        grad = (v_new[k2] - v_new[k]) * inv_h if affine and k2 != k else 0.0
-        xn, escaped = _push(x[p], tau * u, length)
-        if escaped:
-            code = ESCAPED
-        x[p] = xn
-        if xn < prev:
-            ordered = False
-        prev = xn
-        k, wl = _weights(xn, h, inv_h, length, n, sph)
-        cell[p] = k
-        frac[p] = wl
-        wr = 1.0 - wl
-        if k != cur:
-            _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, qtot)
-            cur = k
-            ml = mr = pl = pr = el = er = 0.0
-        mp = m[p]
-        ml += mp * wl
-        el += mp * ep * wl
-        mr += mp * wr
-        er += mp * ep * wr
-        if affine:
-            # u_p + c_p d_i at the centres, d_i measured from the weights' own centre sum_j w_j x_j
-            # (not x_p: with clipping or the spherical weighting the two differ), so the affine part
-            # adds no momentum: sum_i w_i d_i = 0.
-            dl = (k + 0.5) * h - xn
-            dl -= wl * dl + wr * (dl + h)
-            pl += mp * (vp + grad * dl) * wl
-            pr += mp * (vp + grad * (dl + h)) * wr
-        else:
-            pl += mp * vp * wl
-            pr += mp * vp * wr
-    _flush(cur, n, ml, mr, pl, pr, el, er, mass, mom, qtot)
-    return code, ordered
-
-
-@njit(cache=True, inline="always")
-def _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, etot):
-    """Add the register sums of the cell triple (cur, cur + 1, cur + 2) to the grid totals, indices
-    clipped to the last cell as in the gather (the clipped kernel gives cells beyond it nothing but
-    round-off, which stays in the domain so that mass is conserved exactly)."""
-    if cur < 0:
-        return
-    c1 = min(cur + 1, n - 1)
-    c2 = min(cur + 2, n - 1)
-    mass[cur] += m0
-    mom[cur] += p0
-    etot[cur] += e0
-    mass[c1] += m1
-    mom[c1] += p1
-    etot[c1] += e1
-    mass[c2] += m2
-    mom[c2] += p2
-    etot[c2] += e2
-
-
-@njit(cache=True)
-def lagrangian_stage3(
-    x, m, up, qp, cell, frac, frac2, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
-    mass, mom, qtot, affine=False,
-):  # fmt: skip
-    """Stage two with a three-cell kernel (NGP or the quadratic B-spline, :func:`_weights3`): the
-    same transfer, push and projection as :func:`lagrangian_stage`, whose docstring states them."""
-    n = v_new.shape[0]
+        _take2(up, qp, frac, p, q, flip, alpha, beta, v_new[k], v_new[k2], v_old[k], v_old[k2], q_new[k],
+               q_new[k2], q_old[k], q_old[k2])  # fmt: skip
+        if affine:  # APIC's gradient of the grid velocity between the particle's cells
+            _fill(grad, p, q, (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0)
+        escaped += _move(x, p, q, theta[k], theta[k2], 0.0, frac, frac, False, tau, length)
+        _weigh2(x, cell, frac, p, q, h, inv_h, length, n, sph)
+        p = q
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
-    code = OK
-    ordered = True
-    prev = -1.0
-    inv_h = 1.0 / h
-    flip = alpha > 0.0
-    beta = 1.0 - alpha
-    cur = -1
-    m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
-    for p in range(x.shape[0]):
+    p = 0
+    while p < count:  # deposit, segment by segment of the new weights
+        q = _segment_end(cell, p, count)
         k = cell[p]
+        ml, mr, pl, pr, el, er = _sums2(m, up, qp, frac, grad, p, q, affine, h)
+        mass[k] += ml
+        mom[k] += pl
+        qtot[k] += el
+        if k + 1 < n:
+            mass[k + 1] += mr
+            mom[k + 1] += pr
+            qtot[k + 1] += er
+        p = q
+    return (ESCAPED if escaped else OK), _ascending(x)
+
+
+@njit(**_NUMPY_ERRORS)
+def _take3(x, up, qp, frac, frac2, grad, lo, hi, flip, alpha, beta, affine, k, h, vn, vo, qn, qo):
+    """Three-cell transfer for one segment (cells k, k + 1, k + 2 clipped to the last; ``vn`` etc.
+    their values as 3-tuples), and APIC's gradient c_p = sum_i w_i v_i d_i / sum_i w_i d_i^2, with
+    d_i = x_i - sum_j w_j x_j measured from the weights' centre (d_0 = -h (w_1 + 2 w_2)), so a
+    uniform velocity has no gradient."""
+    for p in range(uint64(lo), uint64(hi)):
         w0 = frac[p]
         w1 = frac2[p]
         w2 = 1.0 - w0 - w1
-        k1 = min(k + 1, n - 1)
-        k2 = min(k + 2, n - 1)
-        u = w0 * theta[k] + w1 * theta[k1] + w2 * theta[k2]
-        vp = w0 * v_new[k] + w1 * v_new[k1] + w2 * v_new[k2]
-        ep = w0 * q_new[k] + w1 * q_new[k1] + w2 * q_new[k2]
+        vp = w0 * vn[0] + w1 * vn[1] + w2 * vn[2]
+        ep = w0 * qn[0] + w1 * qn[1] + w2 * qn[2]
         if flip:
-            vp = _blend(alpha, beta, up[p], vp, w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2])
-            ep = _blend(alpha, beta, qp[p], ep, w0 * q_old[k] + w1 * q_old[k1] + w2 * q_old[k2])
+            vp = _blend(alpha, beta, up[p], vp, w0 * vo[0] + w1 * vo[1] + w2 * vo[2])
+            ep = _blend(alpha, beta, qp[p], ep, w0 * qo[0] + w1 * qo[1] + w2 * qo[2])
         up[p] = vp
         qp[p] = ep
-        grad = 0.0
         if affine:
-            # APIC's gradient: c_p = sum_i w_i v_i d_i / sum_i w_i d_i^2, d_i = x_i - sum_j w_j x_j (the
-            # weights' centre: h^2/4 and x_p in the unclipped planar interior, not near the walls or
-            # in spherical geometry), so a uniform velocity has no gradient.
             d0 = (k + 0.5) * h - x[p]
             d0 -= w0 * d0 + w1 * (d0 + h) + w2 * (d0 + 2.0 * h)
-            spread = w0 * d0 * d0 + w1 * (d0 + h) ** 2 + w2 * (d0 + 2.0 * h) ** 2
-            if spread > 0.0:
-                grad = (w0 * v_new[k] * d0 + w1 * v_new[k1] * (d0 + h) + w2 * v_new[k2] * (d0 + 2.0 * h)) / spread
-        xn, escaped = _push(x[p], tau * u, length)
-        if escaped:
-            code = ESCAPED
-        x[p] = xn
-        if xn < prev:
-            ordered = False
-        prev = xn
-        k, w0, w1 = _weights3(xn, h, inv_h, length, n, sph, kernel)
-        cell[p] = k
+            d1 = d0 + h
+            d2 = d0 + 2.0 * h
+            spread = w0 * d0 * d0 + w1 * d1 * d1 + w2 * d2 * d2
+            slope = (w0 * vn[0] * d0 + w1 * vn[1] * d1 + w2 * vn[2] * d2) / spread
+            grad[p] = slope if spread > 0.0 else 0.0
+
+
+@njit(**_NUMPY_ERRORS)
+def _weigh3(x, cell, frac, frac2, lo, hi, h, inv_h, length, n, sph, kernel):
+    """Three-cell weights of one segment's particles at their (new) positions: the branch-free
+    interior forms of :func:`_weights3` in a vectorised loop, then the exact routine for the
+    particles within h of r = 0 or the wall (if there are any in the segment)."""
+    if kernel == 1:  # NGP
+        for p in range(uint64(lo), uint64(hi)):
+            cell[p] = min(int(x[p] * inv_h), n - 1)
+            frac[p] = 1.0
+            frac2[p] = 0.0
+        return
+    clipped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        xp = x[p]
+        y = xp - h
+        z = xp + h
+        clipped += 0 if (y > 0.0) & (z < length) else 1
+        k = int(max(y, 0.0) * inv_h)
+        d0 = (k + 1) * h - y
+        d2 = h - d0
+        if sph:
+            scale = inv_h * inv_h / (xp * xp + h * h / 6.0)
+            w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
+            w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
+        else:
+            w0 = 0.5 * d0 * d0 * inv_h * inv_h
+            w2 = 0.5 * d2 * d2 * inv_h * inv_h
+        cell[p] = min(k, n - 1)
         frac[p] = w0
-        frac2[p] = w1
+        frac2[p] = 1.0 - w0 - w2
+    if clipped:
+        for p in range(lo, hi):
+            cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+
+
+@njit(**_SUMS)
+def _sums3(m, up, qp, frac, frac2, grad, lo, hi, affine, h):
+    """The segment's deposit to its cell triple (mass, momentum, carried energy of each). APIC's
+    affine velocity u_p + c_p d_i, d_i from the weights' centre as in :func:`_take3`: sum_i w_i d_i = 0,
+    no momentum added."""
+    m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        w0 = frac[p]
+        w1 = frac2[p]
         w2 = 1.0 - w0 - w1
-        if k != cur:  # register sums of the cell triple, written when the triple changes
-            _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, qtot)
-            cur = k
-            m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
         mp = m[p]
-        mv = mp * vp
-        me = mp * ep
+        mv = mp * up[p]
+        me = mp * qp[p]
         m0 += mp * w0
         m1 += mp * w1
         m2 += mp * w2
-        if affine:  # offsets from the weights' centre, as for the gradient: no momentum added
-            d0 = (k + 0.5) * h - xn
-            d0 -= w0 * d0 + w1 * (d0 + h) + w2 * (d0 + 2.0 * h)
-            p0 += mp * (vp + grad * d0) * w0
-            p1 += mp * (vp + grad * (d0 + h)) * w1
-            p2 += mp * (vp + grad * (d0 + 2 * h)) * w2
+        if affine:
+            d0 = -h * (w1 + 2.0 * w2)
+            mg = mp * grad[p]
+            p0 += (mv + mg * d0) * w0
+            p1 += (mv + mg * (d0 + h)) * w1
+            p2 += (mv + mg * (d0 + 2.0 * h)) * w2
         else:
             p0 += mv * w0
             p1 += mv * w1
@@ -450,8 +501,57 @@ def lagrangian_stage3(
         e0 += me * w0
         e1 += me * w1
         e2 += me * w2
-    _flush3(cur, n, m0, m1, m2, p0, p1, p2, e0, e1, e2, mass, mom, qtot)
-    return code, ordered
+    return m0, m1, m2, p0, p1, p2, e0, e1, e2
+
+
+@njit(**_NUMPY_ERRORS)
+def lagrangian_stage3(
+    x, m, up, qp, cell, frac, frac2, grad, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
+    mass, mom, qtot, affine=False,
+):  # fmt: skip
+    """Stage two with a three-cell kernel (NGP or the quadratic B-spline, :func:`_weights3`): the
+    same transfer, push and projection as :func:`lagrangian_stage`, whose docstring states them.
+    Indices beyond the last cell are clipped to it, as in the gather (the clipped kernel gives those
+    cells nothing but round-off, which stays in the domain so that mass is conserved exactly)."""
+    n = v_new.shape[0]
+    count = x.shape[0]
+    inv_h = 1.0 / h
+    flip = alpha > 0.0
+    beta = 1.0 - alpha
+    escaped = 0
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        k = cell[p]
+        k1 = min(k + 1, n - 1)
+        k2 = min(k + 2, n - 1)
+        _take3(x, up, qp, frac, frac2, grad, p, q, flip, alpha, beta, affine, k, h,
+               (v_new[k], v_new[k1], v_new[k2]), (v_old[k], v_old[k1], v_old[k2]),
+               (q_new[k], q_new[k1], q_new[k2]), (q_old[k], q_old[k1], q_old[k2]))  # fmt: skip
+        escaped += _move(x, p, q, theta[k], theta[k1], theta[k2], frac, frac2, True, tau, length)
+        _weigh3(x, cell, frac, frac2, p, q, h, inv_h, length, n, sph, kernel)
+        p = q
+    mass[:] = 0.0
+    mom[:] = 0.0
+    qtot[:] = 0.0
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        k = cell[p]
+        m0, m1, m2, p0, p1, p2, e0, e1, e2 = _sums3(m, up, qp, frac, frac2, grad, p, q, affine, h)
+        c1 = min(k + 1, n - 1)
+        c2 = min(k + 2, n - 1)
+        mass[k] += m0
+        mom[k] += p0
+        qtot[k] += e0
+        mass[c1] += m1
+        mom[c1] += p1
+        qtot[c1] += e1
+        mass[c2] += m2
+        mom[c2] += p2
+        qtot[c2] += e2
+        p = q
+    return (ESCAPED if escaped else OK), _ascending(x)
 
 
 @njit(cache=True)
@@ -562,7 +662,7 @@ def total_energy(rho, v, eps, vol):
 
 @njit(cache=True)
 def step(
-    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+    x, m, up, qp, cell, frac, frac2, grad, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
     internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
@@ -586,12 +686,12 @@ def step(
             q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
     if kernel == 0:
         code, ordered = lagrangian_stage(
-            x, m, up, qp, cell, frac, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom, etot,
-            affine,
+            x, m, up, qp, cell, frac, grad, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom,
+            etot, affine,
         )  # fmt: skip
     else:
         code, ordered = lagrangian_stage3(
-            x, m, up, qp, cell, frac, frac2, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
+            x, m, up, qp, cell, frac, frac2, grad, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
             mass, mom, etot, affine,
         )  # fmt: skip
     if code != OK:
@@ -634,7 +734,7 @@ def max_signal_speed(rho, v, eps, gamma):
 
 @njit(cache=True)
 def advance(
-    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
+    x, m, up, qp, cell, frac, frac2, grad, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient, alpha,
     internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
@@ -649,7 +749,8 @@ def advance(
     x, m : particle positions (in place) and masses.
     up, qp : particle velocities and carried specific energies (in place; see
         :func:`lagrangian_stage`).
-    cell, frac : (np,) work arrays for the particles' kernel weights.
+    cell, frac, frac2, grad : (np,) work arrays: the particles' kernel weights (frac2 for the
+        three-cell kernels) and APIC's velocity gradients.
     rho, v, eps : (n,) grid state, updated in place.
     area, vol : face areas (n+1,) and cell volumes (n,): the effective volumes that turn
         projected mass into density (see pictune.pic.effective_volumes), used by both stages.
@@ -669,7 +770,7 @@ def advance(
     all_weights(x, h, length, rho.shape[0], sph, kernel, cell, frac, frac2)
     for k in range(nsteps):
         code, completed = step(
-            x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+            x, m, up, qp, cell, frac, frac2, grad, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
             alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if code != OK:
@@ -679,7 +780,7 @@ def advance(
 
 @njit(cache=True)
 def advance_to(
-    x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
+    x, m, up, qp, cell, frac, frac2, grad, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
     paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom,
     etot, q_old, q_new,
 ):  # fmt: skip
@@ -702,7 +803,7 @@ def advance_to(
         if t + tau >= t_target * (1.0 - 1e-14):
             tau = t_target - t
         code, completed = step(
-            x, m, up, qp, cell, frac, frac2, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
+            x, m, up, qp, cell, frac, frac2, grad, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
             alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
         )  # fmt: skip
         if completed:

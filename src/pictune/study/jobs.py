@@ -41,6 +41,21 @@ def _logging(smk):
         atexit.register(_log_modules, smk.log[0])
 
 
+def process_seconds() -> float:
+    """Seconds since this process started (Linux's /proc), interpreter start-up included."""
+    with open("/proc/self/stat") as fh:
+        start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
+    with open("/proc/uptime") as fh:
+        uptime = float(fh.read().split()[0])
+    return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+
+
+def _ready(first: str):
+    """Log the job's fixed cost so far: process start to its first solve or figure (the benchmarks
+    read it from the job logs: benchmarks/__main__.py, bench_study)."""
+    logging.getLogger(__name__).info("ready for the first %s after %.2f s", first, process_seconds())
+
+
 def _setup(smk):
     _logging(smk)
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
@@ -66,6 +81,7 @@ def batch(smk):
 
     p = _setup(smk)
     warm_up("pic")
+    _ready("solve")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     # Under a scheduler the job's runtime and memory are hard limits: the batch stays within them
     # (sweep.run_batch records the points that would not fit as not_run).
@@ -93,6 +109,8 @@ def figures(smk):
     scene = p.scene()
     boundary_csv = smk.input.get("boundary")
     title = p.name if p.name == p.problem else f"{p.name} ({p.problem})"  # the study's scene, then its problem
+    _ready("figure")
+    start = process_seconds()
     fig.stability_map(smk.input.metrics, scene, smk.output.stability, boundary_csv=boundary_csv, title=title)
     for column, png in zip(smk.params.columns, smk.output.maps):
         fig.accuracy_map(smk.input.metrics, scene, column, png, boundary_csv=boundary_csv, title=title)
@@ -100,6 +118,8 @@ def figures(smk):
     fig.error_vs_runtime(
         smk.input.metrics, scene, p.error_columns, smk.output.cost, reference_seconds=ref_seconds, title=title
     )
+    count = 2 + len(smk.output.maps)
+    logging.getLogger(__name__).info("wrote %d figures (PNG and PDF) in %.2f s", count, process_seconds() - start)
 
 
 def boundary_pair(smk):
