@@ -482,9 +482,7 @@ def main(argv=None):
     for r in lag:
         print(f"{r['zones']:>7} {r['lagrangian_zone_steps_per_second']:>13.3g}")
     print()
-    for key in [k for k in out if not isinstance(out[k], (dict, list))]:
-        if key == "repeats":
-            continue
+    for key in [k for k in out if isinstance(out[k], float)]:
         t = out["targets"].get(key)
         mark = "" if t is None else f"   target {t['target']}: {'met' if t['met'] else 'MISSED'}"
         print(f"{key:34s} {out[key]:.4g}{mark}")

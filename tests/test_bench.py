@@ -1,0 +1,97 @@
+"""The README's performance table is rendered from bench.json (benchmarks/readme.py), not typed."""
+
+import math
+
+import pytest
+
+from benchmarks import readme
+from benchmarks.__main__ import TARGETS, step_bytes, verdict
+
+ROOT = readme.ROOT
+
+
+def _bench():
+    """A bench.json as make bench writes it, with made-up figures (distinct, to find them again)."""
+    out = {
+        "machine": {"cores": 2, "python": "3.11.7"},
+        "versions": {"numba": "0.68.1"},
+        "commit": "0123456789abcdef+changes",
+        "date": "2026-12-14",
+        "pic": [
+            {"cells": 200, "ppc": 4, "pic_vs_numpy_speedup": 11.25},
+            {"cells": 20000, "ppc": 32, "pic_vs_numpy_speedup": 23.5},
+        ],
+        "variants": {
+            "cells": 20000,
+            "ppc": 32,
+            "bandwidth_bytes_per_second": 4.2e10,
+            "variants": {
+                "pic": {"ns_per_particle_step": 5.75, "vs_pic": 1.0, "bytes": 56, "vs_bound": 4.31},
+                "flip": {"ns_per_particle_step": 7.125, "vs_pic": 1.24, "bytes": 88, "vs_bound": 3.4},
+            },
+        },
+        "pic_ns_per_particle_step": 5.75,
+        "pic_vs_bandwidth_bound": 4.31,
+        "pic_vs_numpy_speedup": 23.5,
+        "pic_vs_numpy_speedup_min": 11.25,
+        "max_variant_vs_pic": 1.24,
+        "scaling_exponent_min": 0.97,
+        "scaling_exponent_max": 1.04,
+        "peak_memory_ratio": 1.15,
+        "warm_start_seconds": 1.1,
+        "cold_start_seconds": 9.5,
+        "study": {"study_wall_seconds": 200.0, "study_solver_seconds": 150.0, "study_jobs": 81},
+        "study_outside_solver_fraction": 0.625,
+        "core_utilisation": 0.91,
+        "batch_fixed_seconds": 1.75,
+        "figure_seconds": float("nan"),
+    }
+    out["targets"] = {
+        key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
+        for key in TARGETS
+        if math.isfinite(out[key])
+    }
+    return out
+
+
+def test_the_table_shows_every_figure_with_its_target_and_verdict():
+    text = readme.render(_bench())
+    assert "at commit 0123456 with uncommitted changes on 2026-12-14" in text
+    assert "| PIC step, ns per particle-step (20000 cells, 32 ppc) | 5.75 | <= 6.0: met |" in text
+    assert "| share of core time outside the solvers | 0.625 | <= 0.15: **missed** |" in text
+    assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
+    assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
+    assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
+
+
+def test_update_replaces_only_the_table_between_the_markers(tmp_path):
+    path = tmp_path / "README.md"
+    path.write_text(f"# title\n\nbefore\n\n{readme.START}\nold table\n{readme.END}\n\nafter\n")
+    readme.update(path, _bench())
+    text = path.read_text()
+    assert text.startswith("# title\n\nbefore\n\n" + readme.START + "\n")
+    assert text.endswith(readme.END + "\n\nafter\n")
+    assert "old table" not in text and "5.75" in text
+    readme.update(path, _bench())  # idempotent
+    assert path.read_text() == text
+    path.write_text("no markers\n")
+    with pytest.raises(ValueError, match="no performance table markers"):
+        readme.update(path, _bench())
+
+
+def test_the_readme_table_is_the_generated_one():
+    """README.md holds the markers and, between them, a table make bench wrote (its header line
+    names the commit it measured), not one typed by hand."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split(readme.START, 1)[1].split(readme.END, 1)[0]
+    assert block.strip().startswith("Measured by `make bench` at commit"), block[:200]
+    assert "| figure | measured | target |" in block
+
+
+def test_the_bytes_a_step_must_move():
+    """Position read and written, mass read, weights (cell and fraction) read and written: 56 bytes;
+    a FLIP-like transfer or APIC adds the carried velocity and energy read and written (32), a
+    three-cell kernel its second fraction (16)."""
+    assert step_bytes(0.0, False, 0, False) == 56
+    assert step_bytes(1.0, False, 0, False) == step_bytes(0.0, False, 0, True) == 88
+    assert step_bytes(0.0, False, 2, False) == 72
