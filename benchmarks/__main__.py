@@ -49,8 +49,8 @@ def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0, affine=False):
     """The leading arguments of pictune.kernels.pic.advance for state ``s``: particles, grid, the
     step, and the scheme (the paper's gradient; the transfer's FLIP fraction, the energy carrier,
     the kernel's code of pictune.pic.KERNELS)."""
-    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.rho, s.v, s.eps, s.area, s.vol, s.h, s.length, tau,
-            scene.gamma, s.sph, True, alpha, internal, kernel, affine)  # fmt: skip
+    return (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, s.rho, s.v, s.eps, s.area, s.vol, s.h,
+            s.length, tau, scene.gamma, s.sph, True, alpha, internal, kernel, affine)  # fmt: skip
 
 
 def bench_pic(cases, target_particle_steps=2e7):
@@ -205,8 +205,9 @@ scene = get_scene("paper", t_end=2e-5, snapshots=[2e-5])
 ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100, transfer="flip")  # a FLIP run: particles carry u and q
 peak = status("VmHWM:")
 n, npart = ds.sizes["r"], ds.attrs["particles"]
-# particle x, m, u, q, cell, two kernel fractions; grid state, geometry, eight work arrays
-arrays = 7 * 8 * npart + 14 * 8 * n
+# particle x, m, u, q and five work arrays (cell, two kernel fractions, gradient, push velocity);
+# grid state, geometry, eight work arrays
+arrays = 9 * 8 * npart + 14 * 8 * n
 print(json.dumps({"particles": npart, "cells": n, "import_rss_bytes": base, "peak_rss_bytes": peak,
                   "array_bytes": arrays, "peak_memory_ratio": (peak - base) / arrays}))
 """

@@ -55,6 +55,8 @@ EDITS = {
     "pic.py": (SOLVER_RULES, set()),
     "lagrangian.py": (SOLVER_RULES, set()),
     "kernels/pic.py": (SOLVER_RULES, set()),
+    "kernels/transfer.py": (SOLVER_RULES, set()),
+    "kernels/weights.py": (SOLVER_RULES, set()),
     "metrics.py": ({"sweep_batch", "boundary_pair"}, set()),
     "problems.py": ({"sweep_batch", "boundary_pair"}, set()),
     "stability.py": ({"boundary_pair"}, {"reference", "sweep_batch"}),

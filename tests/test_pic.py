@@ -96,8 +96,8 @@ def test_particles_never_cross_the_centre_or_the_wall():
         pushed = s.x + tau * (s.frac * theta[s.cell] + (1.0 - s.frac) * theta[right])
         q_old[:] = s.eps + 0.5 * s.v**2  # read only by FLIP-like transfers (alpha > 0); here alpha = 0
         code, ordered = k.lagrangian_stage(
-            s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, s.v, v_new, theta, q_old, e_new, 0.0, h, length, tau, s.sph,
-            mass, mom, etot,
+            s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, s.push, s.v, v_new, theta, q_old, e_new, 0.0, h, length, tau,
+            s.sph, mass, mom, etot,
         )  # fmt: skip
         assert code == k.OK
         assert np.all((s.x >= 0.0) & (s.x <= length))
@@ -201,6 +201,7 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
         a.frac,
         a.frac2,
         a.grad,
+        a.push,
         a.rho,
         a.v,
         a.eps,

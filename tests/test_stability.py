@@ -34,14 +34,14 @@ def _measured_symbol(kernel, affine, ppc=4, wavelength=8):
     v = np.sin(theta * np.arange(n))
     eps = np.ones(n)
     mass, mom, etot, rho, v_out, eps_out = (np.empty(n) for _ in range(6))
-    cell, frac, frac2, grad = np.empty(x.size, np.int64), np.empty(x.size), np.empty(x.size), np.empty(x.size)
+    cell, frac, frac2, grad, push = np.empty(x.size, np.int64), *(np.empty(x.size) for _ in range(4))
     up, qp = np.empty(x.size), np.empty(x.size)
     k.all_weights(x, h, 1.0, n, False, KERNELS[kernel], cell, frac, frac2)
     args = (x, m, up, qp, cell, frac)
     if kernel == "tophat":
-        k.lagrangian_stage(*args, grad, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, mass, mom, etot, affine)
+        k.lagrangian_stage(*args, grad, push, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, mass, mom, etot, affine)
     else:
-        k.lagrangian_stage3(*args, frac2, grad, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, KERNELS[kernel],
+        k.lagrangian_stage3(*args, frac2, grad, push, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, KERNELS[kernel],
                             mass, mom, etot, affine)  # fmt: skip
     k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
     inner = slice(16, 48)

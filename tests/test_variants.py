@@ -325,11 +325,70 @@ def test_apic_moves_a_uniform_flow_as_a_uniform_flow(kernel, spherical):
     q[:] = 1.0
     if kernel == "tophat":
         k.particle_weights(s.x, s.h, s.length, n, s.sph, s.cell, s.frac)
-        k.lagrangian_stage(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, v, v, v * 0.0, q, q, 0.0, s.h, s.length,
-                           0.0, s.sph, mass, mom, qtot, True)  # fmt: skip
+        k.lagrangian_stage(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, s.push, v, v, v * 0.0, q, q, 0.0, s.h,
+                           s.length, 0.0, s.sph, mass, mom, qtot, True)  # fmt: skip
     else:
         k.particle_weights3(s.x, s.h, s.length, n, s.sph, 2, s.cell, s.frac, s.frac2)
-        k.lagrangian_stage3(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, v, v, v * 0.0, q, q, 0.0, s.h,
-                            s.length, 0.0, s.sph, 2, mass, mom, qtot, True)  # fmt: skip
+        k.lagrangian_stage3(s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, v, v, v * 0.0, q, q, 0.0,
+                            s.h, s.length, 0.0, s.sph, 2, mass, mom, qtot, True)  # fmt: skip
     np.testing.assert_allclose(mom / mass, 1.0, rtol=1e-12)
     assert mom.sum() == pytest.approx(s.m.sum(), rel=1e-13)
+
+
+# (FLIP fraction, internal energy carried, kernel code, affine): every transfer and kernel of stage two
+STAGE_VARIANTS = {
+    "pic": (0.0, False, 0, False),
+    "blend": (0.5, False, 0, False),
+    "flip-internal": (1.0, True, 0, False),
+    "apic": (0.0, False, 0, True),
+    "ngp": (0.0, False, 1, False),
+    "quadratic-blend": (0.5, False, 2, False),
+    "quadratic-apic": (0.0, False, 2, True),
+}
+
+
+@pytest.mark.parametrize("ppc", [3, 16])
+@pytest.mark.parametrize("name", list(STAGE_VARIANTS))
+def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
+    """Stage two takes and deposits by segments (many particles per cell) or particle by particle
+    (few): both must give the same particles and the same grid totals, for every transfer and
+    kernel, on a disturbed explosion (spherical, jittered particles, a moving grid, FLIP's own
+    values different from the grid's) stepped three times. They differ only in the order of the
+    sums (segment sums are reassociated), so to round-off: within 2e-14 relative, or 1e-15 of the
+    array's largest value for entries near zero (measured: 1.1e-14 relative at most where a value
+    is not near zero; 1.2e-13 relative for a FLIP velocity near zero; the three-cell kernels agree
+    exactly, as both ways sum a cell triple by segments)."""
+    from pictune.kernels import pic as k
+    from pictune.pic import KERNELS, initial_state
+
+    alpha, internal, kernel, affine = STAGE_VARIANTS[name]
+    scene = get_scene("paper")
+    kname = {v: key for key, v in KERNELS.items()}[kernel]
+    out = []
+    for segment_min_ppc in (0, 10**9):  # always by segments, never
+        s = initial_state(scene, 0.02, ppc, jitter=0.4, seed=3, kernel=kname)
+        n = s.rho.size
+        rng = np.random.default_rng(1)
+        v_old, v_new = rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n)
+        q_old, q_new = 1.0 + rng.random(n), 1.0 + rng.random(n)
+        s.up[:] = rng.normal(0.0, 0.3, s.x.size)
+        s.qp[:] = 1.0 + rng.random(s.x.size)
+        mass, mom, qtot = np.empty(n), np.empty(n), np.empty(n)
+        k.all_weights(s.x, s.h, s.length, n, s.sph, kernel, s.cell, s.frac, s.frac2)
+        tau = 0.02 * s.h / 0.3
+        for _ in range(3):
+            if kernel == 0:
+                code, _ = k.lagrangian_stage(
+                    s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, s.push, v_old, v_new, 0.5 * (v_old + v_new),
+                    q_old, q_new, alpha, s.h, s.length, tau, s.sph, mass, mom, qtot, affine, segment_min_ppc,
+                )  # fmt: skip
+            else:
+                code, _ = k.lagrangian_stage3(
+                    s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, v_old, v_new,
+                    0.5 * (v_old + v_new), q_old, q_new, alpha, s.h, s.length, tau, s.sph, kernel, mass, mom, qtot,
+                    affine, segment_min_ppc,
+                )  # fmt: skip
+            assert code == k.OK
+        out.append((s.x.copy(), s.up.copy(), s.qp.copy(), mass, mom, qtot))
+    for a, b in zip(*out):
+        np.testing.assert_allclose(a, b, rtol=2e-14, atol=1e-15 * np.abs(b).max())

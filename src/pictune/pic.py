@@ -119,6 +119,7 @@ class State:
     frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
     frac2: np.ndarray  # (np,) work: fraction in the next cell (three-cell kernels only)
     grad: np.ndarray  # (np,) work: APIC's velocity gradient at each particle
+    push: np.ndarray  # (np,) work: the velocity that moves each particle in a step
     rho: np.ndarray  # (n,) cell density
     v: np.ndarray  # (n,) cell velocity
     eps: np.ndarray  # (n,) cell specific internal energy
@@ -128,6 +129,10 @@ class State:
     h: float
     length: float
     sph: bool
+
+    def particles(self):
+        """The particle arrays of the kernels: x, m, up, qp, cell, frac, frac2, grad, push."""
+        return (self.x, self.m, self.up, self.qp, self.cell, self.frac, self.frac2, self.grad, self.push)
 
     def work(self):
         """The eight (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
@@ -159,10 +164,8 @@ def initial_state(
     k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
     k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
     return State(
-        x, m, up, qp, np.empty(x.size, np.int64), np.empty(x.size), np.zeros(x.size), np.zeros(x.size), rho, v, eps,
-        area, vol_eff,
-        centres, h,
-        scene.length, sph,
+        x, m, up, qp, np.empty(x.size, np.int64), *(np.zeros(x.size) for _ in range(4)), rho, v, eps, area, vol_eff,
+        centres, h, scene.length, sph,
     )  # fmt: skip
 
 
@@ -180,7 +183,7 @@ class Resampler:
         self.count = s.x.size
         self.capacity = 2 * ppc * (s.rho.size + 1)
         self.arrays = []
-        for a in (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad):
+        for a in s.particles():
             full = np.zeros(self.capacity, a.dtype)
             full[: self.count] = a
             self.arrays.append(full)
@@ -191,7 +194,7 @@ class Resampler:
         self.splits = self.merges = 0
 
     def particles(self):
-        """Views of the particles in use: x, m, up, qp, cell, frac, frac2, grad."""
+        """Views of the particles in use: x, m, up, qp, cell, frac, frac2, grad, push."""
         return tuple(a[: self.count] for a in self.arrays)
 
     def __call__(self, s: State) -> int:
@@ -232,7 +235,7 @@ def solve(scene: Scene, p: dict) -> dict:
 
     def state():
         """The arguments every kernel call shares: particles and grid first (then the scheme's options)."""
-        particles = resampler.particles() if resampler else (s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad)
+        particles = resampler.particles() if resampler else s.particles()
         return (*particles, rho, v, eps, s.area, vol_eff, h, scene.length)
 
     args = state()

@@ -52,8 +52,11 @@ def save(fig, out_png, out_pdf=None):
     out_png = Path(out_png)
     out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, metadata={"Software": None}, bbox_inches="tight")
-    fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches="tight")
+    # The tight bounding box once for both files (bbox_inches="tight" would lay the figure out again
+    # for each), padded as savefig pads it.
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+    fig.savefig(out_png, metadata={"Software": None}, bbox_inches=bbox)
+    fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches=bbox)
     plt.close(fig)
 
 

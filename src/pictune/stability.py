@@ -45,7 +45,7 @@ def _cell_weights(ppc: int, kernel: str):
     """Weights of the even layout's particles of one interior planar cell: for each particle its
     offsets j (cells relative to its own) and weights w_j, from the solver's own kernels (loaded
     here, not at import, so that table jobs importing this module do not load numba)."""
-    from .kernels import pic as k
+    from .kernels import weights as k
 
     n, h = 9, 1.0
     cell = 4

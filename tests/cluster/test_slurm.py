@@ -288,7 +288,7 @@ def test_a_batch_at_its_memory_limit_records_what_it_left_and_a_rerun_with_more_
                 "reference": {"method": "lagrangian", "cells": 100},
                 "metrics": ["shock_radius"],
                 "snapshot_dt": 0.05,
-                # planned arrays: 0.3 MB at ppc 2, 1.6 MB at ppc 32 (tests/test_robustness.py)
+                # planned arrays: 0.3 MB at ppc 2, 2.0 MB at ppc 32 (tests/test_robustness.py)
                 "sweep": {"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]},
             }
         },

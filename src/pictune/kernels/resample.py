@@ -27,7 +27,7 @@ deposits its carried velocity here (APIC's affine part, which adds no momentum, 
 from numba import njit
 
 from .codes import NEGATIVE_ENERGY, OK
-from .pic import _weights, _weights3
+from .weights import _weights, _weights3
 
 
 @njit(cache=True, inline="always")

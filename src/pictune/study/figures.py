@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
-from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
+from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 from ..plots import STYLE, save  # noqa: E402
 from .analysis import pareto_front  # noqa: E402
@@ -50,6 +50,14 @@ def log_or_empty(ax, points: int) -> None:
     else:
         ax.text(0.5, 0.5, "no stable run\nwith a finite error", transform=ax.transAxes, ha="center", va="center",
                 color="0.4")  # fmt: skip
+
+
+def few_minor_ticks(ax) -> None:
+    """Minor ticks of the log axes at 2 and 5 of each decade (not 2 to 9): on grids of panels,
+    matplotlib's tick objects are most of a figure's drawing time."""
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() == "log":
+            axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
 
 
 def variant_order(df) -> list:
@@ -109,6 +117,7 @@ def _axes_labels(ax, first, ppc, hs, variant=None, last_row=True):
     ax.xaxis.set_major_locator(FixedLocator(sorted(hs)))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
+    few_minor_ticks(ax)
     ax.tick_params(axis="x", labelrotation=45)
     if last_row:
         ax.set_xlabel("cell size $h$")
@@ -232,6 +241,7 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
                 ax.axvline(reference_seconds, color="tab:blue", ls=":", lw=1.2, label="reference run")
             ax.set_xscale("log")
             log_or_empty(ax, len(sub))
+            few_minor_ticks(ax)
             ax.set_xlabel("wall time per run (s)")
             ax.set_ylabel(LABELS.get(col, col))
         for ax in axes.flat[n:]:

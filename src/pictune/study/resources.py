@@ -31,9 +31,10 @@ MARGIN = 2.0
 # 151 MB (/usr/bin/time -v of snakemake -n on the test and paper studies); SLURM counts both (a
 # reference job asking for 321 MB was killed at 337 MB on the test cluster).
 BASE_MB = {"solver": 512, "table": 320}  # solver jobs and figures; jobs that only read tables
-# Bytes per particle (x, m, u, q, cell, two weights; twice with resampling's capacity) and per cell
-# and snapshot (density, velocity, energy and the derived fields), with room for copies.
-BYTES_PER_PARTICLE = 2 * 7 * 8
+# Bytes per particle (x, m, u, q, and the work arrays cell, two weights, gradient, push velocity;
+# twice with resampling's capacity) and per cell and snapshot (density, velocity, energy and the
+# derived fields), with room for copies.
+BYTES_PER_PARTICLE = 2 * 9 * 8
 BYTES_PER_CELL_SNAPSHOT = 8 * 8
 # Bisection probes at most: the bracketing (doublings or halvings) and the bisection to the tolerance.
 _MAX_BRACKET_STEPS = 10

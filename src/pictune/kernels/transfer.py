@@ -1,0 +1,509 @@
+"""numba kernels of the PIC method's stage two: the particles take velocity and energy from the grid
+(the *transfer*), move, and are projected back onto the grid (the *deposit*).
+
+A stage is four passes over the particles, each a loop the compiler can vectorise:
+
+1. take: each particle's new velocity and carried energy and the velocity that moves it, from the
+   grid at its old kernel weights;
+2. move: every particle by tau times that velocity, reflected at r = 0 and at the wall;
+3. weigh: the kernel weights at the new positions;
+4. deposit: mass, momentum and carried energy onto the grid.
+
+Take and deposit read grid values at each particle's cells. With many particles per cell they run
+over *segments*, the runs of consecutive particles that share a kernel cell (a cell's particles,
+the particles being ordered by position): within a segment those grid values are a few numbers,
+so the loop reads and writes only contiguous particle arrays, with no gather and no scatter, and
+is vectorised, and the deposit sums of a segment are reassociated (SIMD partial sums). With few
+particles per cell a segment is too short for a vector loop to pay its set-up, and the two passes
+run over all particles at once: take gathers the grid values particle by particle, deposit
+accumulates in registers while consecutive particles share a cell pair (or triple). Both give the
+same results to round-off (``tests/test_variants.py``); the choice is :data:`SEGMENT_MIN_PPC`.
+
+Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
+the vectoriser), and the kernels use numpy's error model (a division by zero gives inf rather than
+an exception check in the loop; the stages test for non-finite values themselves).
+"""
+
+import numpy as np
+from numba import njit, uint64
+
+from .codes import ESCAPED, OK
+from .weights import _weights, _weights3
+
+_FAST = {"cache": True, "error_model": "numpy"}
+# Segment sums may be reassociated: their round-off differs from a sequential sum's, the deposit's
+# conservation does not (every particle's shares are added exactly once).
+_SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
+# Mean particles per cell from which take and deposit run segment by segment (make bench, key
+# variants and pic: at 4 ppc the per-particle passes take about half the time of the segmented
+# ones, at 32 ppc the segmented ones about 0.8 of theirs; the two cross near 12).
+SEGMENT_MIN_PPC = 12
+
+
+@njit(cache=True, inline="always")
+def _blend(alpha, beta, own, new, old):
+    """The transfer of one particle value: alpha (own + new - old) + (1 - alpha) new, with new and old
+    the grid's values at t^{n+1} and t^n interpolated to the particle (beta = 1 - alpha)."""
+    return alpha * (own + new - old) + beta * new
+
+
+@njit(**_FAST)
+def _segment_end(cell, p, count):
+    """One past the last particle of the segment that starts at particle p."""
+    k = cell[p]
+    q = p + 1
+    while q < count and cell[q] == k:
+        q += 1
+    return q
+
+
+@njit(**_FAST)
+def _ascending(x):
+    """Whether the particle positions are in ascending order."""
+    down = 0
+    for p in range(uint64(1), uint64(x.shape[0])):
+        down += 1 if x[p] < x[p - uint64(1)] else 0
+    return down == 0
+
+
+@njit(**_FAST)
+def _move(x, push, lo, hi, tau, length):
+    """Move particles lo to hi - 1 by tau push, reflected at r = 0 (x -> -x) and at the wall (x -> 2L - x).
+    A move that leaves the domain even so (a blow-up) is clipped into it (a non-finite one keeps its
+    old position) and counted; returns the count."""
+    escaped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        x0 = x[p]
+        xn = x0 + tau * push[p]
+        xn = -xn if xn < 0.0 else xn
+        xn = 2.0 * length - xn if xn > length else xn
+        inside = (xn >= 0.0) & (xn <= length)
+        escaped += 0 if inside else 1
+        clipped = min(max(xn, 0.0), length) if np.isfinite(xn) else x0
+        x[p] = xn if inside else clipped
+    return escaped
+
+
+@njit(**_FAST)
+def _weigh2(x, cell, frac, lo, hi, h, length, n, sph):
+    """Top-hat weights of particles lo to hi - 1 at their positions."""
+    inv_h = 1.0 / h
+    for p in range(uint64(lo), uint64(hi)):
+        cell[p], frac[p] = _weights(x[p], h, inv_h, length, n, sph)
+
+
+@njit(**_FAST)
+def _weigh_ngp(x, cell, frac, frac2, lo, hi, h, n):
+    """NGP weights of particles lo to hi - 1: the cell holding each takes all."""
+    inv_h = 1.0 / h
+    for p in range(uint64(lo), uint64(hi)):
+        cell[p] = min(int(x[p] * inv_h), n - 1)
+        frac[p] = 1.0
+        frac2[p] = 0.0
+
+
+@njit(**_FAST)
+def _weigh_quadratic(x, cell, frac, frac2, lo, hi, h, length, n, sph):
+    """Quadratic B-spline weights of particles lo to hi - 1 by the branch-free interior form of
+    :func:`pictune.kernels.weights._weights3`; returns how many particles lie within h of r = 0 or
+    the wall, where that form does not hold."""
+    inv_h = 1.0 / h
+    clipped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        xp = x[p]
+        y = xp - h
+        z = xp + h
+        clipped += 0 if (y > 0.0) & (z < length) else 1
+        k = int(max(y, 0.0) * inv_h)
+        d0 = (k + 1) * h - y
+        d2 = h - d0
+        if sph:
+            scale = inv_h * inv_h / (xp * xp + h * h / 6.0)
+            w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
+            w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
+        else:
+            w0 = 0.5 * d0 * d0 * inv_h * inv_h
+            w2 = 0.5 * d2 * d2 * inv_h * inv_h
+        cell[p] = min(k, n - 1)
+        frac[p] = w0
+        frac2[p] = 1.0 - w0 - w2
+    return clipped
+
+
+@njit(**_FAST)
+def _weigh_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
+    """The exact three-cell weights of those of particles lo to hi - 1 within h of r = 0 or the wall."""
+    inv_h = 1.0 / h
+    for p in range(lo, hi):
+        if not (x[p] - h > 0.0 and x[p] + h < length):
+            cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+
+
+@njit(**_FAST, inline="always")
+def _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
+    """Three-cell weights of particles lo to hi - 1 at their positions (kernel 1 NGP, 2 the
+    quadratic B-spline): a vectorised loop, then the exact routine where the interior form does not
+    hold."""
+    if kernel == 1:
+        _weigh_ngp(x, cell, frac, frac2, lo, hi, h, n)
+    elif _weigh_quadratic(x, cell, frac, frac2, lo, hi, h, length, n, sph):
+        _weigh_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
+
+
+# ---- two-cell (top-hat) transfer and deposit ------------------------------------------------
+
+
+@njit(**_FAST)
+def _take2_segment(up, qp, push, frac, lo, hi, flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1, t0, t1):
+    """Two-cell transfer of one segment (the cells' values as scalars): each particle's velocity
+    and carried energy from the grid's new values (vn, qn) and, for FLIP-like transfers, its own
+    plus the grid's increments (vo, qo: the old values); the velocity that moves it from theta (t)."""
+    for p in range(uint64(lo), uint64(hi)):
+        wl = frac[p]
+        wr = 1.0 - wl
+        vp = wl * vn0 + wr * vn1
+        ep = wl * qn0 + wr * qn1
+        if flip:
+            vp = _blend(alpha, beta, up[p], vp, wl * vo0 + wr * vo1)
+            ep = _blend(alpha, beta, qp[p], ep, wl * qo0 + wr * qo1)
+        up[p] = vp
+        qp[p] = ep
+        push[p] = wl * t0 + wr * t1
+
+
+@njit(**_FAST)
+def _fill(a, lo, hi, value):
+    for p in range(uint64(lo), uint64(hi)):
+        a[p] = value
+
+
+@njit(**_FAST)
+def _take2(up, qp, push, grad, cell, frac, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new, theta):
+    """:func:`_take2_segment` for every particle, gathering its cells' values; and APIC's
+    gradient of the grid velocity between its two cells."""
+    n = v_new.shape[0]
+    for p in range(uint64(up.shape[0])):
+        k = cell[p]
+        k2 = min(k + 1, n - 1)
+        wl = frac[p]
+        wr = 1.0 - wl
+        vp = wl * v_new[k] + wr * v_new[k2]
+        ep = wl * q_new[k] + wr * q_new[k2]
+        if flip:
+            vp = _blend(alpha, beta, up[p], vp, wl * v_old[k] + wr * v_old[k2])
+            ep = _blend(alpha, beta, qp[p], ep, wl * q_old[k] + wr * q_old[k2])
+        up[p] = vp
+        qp[p] = ep
+        push[p] = wl * theta[k] + wr * theta[k2]
+        if affine:
+            grad[p] = (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0
+
+
+@njit(**_SUMS)
+def _sums2(m, up, qp, frac, grad, lo, hi, affine, h):
+    """The deposit of one segment to its cell pair: mass, momentum and carried energy, left and
+    right. APIC's affine velocity u_p + c_p d_i at the two centres, d_i measured from the weights'
+    own centre (d_left = -w_r h, d_right = w_l h), adds -/+ m w_l w_r h c_p: no momentum in all."""
+    ml = mr = pl = pr = el = er = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        wl = frac[p]
+        a = m[p] * wl
+        b = m[p] * (1.0 - wl)
+        ml += a
+        mr += b
+        pl += a * up[p]
+        pr += b * up[p]
+        el += a * qp[p]
+        er += b * qp[p]
+        if affine:
+            c = a * (1.0 - wl) * h * grad[p]
+            pl -= c
+            pr += c
+    return ml, mr, pl, pr, el, er
+
+
+@njit(**_FAST)
+def _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot):
+    """:func:`_sums2` over all particles, accumulated in registers while consecutive particles
+    share a cell pair and written when the pair changes (correct in any order)."""
+    n = mass.shape[0]
+    count = m.shape[0]
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        k = cell[p]
+        ml = mr = pl = pr = el = er = 0.0
+        for j in range(uint64(p), uint64(q)):
+            wl = frac[j]
+            a = m[j] * wl
+            b = m[j] * (1.0 - wl)
+            ml += a
+            mr += b
+            pl += a * up[j]
+            pr += b * up[j]
+            el += a * qp[j]
+            er += b * qp[j]
+            if affine:
+                c = a * (1.0 - wl) * h * grad[j]
+                pl -= c
+                pr += c
+        mass[k] += ml
+        mom[k] += pl
+        qtot[k] += el
+        if k + 1 < n:
+            mass[k + 1] += mr
+            mom[k + 1] += pr
+            qtot[k + 1] += er
+        p = q
+
+
+@njit(**_FAST)
+def lagrangian_stage(
+    x, m, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom,
+    qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+):  # fmt: skip
+    """Stage two: particles take velocity and specific energy from the grid with the top-hat
+    kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
+    x += tau U(x), reflected at r = 0 and at the wall), and are projected back with the same
+    kernel, carrying mass, momentum and energy.
+
+    Transfer (``alpha``, the FLIP fraction): each particle's velocity becomes
+
+        u_p <- alpha (u_p + I[v^{n+1} - v^n]) + (1 - alpha) I[v^{n+1}],
+
+    with I the kernel interpolation at the particle's position, and likewise its specific energy q
+    with the grid's q^n, q^{n+1}. alpha = 0 (PIC) takes the new grid values; nothing of a particle
+    but its mass survives a step. alpha = 1 (FLIP) keeps the particle's own values and adds the
+    grid's increments, so the smoothing of a projection is not repeated every step.
+
+    The energy carried is either the specific total energy E = eps + v^2/2 (``q`` = E: the
+    transport conserves total energy exactly, and the kinetic energy that the velocity projection
+    smooths away reappears as heat, the scheme viscosity) or the specific internal energy
+    (``q`` = eps: heat is only what the Eulerian stage's pressure work makes, so smooth flow stays
+    adiabatic, and the kinetic energy the projection smooths away is lost). The caller passes q^n and
+    q^{n+1} of its carrier and turns the projected totals back into a grid state accordingly
+    (:func:`pictune.kernels.pic.grid_from_totals`).
+
+    ``cell`` and ``frac`` hold each particle's kernel weights at its position (from the previous
+    step's projection, or :func:`pictune.kernels.weights.particle_weights`) and are updated for the
+    new position, so the weights are computed once per particle and step. Correct in any particle
+    order, and fast when the particles are ordered by position (see
+    :func:`pictune.kernels.pic.sort_particles`).
+
+    Parameters
+    ----------
+    x, m : (np,) particle positions (updated in place) and masses.
+    up, qp : (np,) particle velocity and specific energy: read if alpha > 0, and set to the values
+        the particle deposits (so resampling, :mod:`pictune.kernels.resample`, knows them for PIC too).
+    cell, frac : (np,) left cell and left fraction of each particle's kernel (updated in place).
+    grad, push : (np,) work: APIC's velocity gradient, and the velocity that moves each particle.
+    v_old, v_new, theta : (n,) grid velocity at t^n and t^{n+1}, and the time-centred velocity.
+    q_old, q_new : (n,) the carried specific energy on the grid at t^n and t^{n+1}.
+    alpha : float in [0, 1], the FLIP fraction.
+    mass, mom, qtot : (n,) output: cell mass, momentum and carried energy after projection.
+    affine : APIC (Jiang et al. 2015, in 1-D): the particle also takes the grid's velocity gradient
+        c_p (between its two cells) and deposits the affine velocity u_p + c_p (x_i - x_p) to each
+        cell centre x_i, so the projection does not average the velocity's slope away.
+    segment_min_ppc : mean particles per cell from which take and deposit run by segments (see the
+        module's docstring; a parameter so that the tests can compare the two ways).
+
+    Returns
+    -------
+    (code, ordered)
+        OK, or ESCAPED if a particle moved more than the domain length in one step; and whether
+        the moved particles are still in ascending order.
+    """
+    n = v_new.shape[0]
+    count = x.shape[0]
+    inv_h = 1.0 / h
+    flip = alpha > 0.0
+    beta = 1.0 - alpha
+    segments = count >= segment_min_ppc * n
+    escaped = 0
+    if segments:
+        p = 0
+        while p < count:
+            q = _segment_end(cell, p, count)
+            k = cell[p]
+            k2 = min(k + 1, n - 1)
+            _take2_segment(up, qp, push, frac, p, q, flip, alpha, beta, v_new[k], v_new[k2], v_old[k], v_old[k2],
+                           q_new[k], q_new[k2], q_old[k], q_old[k2], theta[k], theta[k2])  # fmt: skip
+            if affine:
+                _fill(grad, p, q, (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0)
+            # move and weigh the segment while it is in cache
+            escaped += _move(x, push, p, q, tau, length)
+            _weigh2(x, cell, frac, p, q, h, length, n, sph)
+            p = q
+    else:
+        _take2(up, qp, push, grad, cell, frac, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new, theta)
+        escaped = _move(x, push, 0, count, tau, length)
+        _weigh2(x, cell, frac, 0, count, h, length, n, sph)
+    mass[:] = 0.0
+    mom[:] = 0.0
+    qtot[:] = 0.0
+    if segments:
+        p = 0
+        while p < count:
+            q = _segment_end(cell, p, count)
+            k = cell[p]
+            ml, mr, pl, pr, el, er = _sums2(m, up, qp, frac, grad, p, q, affine, h)
+            mass[k] += ml
+            mom[k] += pl
+            qtot[k] += el
+            if k + 1 < n:
+                mass[k + 1] += mr
+                mom[k + 1] += pr
+                qtot[k + 1] += er
+            p = q
+    else:
+        _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot)
+    return (ESCAPED if escaped else OK), _ascending(x)
+
+
+# ---- three-cell (NGP, quadratic B-spline) transfer and deposit ---------------------------------
+
+
+@njit(cache=True, inline="always")
+def _take3_one(x, w0, w1, k, h, flip, alpha, beta, affine, own_v, own_q, vn, vo, qn, qo, th):
+    """The transfer of one particle with three-cell weights (w0, w1, 1 - w0 - w1) at cells
+    k, k + 1, k + 2 (clipped to the last; vn etc. their values as 3-tuples): (velocity, carried
+    energy, moving velocity, APIC's gradient). The gradient is c_p = sum_i w_i v_i d_i / sum_i w_i
+    d_i^2 with d_i = x_i - sum_j w_j x_j measured from the weights' centre, so a uniform velocity
+    has no gradient."""
+    w2 = 1.0 - w0 - w1
+    vp = w0 * vn[0] + w1 * vn[1] + w2 * vn[2]
+    ep = w0 * qn[0] + w1 * qn[1] + w2 * qn[2]
+    if flip:
+        vp = _blend(alpha, beta, own_v, vp, w0 * vo[0] + w1 * vo[1] + w2 * vo[2])
+        ep = _blend(alpha, beta, own_q, ep, w0 * qo[0] + w1 * qo[1] + w2 * qo[2])
+    u = w0 * th[0] + w1 * th[1] + w2 * th[2]
+    slope = 0.0
+    if affine:
+        d0 = (k + 0.5) * h - x
+        d0 -= w0 * d0 + w1 * (d0 + h) + w2 * (d0 + 2.0 * h)
+        d1 = d0 + h
+        d2 = d0 + 2.0 * h
+        spread = w0 * d0 * d0 + w1 * d1 * d1 + w2 * d2 * d2
+        slope = (w0 * vn[0] * d0 + w1 * vn[1] * d1 + w2 * vn[2] * d2) / spread
+        slope = slope if spread > 0.0 else 0.0
+    return vp, ep, u, slope
+
+
+@njit(**_FAST)
+def _take3_segment(x, up, qp, push, grad, frac, frac2, lo, hi, k, h, flip, alpha, beta, affine, vn, vo, qn, qo, th):
+    for p in range(uint64(lo), uint64(hi)):
+        up[p], qp[p], push[p], g = _take3_one(
+            x[p], frac[p], frac2[p], k, h, flip, alpha, beta, affine, up[p], qp[p], vn, vo, qn, qo, th
+        )
+        if affine:
+            grad[p] = g
+
+
+@njit(**_FAST)
+def _take3(x, up, qp, push, grad, cell, frac, frac2, h, flip, alpha, beta, affine, v_old, v_new, q_old, q_new, theta):
+    n = v_new.shape[0]
+    for p in range(uint64(x.shape[0])):
+        k = cell[p]
+        k1 = min(k + 1, n - 1)
+        k2 = min(k + 2, n - 1)
+        up[p], qp[p], push[p], g = _take3_one(
+            x[p], frac[p], frac2[p], k, h, flip, alpha, beta, affine, up[p], qp[p],
+            (v_new[k], v_new[k1], v_new[k2]), (v_old[k], v_old[k1], v_old[k2]),
+            (q_new[k], q_new[k1], q_new[k2]), (q_old[k], q_old[k1], q_old[k2]), (theta[k], theta[k1], theta[k2]),
+        )  # fmt: skip
+        if affine:
+            grad[p] = g
+
+
+@njit(**_SUMS)
+def _sums3(m, up, qp, frac, frac2, grad, lo, hi, affine, h):
+    """The deposit of one segment to its cell triple: mass, momentum and carried energy of each
+    cell (nine scalar sums, so that the loop vectorises). APIC's affine velocity u_p + c_p d_i, d_i
+    from the weights' centre (d_0 = -h (w_1 + 2 w_2)): sum_i w_i d_i = 0, no momentum added."""
+    m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        w0 = frac[p]
+        w1 = frac2[p]
+        w2 = 1.0 - w0 - w1
+        mp = m[p]
+        mv = mp * up[p]
+        me = mp * qp[p]
+        m0 += mp * w0
+        m1 += mp * w1
+        m2 += mp * w2
+        if affine:
+            d0 = -h * (w1 + 2.0 * w2)
+            mg = mp * grad[p]
+            p0 += (mv + mg * d0) * w0
+            p1 += (mv + mg * (d0 + h)) * w1
+            p2 += (mv + mg * (d0 + 2.0 * h)) * w2
+        else:
+            p0 += mv * w0
+            p1 += mv * w1
+            p2 += mv * w2
+        e0 += me * w0
+        e1 += me * w1
+        e2 += me * w2
+    return m0, m1, m2, p0, p1, p2, e0, e1, e2
+
+
+@njit(**_FAST)
+def _add3(k, n, s, mass, mom, qtot):
+    """Add a cell triple's sums to the grid totals, indices clipped to the last cell as in the gather
+    (the clipped kernel gives cells beyond it nothing but round-off, which stays in the domain so
+    that mass is conserved exactly)."""
+    c1 = min(k + 1, n - 1)
+    c2 = min(k + 2, n - 1)
+    mass[k] += s[0]
+    mass[c1] += s[1]
+    mass[c2] += s[2]
+    mom[k] += s[3]
+    mom[c1] += s[4]
+    mom[c2] += s[5]
+    qtot[k] += s[6]
+    qtot[c1] += s[7]
+    qtot[c2] += s[8]
+
+
+@njit(**_FAST)
+def lagrangian_stage3(
+    x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
+    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+):  # fmt: skip
+    """Stage two with a three-cell kernel (NGP or the quadratic B-spline,
+    :func:`pictune.kernels.weights._weights3`): the same transfer, push and projection as
+    :func:`lagrangian_stage`, whose docstring states them."""
+    n = v_new.shape[0]
+    count = x.shape[0]
+    flip = alpha > 0.0
+    beta = 1.0 - alpha
+    segments = count >= segment_min_ppc * n
+    escaped = 0
+    if segments:
+        p = 0
+        while p < count:
+            q = _segment_end(cell, p, count)
+            k = cell[p]
+            k1 = min(k + 1, n - 1)
+            k2 = min(k + 2, n - 1)
+            _take3_segment(x, up, qp, push, grad, frac, frac2, p, q, k, h, flip, alpha, beta, affine,
+                           (v_new[k], v_new[k1], v_new[k2]), (v_old[k], v_old[k1], v_old[k2]),
+                           (q_new[k], q_new[k1], q_new[k2]), (q_old[k], q_old[k1], q_old[k2]),
+                           (theta[k], theta[k1], theta[k2]))  # fmt: skip
+            escaped += _move(x, push, p, q, tau, length)
+            _weigh3(x, cell, frac, frac2, p, q, h, length, n, sph, kernel)
+            p = q
+    else:
+        _take3(x, up, qp, push, grad, cell, frac, frac2, h, flip, alpha, beta, affine, v_old, v_new, q_old, q_new,
+               theta)  # fmt: skip
+        escaped = _move(x, push, 0, count, tau, length)
+        _weigh3(x, cell, frac, frac2, 0, count, h, length, n, sph, kernel)
+    mass[:] = 0.0
+    mom[:] = 0.0
+    qtot[:] = 0.0
+    p = 0
+    while p < count:  # segment sums in both modes (a triple's nine sums stay in registers either way)
+        q = _segment_end(cell, p, count)
+        _add3(cell[p], n, _sums3(m, up, qp, frac, frac2, grad, p, q, affine, h), mass, mom, qtot)
+        p = q
+    return (ESCAPED if escaped else OK), _ascending(x)
