@@ -1,5 +1,7 @@
 """The PIC solver: conservation, symmetry, verdicts, and physics against exact solutions."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -228,3 +230,26 @@ def test_numba_step_matches_the_numpy_implementation(scene_name, h):
     np.testing.assert_allclose(a.x, x, rtol=0, atol=1e-13)
     for got, want in ((a.rho, rho), (a.v, v), (a.eps, eps)):
         np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-13 * np.abs(want).max())
+
+
+def test_an_edit_of_any_kernel_module_starts_a_fresh_numba_cache(tmp_path):
+    """numba's cache checks only the compiled function's own file, so a kernel calling into another
+    module would run that module's old code after an edit (measured: the quadratic kernel's step
+    kept a replaced deposit loop, 15 ns instead of 8 per particle-step). The cache folder is named
+    after every kernel module's contents: the same sources give the same folder, an edit of any
+    one of them another."""
+    import shutil
+
+    import pictune.kernels as kernels
+
+    src = Path(kernels.__file__).parent
+    copy = tmp_path / "kernels"
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = kernels.cache_folder(copy, "/cache")
+    assert before == kernels.cache_folder(src, "/cache") and before.startswith("/cache/kernels-")
+    for module in ("transfer.py", "weights.py", "codes.py"):
+        (copy / module).write_text((copy / module).read_text() + "\n# edited\n")
+        after = kernels.cache_folder(copy, "/cache")
+        assert after != before, module
+        before = after
+    assert kernels.cache_folder(copy, None).startswith(str(copy / "__pycache__"))

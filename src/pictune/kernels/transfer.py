@@ -16,7 +16,8 @@ so the loop reads and writes only contiguous particle arrays, with no gather and
 is vectorised, and the deposit sums of a segment are reassociated (SIMD partial sums). With few
 particles per cell a segment is too short for a vector loop to pay its set-up, and the two passes
 run over all particles at once: take gathers the grid values particle by particle, deposit
-accumulates in registers while consecutive particles share a cell pair (or triple). Both give the
+accumulates in registers while consecutive particles share a cell pair (or triple); take, move and
+weigh run block by block (:data:`BLOCK`) so that a block stays in cache through them. Both give the
 same results to round-off (``tests/test_variants.py``); the choice is :data:`SEGMENT_MIN_PPC`.
 
 Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
@@ -38,6 +39,9 @@ _SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
 # variants and pic: at 4 ppc the per-particle passes take about half the time of the segmented
 # ones, at 32 ppc the segmented ones about 0.8 of theirs; the two cross near 12).
 SEGMENT_MIN_PPC = 12
+# Particles per block of the particle-by-particle passes: the block's arrays (about 60 bytes a
+# particle) stay in the first-level cache from one pass to the next.
+BLOCK = 512
 
 
 @njit(cache=True, inline="always")
@@ -178,11 +182,12 @@ def _fill(a, lo, hi, value):
 
 
 @njit(**_FAST)
-def _take2(up, qp, push, grad, cell, frac, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new, theta):
-    """:func:`_take2_segment` for every particle, gathering its cells' values; and APIC's
-    gradient of the grid velocity between its two cells."""
+def _take2(up, qp, push, grad, cell, frac, lo, hi, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new,
+           theta):  # fmt: skip
+    """:func:`_take2_segment` for particles lo to hi - 1, gathering their cells' values; and APIC's
+    gradient of the grid velocity between a particle's two cells."""
     n = v_new.shape[0]
-    for p in range(uint64(up.shape[0])):
+    for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         k2 = min(k + 1, n - 1)
         wl = frac[p]
@@ -335,9 +340,12 @@ def lagrangian_stage(
             _weigh2(x, cell, frac, p, q, h, length, n, sph)
             p = q
     else:
-        _take2(up, qp, push, grad, cell, frac, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new, theta)
-        escaped = _move(x, push, 0, count, tau, length)
-        _weigh2(x, cell, frac, 0, count, h, length, n, sph)
+        for lo in range(0, count, BLOCK):  # blocks that stay in cache through the three passes
+            hi = min(lo + BLOCK, count)
+            _take2(up, qp, push, grad, cell, frac, lo, hi, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old,
+                   q_new, theta)  # fmt: skip
+            escaped += _move(x, push, lo, hi, tau, length)
+            _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
@@ -400,9 +408,10 @@ def _take3_segment(x, up, qp, push, grad, frac, frac2, lo, hi, k, h, flip, alpha
 
 
 @njit(**_FAST)
-def _take3(x, up, qp, push, grad, cell, frac, frac2, h, flip, alpha, beta, affine, v_old, v_new, q_old, q_new, theta):
+def _take3(x, up, qp, push, grad, cell, frac, frac2, lo, hi, h, flip, alpha, beta, affine, v_old, v_new, q_old,
+           q_new, theta):  # fmt: skip
     n = v_new.shape[0]
-    for p in range(uint64(x.shape[0])):
+    for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         k1 = min(k + 1, n - 1)
         k2 = min(k + 2, n - 1)
@@ -494,10 +503,12 @@ def lagrangian_stage3(
             _weigh3(x, cell, frac, frac2, p, q, h, length, n, sph, kernel)
             p = q
     else:
-        _take3(x, up, qp, push, grad, cell, frac, frac2, h, flip, alpha, beta, affine, v_old, v_new, q_old, q_new,
-               theta)  # fmt: skip
-        escaped = _move(x, push, 0, count, tau, length)
-        _weigh3(x, cell, frac, frac2, 0, count, h, length, n, sph, kernel)
+        for lo in range(0, count, BLOCK):
+            hi = min(lo + BLOCK, count)
+            _take3(x, up, qp, push, grad, cell, frac, frac2, lo, hi, h, flip, alpha, beta, affine, v_old, v_new,
+                   q_old, q_new, theta)  # fmt: skip
+            escaped += _move(x, push, lo, hi, tau, length)
+            _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
