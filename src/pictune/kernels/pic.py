@@ -15,14 +15,14 @@ Every kernel works on preallocated arrays and allocates nothing, so the time loo
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
 from .transfer import lagrangian_stage, lagrangian_stage3
 from .weights import _weights, _weights3, all_weights, particle_weights, particle_weights3  # noqa: F401 (re-exported)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new):
     """Stage one: the explicit Eulerian scheme (paper eq. 9) for pressure forces and their work.
 
@@ -60,35 +60,65 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
     """
     n = rho.shape[0]
     g1 = gamma - 1.0
-    for i in range(n):
-        if rho[i] <= 0.0:
-            v_new[i] = 0.0
-            theta[i] = 0.0
-            continue
-        pl = g1 * rho[i - 1] * eps[i - 1] if i > 0 else g1 * rho[i] * eps[i]
-        pr = g1 * rho[i + 1] * eps[i + 1] if i < n - 1 else g1 * rho[i] * eps[i]
-        if paper_gradient:
-            grad = (pr - pl) / (2.0 * h)
-        else:
-            pc = g1 * rho[i] * eps[i]
-            grad = (area[i + 1] * (pr - pc) + area[i] * (pc - pl)) / (2.0 * vol[i])
-        v_new[i] = v[i] - tau * grad / rho[i]
-        theta[i] = 0.5 * (v[i] + v_new[i])
-    code = OK
-    for i in range(n):
-        if rho[i] <= 0.0:
-            eps_new[i] = 0.0
-            continue
-        wl = 0.5 * (theta[i - 1] + theta[i]) if i > 0 else 0.0
-        wr = 0.5 * (theta[i] + theta[i + 1]) if i < n - 1 else 0.0
-        div = (area[i + 1] * wr - area[i] * wl) / vol[i]
-        # P / rho = (gamma - 1) eps
-        eps_new[i] = eps[i] * (1.0 - tau * g1 * div)
-        if not np.isfinite(eps_new[i]) or not np.isfinite(v_new[i]):
-            code = NONFINITE
-        elif eps_new[i] < 0.0 and code == OK:
-            code = NEGATIVE_ENERGY
-    return code
+    # The first and last cells (their ghosts), then the interior in a loop without branches, which
+    # the compiler vectorises; the same operations in the same order in every cell. (The helpers
+    # take scalars: an array passed to an inlined function costs a reference count per call.)
+    last = n - 1
+    p_first = g1 * rho[0] * eps[0]
+    p_last = g1 * rho[last] * eps[last]
+    v_new[0], theta[0] = _new_velocity(rho[0], v[0], area[0], area[1], vol[0], h, tau, paper_gradient, p_first,
+                                       p_first, g1 * rho[1] * eps[1] if n > 1 else p_first)  # fmt: skip
+    for i in range(1, last):  # a known positive start: no wraparound check
+        v_new[i], theta[i] = _new_velocity(rho[i], v[i], area[i], area[i + 1], vol[i], h, tau, paper_gradient,
+                                           g1 * rho[i - 1] * eps[i - 1], g1 * rho[i] * eps[i],
+                                           g1 * rho[i + 1] * eps[i + 1])  # fmt: skip
+    if n > 1:
+        v_new[last], theta[last] = _new_velocity(rho[last], v[last], area[last], area[n], vol[last], h, tau,
+                                                 paper_gradient, g1 * rho[last - 1] * eps[last - 1], p_last,
+                                                 p_last)  # fmt: skip
+    # face velocities: zero at r = 0 and at the wall
+    eps_new[0], bad = _new_energy(rho[0], eps[0], area[0], area[1], vol[0], tau, g1, 0.0,
+                                  0.5 * (theta[0] + theta[1]) if n > 1 else 0.0, v_new[0])  # fmt: skip
+    for i in range(1, last):
+        eps_new[i], flag = _new_energy(rho[i], eps[i], area[i], area[i + 1], vol[i], tau, g1,
+                                       0.5 * (theta[i - 1] + theta[i]), 0.5 * (theta[i] + theta[i + 1]),
+                                       v_new[i])  # fmt: skip
+        bad += flag
+    if n > 1:
+        eps_new[last], flag = _new_energy(rho[last], eps[last], area[last], area[n], vol[last], tau, g1,
+                                          0.5 * (theta[last - 1] + theta[last]), 0.0, v_new[last])  # fmt: skip
+        bad += flag
+    if bad >= _NONFINITE_MARK:
+        return NONFINITE
+    return NEGATIVE_ENERGY if bad else OK
+
+
+# _new_energy counts a negative energy as 1 and a non-finite value as this (so one sum says both)
+_NONFINITE_MARK = 1 << 40
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _new_velocity(rho_i, v_i, a_l, a_r, vol_i, h, tau, paper_gradient, pl, pc, pr):
+    """Stage one's velocity in a cell and its time-centred velocity, from the pressures of its
+    neighbours and its own (an empty, vacuum cell keeps v = 0)."""
+    if paper_gradient:
+        grad = (pr - pl) / (2.0 * h)
+    else:
+        grad = (a_r * (pr - pc) + a_l * (pc - pl)) / (2.0 * vol_i)
+    full = rho_i > 0.0
+    vn = v_i - tau * grad / rho_i
+    return (vn if full else 0.0), (0.5 * (v_i + vn) if full else 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _new_energy(rho_i, eps_i, a_l, a_r, vol_i, tau, g1, wl, wr, vnew_i):
+    """Stage one's specific internal energy in a cell from its face velocities wl, wr (P / rho =
+    (gamma - 1) eps), and a flag: 1 for a negative energy, _NONFINITE_MARK for a non-finite value."""
+    div = (a_r * wr - a_l * wl) / vol_i
+    e = eps_i * (1.0 - tau * g1 * div)
+    e = e if rho_i > 0.0 else 0.0
+    finite = np.isfinite(e) & np.isfinite(vnew_i)
+    return e, (0 if finite else _NONFINITE_MARK) + (1 if finite & (e < 0.0) else 0)
 
 
 @njit(cache=True)
@@ -126,7 +156,7 @@ def sort_particles(x, m, up, qp, budget):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
     """Cell density, velocity and specific internal energy from projected totals: ``etot`` holds
     the projected total energy, or the projected internal energy when ``internal`` (the particles
@@ -141,24 +171,19 @@ def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
     int
         OK or NEGATIVE_ENERGY.
     """
-    code = OK
-    for i in range(mass.shape[0]):
+    bad = 0
+    for i in range(uint64(mass.shape[0])):  # no branches: the loop vectorises
         mi = mass[i]
-        if mi <= 0.0:
-            rho[i] = 0.0
-            v[i] = 0.0
-            eps[i] = 0.0
-            continue
-        rho[i] = mi / vol[i]
-        v[i] = mom[i] / mi
-        e = etot[i] / mi if internal else etot[i] / mi - 0.5 * v[i] * v[i]
-        if e < 0.0:
-            if e > -1e-12 * abs(etot[i] / mi):
-                e = 0.0
-            else:
-                code = NEGATIVE_ENERGY
-        eps[i] = e
-    return code
+        full = mi > 0.0
+        vv = mom[i] / mi
+        q = etot[i] / mi
+        e = q if internal else q - 0.5 * vv * vv
+        small = (e < 0.0) & (e > -1e-12 * abs(q))
+        bad += 1 if full & (e < 0.0) & (e <= -1e-12 * abs(q)) else 0
+        rho[i] = mi / vol[i] if full else 0.0
+        v[i] = vv if full else 0.0
+        eps[i] = (0.0 if small else e) if full else 0.0
+    return NEGATIVE_ENERGY if bad else OK
 
 
 @njit(cache=True)
