@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, OK
-from .weights import _weights, _weights3
+from .weights import _weights, _weights3, quadratic_interior
 
 _FAST = {"cache": True, "error_model": "numpy"}
 # Segment sums may be reassociated: their round-off differs from a sequential sum's, the deposit's
@@ -108,29 +108,16 @@ def _weigh_ngp(x, cell, frac, frac2, lo, hi, h, n):
 
 @njit(**_FAST)
 def _weigh_quadratic(x, cell, frac, frac2, lo, hi, h, length, n, sph):
-    """Quadratic B-spline weights of particles lo to hi - 1 by the branch-free interior form of
-    :func:`pictune.kernels.weights._weights3`; returns how many particles lie within h of r = 0 or
-    the wall, where that form does not hold."""
+    """Quadratic B-spline weights of particles lo to hi - 1 by the branch-free interior form
+    (:func:`pictune.kernels.weights.quadratic_interior`); returns how many particles lie within h
+    of r = 0 or the wall, where that form does not hold."""
     inv_h = 1.0 / h
     clipped = 0
     for p in range(uint64(lo), uint64(hi)):
         xp = x[p]
-        y = xp - h
-        z = xp + h
-        clipped += 0 if (y > 0.0) & (z < length) else 1
-        k = int(max(y, 0.0) * inv_h)
-        d0 = (k + 1) * h - y
-        d2 = h - d0
-        if sph:
-            scale = inv_h * inv_h / (xp * xp + h * h / 6.0)
-            w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
-            w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
-        else:
-            w0 = 0.5 * d0 * d0 * inv_h * inv_h
-            w2 = 0.5 * d2 * d2 * inv_h * inv_h
+        clipped += 0 if (xp - h > 0.0) & (xp + h < length) else 1
+        k, frac[p], frac2[p] = quadratic_interior(xp, h, inv_h, sph)
         cell[p] = min(k, n - 1)
-        frac[p] = w0
-        frac2[p] = 1.0 - w0 - w2
     return clipped
 
 
@@ -230,7 +217,9 @@ def _sums2(m, up, qp, frac, grad, lo, hi, affine, h):
 @njit(**_FAST)
 def _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot):
     """:func:`_sums2` over all particles, accumulated in registers while consecutive particles
-    share a cell pair and written when the pair changes (correct in any order)."""
+    share a cell pair and written when the pair changes (correct in any order). The sums are
+    written out here rather than calling :func:`_sums2` per segment: at 4 particles per cell the
+    call per segment made the whole step 1.2 times slower (8.5 to 10.2 ns per particle-step)."""
     n = mass.shape[0]
     count = m.shape[0]
     p = 0

@@ -56,6 +56,29 @@ def _tri_cumulative(s, x, h, inv_h, sph):
 
 
 @njit(cache=True, inline="always")
+def quadratic_interior(x, h, inv_h, sph):
+    """Quadratic B-spline weights (k, w0, w1) of a particle whose support [x - h, x + h] lies inside
+    the domain (every particle but those within h of r = 0 or the wall): the two tails in cells k
+    and k + 2 have lengths d0 and d2 = h - d0, and their masses in closed form, int_0^d t/h^2
+    (e -+ t)^2 dt from the support's ends e = x - h, x + h, over the total x^2 + h^2/6 (spherical;
+    planar: d^2 / 2h^2, the TSC weights), no branch and one division. (Outside the interior k is
+    that of the clipped support's start, and the weights are not the particle's.)"""
+    y = x - h
+    z = x + h
+    k = int(max(y, 0.0) * inv_h)
+    d0 = (k + 1) * h - y
+    d2 = h - d0
+    if sph:
+        scale = inv_h * inv_h / (x * x + h * h / 6.0)
+        w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
+        w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
+    else:
+        w0 = 0.5 * d0 * d0 * inv_h * inv_h
+        w2 = 0.5 * d2 * d2 * inv_h * inv_h
+    return k, w0, 1.0 - w0 - w2
+
+
+@njit(cache=True, inline="always")
 def _weights3(x, h, inv_h, length, n, sph, kernel):
     """Weights of the kernels that are not the paper's top-hat, as fractions of three cells
     (k, k+1, k+2), the third 1 minus the other two.
@@ -75,21 +98,7 @@ def _weights3(x, h, inv_h, length, n, sph, kernel):
     y = x - h  # the support [y, z] of the triangle
     z = x + h
     if y > 0.0 and z < length:
-        # Unclipped (every particle but those within h of r = 0 or the wall): the two tails in cells
-        # k and k + 2 have lengths d0 and d2 = h - d0, and their masses in closed form,
-        # int_0^d t/h^2 (e -+ t)^2 dt from the support's ends e = y, z, over the total x^2 + h^2/6
-        # (spherical; planar: d^2 / 2h^2, the TSC weights), no branch and one division.
-        k = int(y * inv_h)
-        d0 = (k + 1) * h - y
-        d2 = h - d0
-        if sph:
-            scale = inv_h * inv_h / (x * x + h * h / 6.0)
-            w0 = d0 * d0 * (0.5 * y * y + (2.0 / 3.0) * y * d0 + 0.25 * d0 * d0) * scale
-            w2 = d2 * d2 * (0.5 * z * z - (2.0 / 3.0) * z * d2 + 0.25 * d2 * d2) * scale
-        else:
-            w0 = 0.5 * d0 * d0 * inv_h * inv_h
-            w2 = 0.5 * d2 * d2 * inv_h * inv_h
-        return k, w0, 1.0 - w0 - w2
+        return quadratic_interior(x, h, inv_h, sph)
     a = max(y, 0.0)
     b = min(z, length)
     k = min(int(a * inv_h), n - 1)
