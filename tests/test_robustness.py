@@ -314,6 +314,22 @@ def test_a_second_study_in_the_same_folder_refuses(tmp_path):
     assert third.returncode == 0, third.stderr[-2000:]
 
 
+def _one_batch(sweep):
+    """A study of one paper scene whose sweep is one batch (a coarse reference, the shock radius)."""
+    return {
+        "batch_size": 2,
+        "scenes": {
+            "paper": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 100},
+                "metrics": ["shock_radius"],
+                "snapshot_dt": 0.05,
+                "sweep": sweep,
+            }
+        },
+    }
+
+
 def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp_path):
     """Under a scheduler a batch gets its job's runtime as a time limit: a point whose planned cost
     (an upper bound) does not fit in what is left is recorded as not_run with the reason, the
@@ -324,19 +340,8 @@ def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp
     from pictune.study.config import plan
     from pictune.study.schema import validate
 
-    cfg = {
-        "batch_size": 2,
-        "scenes": {
-            "paper": {
-                "problem": "paper",
-                "reference": {"method": "lagrangian", "cells": 100},
-                "metrics": ["shock_radius"],
-                "snapshot_dt": 0.05,
-                # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 1.2e9 particle-steps
-                "sweep": {"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]},
-            }
-        },
-    }
+    # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 1.2e9 particle-steps
+    cfg = _one_batch({"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]})
     p = plan(validate(cfg, root=ROOT), root=tmp_path)["paper"]
     ((batch, points),) = p.batches.items()
     cost = {pt.sigma: resources.point_seconds(p, pt) for pt in points}
@@ -365,18 +370,7 @@ def test_a_batch_keeps_within_its_memory_limit_and_records_what_it_did_not_run(t
     from pictune.study.config import plan
     from pictune.study.schema import validate
 
-    cfg = {
-        "batch_size": 2,
-        "scenes": {
-            "paper": {
-                "problem": "paper",
-                "reference": {"method": "lagrangian", "cells": 100},
-                "metrics": ["shock_radius"],
-                "snapshot_dt": 0.05,
-                "sweep": {"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]},
-            }
-        },
-    }
+    cfg = _one_batch({"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]})
     p = plan(validate(cfg, root=ROOT), root=tmp_path)["paper"]
     ((batch, points),) = p.batches.items()
     need = {pt.ppc: resources.point_mb(p, pt) for pt in points}

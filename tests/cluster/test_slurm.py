@@ -239,12 +239,9 @@ def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_
     assert len(df) == 1 and df["status"].iloc[0] == "ok"
 
 
-def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_runtime_finishes(tmp_path):
-    """A batch asked to fit in 1 minute (--set-resources) solves the point that fits and records the
-    other (1.2e9 particle-steps, 120 s at most by the plan) as not_run with the reason: the study
-    completes. Run again with the plan's runtime, the batch reruns (its runtime is a param), takes
-    the solved point from the cache and solves the other."""
-    cfg = {
+def _one_batch(sweep):
+    """A study of one paper scene whose sweep is one batch (a coarse reference, the shock radius)."""
+    return {
         "batch_size": 2,
         "scenes": {
             "paper": {
@@ -252,10 +249,18 @@ def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_ru
                 "reference": {"method": "lagrangian", "cells": 100},
                 "metrics": ["shock_radius"],
                 "snapshot_dt": 0.05,
-                "sweep": {"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]},
+                "sweep": sweep,
             }
         },
     }
+
+
+def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_runtime_finishes(tmp_path):
+    """A batch asked to fit in 1 minute (--set-resources) solves the point that fits and records the
+    other (1.2e9 particle-steps, 120 s at most by the plan) as not_run with the reason: the study
+    completes. Run again with the plan's runtime, the batch reruns (its runtime is a param), takes
+    the solved point from the cache and solves the other."""
+    cfg = _one_batch({"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]})
     config = tmp_path / "limit.yaml"
     config.write_text(yaml.safe_dump(cfg))
     out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:runtime=1")
@@ -280,19 +285,8 @@ def test_a_batch_at_its_memory_limit_records_what_it_left_and_a_rerun_with_more_
     from the cache and solves the other."""
     from pictune.study.resources import BASE_MB
 
-    cfg = {
-        "batch_size": 2,
-        "scenes": {
-            "paper": {
-                "problem": "paper",
-                "reference": {"method": "lagrangian", "cells": 100},
-                "metrics": ["shock_radius"],
-                "snapshot_dt": 0.05,
-                # planned arrays: 0.3 MB at ppc 2, 2.0 MB at ppc 32 (tests/test_robustness.py)
-                "sweep": {"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]},
-            }
-        },
-    }
+    # planned arrays: 0.3 MB at ppc 2, 2.0 MB at ppc 32 (tests/test_robustness.py)
+    cfg = _one_batch({"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]})
     config = tmp_path / "memory.yaml"
     config.write_text(yaml.safe_dump(cfg))
     limit = BASE_MB["solver"] + 1

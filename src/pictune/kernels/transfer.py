@@ -144,22 +144,28 @@ def _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
 # ---- two-cell (top-hat) transfer and deposit ------------------------------------------------
 
 
+@njit(cache=True, inline="always")
+def _take2_one(wl, own_v, own_q, flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1, t0, t1):
+    """Two-cell transfer of one particle with left weight wl (its cells' values as scalars): its
+    velocity and carried energy from the grid's new values (vn, qn) and, for FLIP-like transfers,
+    its own plus the grid's increments (vo, qo: the old values); the velocity that moves it from
+    theta (t)."""
+    wr = 1.0 - wl
+    vp = wl * vn0 + wr * vn1
+    ep = wl * qn0 + wr * qn1
+    if flip:
+        vp = _blend(alpha, beta, own_v, vp, wl * vo0 + wr * vo1)
+        ep = _blend(alpha, beta, own_q, ep, wl * qo0 + wr * qo1)
+    return vp, ep, wl * t0 + wr * t1
+
+
 @njit(**_FAST)
 def _take2_segment(up, qp, push, frac, lo, hi, flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1, t0, t1):
-    """Two-cell transfer of one segment (the cells' values as scalars): each particle's velocity
-    and carried energy from the grid's new values (vn, qn) and, for FLIP-like transfers, its own
-    plus the grid's increments (vo, qo: the old values); the velocity that moves it from theta (t)."""
+    """:func:`_take2_one` for the particles of one segment, whose cells' values are scalars."""
     for p in range(uint64(lo), uint64(hi)):
-        wl = frac[p]
-        wr = 1.0 - wl
-        vp = wl * vn0 + wr * vn1
-        ep = wl * qn0 + wr * qn1
-        if flip:
-            vp = _blend(alpha, beta, up[p], vp, wl * vo0 + wr * vo1)
-            ep = _blend(alpha, beta, qp[p], ep, wl * qo0 + wr * qo1)
-        up[p] = vp
-        qp[p] = ep
-        push[p] = wl * t0 + wr * t1
+        up[p], qp[p], push[p] = _take2_one(
+            frac[p], up[p], qp[p], flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1, t0, t1
+        )
 
 
 @njit(**_FAST)
@@ -171,22 +177,16 @@ def _fill(a, lo, hi, value):
 @njit(**_FAST)
 def _take2(up, qp, push, grad, cell, frac, lo, hi, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new,
            theta):  # fmt: skip
-    """:func:`_take2_segment` for particles lo to hi - 1, gathering their cells' values; and APIC's
+    """:func:`_take2_one` for particles lo to hi - 1, gathering their cells' values; and APIC's
     gradient of the grid velocity between a particle's two cells."""
     n = v_new.shape[0]
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         k2 = min(k + 1, n - 1)
-        wl = frac[p]
-        wr = 1.0 - wl
-        vp = wl * v_new[k] + wr * v_new[k2]
-        ep = wl * q_new[k] + wr * q_new[k2]
-        if flip:
-            vp = _blend(alpha, beta, up[p], vp, wl * v_old[k] + wr * v_old[k2])
-            ep = _blend(alpha, beta, qp[p], ep, wl * q_old[k] + wr * q_old[k2])
-        up[p] = vp
-        qp[p] = ep
-        push[p] = wl * theta[k] + wr * theta[k2]
+        up[p], qp[p], push[p] = _take2_one(
+            frac[p], up[p], qp[p], flip, alpha, beta, v_new[k], v_new[k2], v_old[k], v_old[k2], q_new[k], q_new[k2],
+            q_old[k], q_old[k2], theta[k], theta[k2],
+        )  # fmt: skip
         if affine:
             grad[p] = (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0
 
