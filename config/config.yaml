@@ -2,12 +2,14 @@
 # that cross the stability boundary, plus the stiff and extreme cases, and Sedov and the stiff
 # explosions with both time-step policies. Planned: 543 PIC runs (paper 288 = 2 variants x 144,
 # acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
-# 18, extremes 12) in 36 batch jobs, 10 bisections of the adaptive step's Courant number
-# (stiff_a1e4_adaptive and sedov_adaptive), and 8 Lagrangian reference runs; 81 jobs in all.
+# 18, extremes 12) in 23 batch jobs, 10 bisections of the adaptive step's Courant number
+# (stiff_a1e4_adaptive and sedov_adaptive), and 8 Lagrangian reference runs; 69 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
-batch_size: 24
+# Each sweep job is expected to take about 10 s (pictune.study.resources.expected_seconds): the
+# cheap scenes run in one job each, the paper scene's finest h in several.
+batch_seconds: 10
 # The paper's PIC (always a variant) and one half-FLIP blend, compared on the paper scene; the
 # other scenes run the paper's PIC only. config/paper.yaml compares the whole family.
 variants:

@@ -2,11 +2,11 @@
 # the paper's explosion on a fine sweep around the stability boundary, the same on finer grids with
 # and without resampling, the linear pulse, and the Sod tube against its exact solution.
 # Planned: 2380 PIC sweep runs (paper 2112 = 8 variants x 264, paper_fine 80 = 4 variants x 20,
-# acoustic 128 and sod 60 = 2 variants x 64 and 30) in 118 batch jobs, two Lagrangian references
+# acoustic 128 and sod 60 = 2 variants x 64 and 30) in 36 batch jobs of about 10 s each, two Lagrangian references
 # (one run: the second is the same run, linked from the run cache), and a bisection of tau_max for
 # each of the 192 + 16 (variant, h, ppc) of the paper scenes (how many runs each takes depends on the
-# outcomes); 347 jobs in all. What it found: docs/findings.md and docs/stability.md.
-batch_size: 24
+# outcomes); 266 jobs in all. What it found: docs/findings.md and docs/stability.md.
+batch_seconds: 10
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
 # half blend): transfer PIC (always a variant, the paper's method), FLIP, APIC and two blends, the
 # quadratic B-spline kernel, and the internal-energy carrier with PIC and a blend. Options: pictune.params.PIC (pictune run --help).

@@ -136,6 +136,8 @@ BAD = [
     ),
     ("tau and sigma", lambda c: c["scenes"]["paper"]["sweep"].__setitem__("tau", [0.001]), "both 'tau' and 'sigma'"),
     ("batch size", lambda c: c.__setitem__("batch_size", 0), "batch_size"),
+    ("batch seconds", lambda c: c.__setitem__("batch_seconds", 0), "batch_seconds"),
+    ("batch seconds not a number", lambda c: c.__setitem__("batch_seconds", "ten"), "batch_seconds"),
     # a sweep's fixed option that the pic variant cannot take: refused at plan time, not by every job
     (
         "options that do not combine",

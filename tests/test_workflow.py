@@ -11,7 +11,8 @@ import pytest
 import yaml
 from helpers import planned_jobs
 
-from pictune.study.config import load
+from pictune.study.config import load, plan
+from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).parent / "snakemake"
@@ -25,12 +26,13 @@ def snakemake(workdir, *args, config=None):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
-# The jobs of config/test.yaml, counted by hand from that file (batch_size 4):
+# The jobs of config/test.yaml, counted by hand from that file (batch_size 4; every point is
+# expected to take well under a second, so batch_seconds never splits a batch there):
 TEST_YAML_JOBS = {
     "reference": 3,  # paper, stiff, extremes; acoustic and sedov are judged by their exact solutions
-    # paper: one per variant (pic, blend) and h (2 points each); acoustic: one per variant (3 points);
+    # paper: one per variant (pic, blend; 4 points each); acoustic: one per variant (3 points);
     # stiff, sedov, extremes: PIC only, one each (2 points)
-    "sweep_batch": 9,
+    "sweep_batch": 7,
     "metrics": 5,  # one per scene
     **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes")},
     "boundary_pair": 4,  # paper: (variant, h, ppc) = (pic or blend, 0.02 or 0.01, 4)
@@ -53,21 +55,24 @@ def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(tmp_path):
 
 @pytest.mark.parametrize("name", ["config.yaml", "paper.yaml"])
 def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
-    """The shipped studies plan; their batch jobs are as many as the sweep's points need: per scene
-    and h, the tau (or sigma) values times the ppc values, in chunks of batch_size (arithmetic on
-    the YAML file itself, not on the plan)."""
+    """The shipped studies plan; every point of their sweeps (counted by arithmetic on the YAML
+    file itself: per scene, variant and h, the tau or sigma values times the ppc values) is in
+    exactly one batch, and the DAG has one sweep_batch job per batch of the plan."""
     out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / name)
     assert out.returncode == 0, out.stderr[-2000:]
     cfg = load(ROOT / "config" / name)
-    size = cfg.get("batch_size", 16)
-    batches = 0
+    points = 0
     for sc in cfg["scenes"].values():
         if sc.get("enabled", True):
             sweep = sc["sweep"]
             per_h = len(set(sweep.get("tau") or sweep["sigma"])) * len(set(sweep["ppc"]))
             variants = len(sweep.get("variants") or {"pic", *cfg.get("variants", {})})
-            batches += variants * len(set(sweep["h"])) * -(-per_h // size)
-    assert planned_jobs(out)["sweep_batch"] == batches
+            points += variants * len(set(sweep["h"])) * per_h
+    validate(cfg, root=ROOT)
+    plans = plan(cfg, root=ROOT)
+    ids = [(sp.name, p.id) for sp in plans.values() for batch in sp.batches.values() for p in batch]
+    assert len(ids) == len(set(ids)) == points
+    assert planned_jobs(out)["sweep_batch"] == sum(len(sp.batches) for sp in plans.values())
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +173,8 @@ def test_second_run_executes_nothing(study):
 
 def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
     cfg = yaml.safe_load((study / "test.yaml").read_text())
-    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]  # 0.01 -> 0.005: one batch per variant (one h)
+    # 0.01 -> 0.005: the one batch of each variant (both h, 4 points) changes; acoustic's do not
+    cfg["scenes"]["paper"]["sweep"]["h"] = [0.02, 0.005]
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump(cfg))
     out = snakemake(study, "-n", "--quiet", "rules", config=changed)
@@ -178,7 +184,7 @@ def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
         for line in out.stdout.splitlines()
         if len(line.split()) == 2 and line.split()[1].isdigit()
     }
-    assert jobs["sweep_batch"] == 2 and "reference" not in jobs  # the h's batch of pic and of blend
+    assert jobs["sweep_batch"] == 2 and "reference" not in jobs  # the batch of pic and of blend
     assert "acoustic" not in out.stdout
 
 

@@ -117,6 +117,6 @@ def profile(ds: xr.Dataset, time: float) -> tuple[np.ndarray, dict]:
         Cell centres (PIC) or the zones' current centres (Lagrangian), ascending.
     fields : dict of (n,) arrays, keyed by the names of :data:`FIELDS`.
     """
-    snap = ds.sel(time=time, method="nearest")
-    x = snap["position"].values if "position" in snap else snap["r"].values
-    return x, {name: snap[name].values for name in FIELDS}
+    j = int(np.argmin(np.abs(ds["time"].values - time)))  # the nearest snapshot, as sel(method="nearest")
+    x = ds["position"].values[j] if "position" in ds else ds["r"].values
+    return x, {name: ds[name].values[j] for name in FIELDS}

@@ -6,13 +6,23 @@ description: >
 type: object
 additionalProperties: false
 properties:
+  batch_seconds:
+    description: >
+      Expected seconds of one sweep job (sweep_batch): the points of a variant, coarse h first,
+      are grouped so that each job is expected to take about this long (the expected cost of a
+      run: pictune.study.resources.expected_seconds). One job runs its points in one process, so
+      start-up, imports and kernel loading are paid once per job; a point expected to take longer
+      gets a job of its own. Smaller: more jobs to spread over cores or a cluster; larger: less
+      fixed cost.
+    type: number
+    exclusiveMinimum: 0
+    default: 10
   batch_size:
     description: >
-      Sweep points per job. One job runs its points in one process, so imports and JIT
-      compilation happen once per job; points of one (h, ppc) pair share jobs.
+      At most this many sweep points per job, whatever their cost (batch_seconds groups them).
     type: integer
     minimum: 1
-    default: 16
+    default: 200
   limits:
     description: >
       Limits applied to every run (PIC points and references): energy_tol, max_steps,

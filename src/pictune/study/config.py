@@ -5,10 +5,13 @@ ranges (``snakemake.utils.validate``). :func:`check` adds what a schema cannot e
 divide the domain, a metric must make sense for the scene and its reference, snapshots inside the
 run) and :func:`plan` expands each enabled scene's sweep into points and batches.
 
-Batches: the points of one h (every ppc and tau), in chunks of at most ``batch_size``. Changing
-an h value touches only that h's batches; changing a tau, sigma or ppc touches every h's batches,
-but each batch reuses the stored runs it already has (see :mod:`pictune.study.sweep`), so only the
-new points are solved.
+Batches: the points of one variant, in order of h (coarse first), ppc and tau, grouped so that
+each batch is expected to take about ``batch_seconds`` (and holds at most ``batch_size`` points):
+cheap points share a job, so a job's fixed cost (start-up, imports, kernel loading) is paid once
+for many of them, and an expensive point gets a job of its own. A batch is named after its first
+and last h and a hash of its points, so an unchanged group keeps its name and its outputs. A sweep
+change regroups the batches after the first point it touches; each regrouped batch takes the runs
+it already has from the run cache (see :mod:`pictune.study.store`), so only new points are solved.
 """
 
 from __future__ import annotations
@@ -172,6 +175,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
     Raises :class:`ConfigError` naming the key, the value and what is valid.
     """
     batch_size = config["batch_size"]
+    batch_seconds = config["batch_seconds"]
     limits = config["limits"]
     variants = _variants(config.get("variants") or {})
     plans = {}
@@ -252,7 +256,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
         if unknown:
             raise _err(f"{key}.sweep.variants", unknown[0], f"a variant of the study: {', '.join(variants)}")
         sp.variants = {v: variants[v] for v in dict.fromkeys(names)}
-        sp.batches = _batches(key, scene, sc["sweep"], batch_size, sp.variants)
+        sp.batches = _batches(key, scene, sc["sweep"], batch_size, batch_seconds, sp.variants, sp.limits)
         sp.step_axis = "tau" if sc["sweep"].get("tau") else "sigma"
         if sc.get("boundary", {}).get("enabled"):
             sp.boundary = dict(sc["boundary"])
@@ -310,7 +314,7 @@ def _variants(given: dict) -> dict:
     return out
 
 
-def _batches(key, scene, sweep, batch_size, variants):
+def _batches(key, scene, sweep, batch_size, batch_seconds, variants, limits):
     c0 = scene.ambient_sound_speed
     for k in ("h", "ppc"):
         if not sweep.get(k):
@@ -342,8 +346,8 @@ def _batches(key, scene, sweep, batch_size, variants):
             resolve("pic", {"h": 1.0, "ppc": 1, **step, **dict(opts)})
         except ParameterError as exc:
             raise ConfigError(f"config key '{key}.sweep' with variant {variant!r}: {exc}") from None
+        pts = []
         for h in sorted(set(sweep["h"]), reverse=True):
-            pts = []
             for ppc in sorted(set(sweep["ppc"])):
                 if has_tau and dict(opts).get("timestep") == "adaptive":
                     raise _err(f"{key}.sweep.tau", sweep["tau"], f"sigma, the Courant number of variant {variant!r}, "
@@ -353,11 +357,29 @@ def _batches(key, scene, sweep, batch_size, variants):
                 else:
                     taus = [(float(f"{s * h / c0:.10g}"), float(s)) for s in sorted(set(sweep["sigma"]))]
                 pts += [Point(h, tau, sigma, ppc, opts, variant) for tau, sigma in taus]
-            for i in range(0, len(pts), batch_size):
-                batches[exact_id(f"{variant}-h{_short(h)}", variant, h) + f"-{i // batch_size}"] = pts[
-                    i : i + batch_size
-                ]
+        for group in _groups(pts, scene, batch_size, batch_seconds, limits):
+            first, last = _short(group[0].h), _short(group[-1].h)
+            name = f"{variant}-h{first}" + (f"-{last}" if last != first else "")
+            batches[exact_id(name, [p.id for p in group])] = group
     return batches
+
+
+def _groups(points, scene, batch_size, batch_seconds, limits):
+    """``points`` in order, cut into consecutive groups of at most ``batch_size`` points whose
+    expected seconds (:func:`pictune.study.resources.expected_seconds`) add up to at most
+    ``batch_seconds``; a point expected to take longer alone is a group of its own."""
+    from .resources import expected_seconds  # resources imports this module's Point
+
+    speeds = scene.max_signal_speed(), scene.length, scene.t_end
+    groups, group, seconds = [], [], 0.0
+    for p in points:
+        cost = expected_seconds(p, *speeds, limits)
+        if group and (len(group) == batch_size or seconds + cost > batch_seconds):
+            groups.append(group)
+            group, seconds = [], 0.0
+        group.append(p)
+        seconds += cost
+    return groups + ([group] if group else [])
 
 
 def job_key(*parts) -> str:

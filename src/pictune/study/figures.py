@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
-from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter  # noqa: E402
+from matplotlib.ticker import FixedLocator, FuncFormatter, LogFormatterSciNotation, LogLocator, NullFormatter  # noqa: E402
 
 from ..plots import STYLE, save  # noqa: E402
 from .analysis import pareto_front  # noqa: E402
@@ -52,12 +52,40 @@ def log_or_empty(ax, points: int) -> None:
                 color="0.4")  # fmt: skip
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def plain_power(value: float) -> str:
+    """A log axis label as plain text: 10\u207b\u00b3, 2\u00d710\u207b\u00b3, 1, 10 (no mathtext)."""
+    exponent = int(np.floor(np.log10(value) + 1e-9))
+    mantissa = value / 10.0**exponent
+    power = {0: "1", 1: "10"}.get(exponent, "10" + str(exponent).translate(_SUPERSCRIPT))
+    if abs(mantissa - 1.0) < 1e-6:
+        return power
+    lead = f"{mantissa:.3g}"
+    return f"{lead}\u00d7{power}" if exponent not in (0, 1) else f"{value:g}"
+
+
+class PlainLogFormatter(LogFormatterSciNotation):
+    """Matplotlib's choice of which log ticks to label, written as plain text: a figure of panels
+    spends most of its drawing time parsing mathtext tick labels (matplotlib parses each once per
+    renderer, PNG and PDF apart)."""
+
+    def __call__(self, x, pos=None):
+        return plain_power(x) if x > 0 and super().__call__(x, pos) else ""
+
+
 def few_minor_ticks(ax) -> None:
-    """Minor ticks of the log axes at 2 and 5 of each decade (not 2 to 9): on grids of panels,
-    matplotlib's tick objects are most of a figure's drawing time."""
+    """Log axes drawn cheaply: minor ticks at 2 and 5 of each decade (not 2 to 9: on grids of
+    panels, matplotlib's tick objects are most of a figure's drawing time) and plain-text labels
+    (:class:`PlainLogFormatter`), except where a fixed formatter is set already."""
     for axis in (ax.xaxis, ax.yaxis):
         if axis.get_scale() == "log":
             axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+            for major, get, put in ((True, axis.get_major_formatter, axis.set_major_formatter),
+                                    (False, axis.get_minor_formatter, axis.set_minor_formatter)):  # fmt: skip
+                if isinstance(get(), LogFormatterSciNotation) and not isinstance(get(), PlainLogFormatter):
+                    put(PlainLogFormatter(labelOnlyBase=major))
 
 
 def variant_order(df) -> list:
@@ -197,6 +225,7 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         _legend_below(fig, axes)
         cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
         cb.set_label(LABELS.get(column, column))
+        few_minor_ticks(cb.ax)
         fig.suptitle(f"{title or scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
     save(fig, out_png, out_pdf)
 

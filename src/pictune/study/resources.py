@@ -56,16 +56,45 @@ def _speeds(plan: ScenePlan):
     return _SPEEDS[key]
 
 
+def _steps(point: Point, cmax: float, t_end: float, limits: dict) -> int:
+    """Planned steps of a run: an adaptive step's first step is its smallest while the flow cools,
+    so t_end max(c + |v|)_0 / (sigma h) bounds its steps."""
+    steps = t_end * cmax / (point.sigma * point.h) if point.adaptive else t_end / point.tau
+    return min(math.ceil(steps), limits.get("max_steps", 5_000_000))
+
+
 def point_seconds(plan: ScenePlan, point: Point) -> float:
     """Upper estimate of one run's solver time: planned particle-steps at NS_PER_PARTICLE_STEP,
     capped by the run's limits (max_steps, max_wall_seconds)."""
     cmax, length, t_end, _ = _speeds(plan)
     cells = round(length / point.h)
-    # an adaptive step's first step is its smallest while the flow cools: an upper bound on steps
-    steps = t_end * cmax / (point.sigma * point.h) if point.adaptive else t_end / point.tau
-    steps = min(math.ceil(steps), plan.limits.get("max_steps", 5_000_000))
-    seconds = cells * point.ppc * steps * NS_PER_PARTICLE_STEP * 1e-9
+    seconds = cells * point.ppc * _steps(point, cmax, t_end, plan.limits) * NS_PER_PARTICLE_STEP * 1e-9
     return min(seconds, plan.limits.get("max_wall_seconds", 900.0)) + SECONDS_PER_RUN
+
+
+# What a run is expected to cost on this kind of machine (not a bound): what batches are sized by
+# (config key batch_seconds). A least-squares fit over the default study's 372 stable runs
+# (make study at 98e70a9, results/*/metrics.csv: wall_seconds against particle-steps and steps):
+# 6.7 ns a particle-step and 5.4 us a step (a step's fixed work, which dominates on small grids);
+# and a run's result file and metrics, measured 0.04 s (cProfile of a paper batch). An adaptive
+# step follows max(c + |v|), which falls as the flow cools: the fastest signal travelled 0.85 to
+# 3.5 domain lengths over the default study's 54 adaptive runs (steps x sigma x h / length, median
+# 1.2 to 1.7 per scene), where the bound from the initial state is up to 1e4 times too many steps.
+EXPECTED_NS_PER_PARTICLE_STEP = 7.0
+EXPECTED_US_PER_STEP = 5.0
+EXPECTED_SECONDS_PER_RUN = 0.04
+EXPECTED_ADAPTIVE_CROSSINGS = 2.0
+
+
+def expected_seconds(point: Point, cmax: float, length: float, t_end: float, limits: dict) -> float:
+    """Expected seconds of one run (solver, result file and metrics) on a scene with initial
+    max(c + |v|) ``cmax``, domain ``length`` and end time ``t_end``; capped by max_wall_seconds."""
+    cells = round(length / point.h)
+    steps = _steps(point, cmax, t_end, limits)
+    if point.adaptive:
+        steps = min(steps, math.ceil(EXPECTED_ADAPTIVE_CROSSINGS * length / (point.sigma * point.h)))
+    seconds = steps * (cells * point.ppc * EXPECTED_NS_PER_PARTICLE_STEP * 1e-9 + EXPECTED_US_PER_STEP * 1e-6)
+    return min(seconds, limits.get("max_wall_seconds", 900.0)) + EXPECTED_SECONDS_PER_RUN
 
 
 def point_mb(plan: ScenePlan, point: Point) -> float:
