@@ -326,13 +326,16 @@ def streaming_bandwidth(particles, steps):
     return 3 * 8 * particles * steps / t
 
 
-def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
+def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * REPEATS + 1):
     """Cost per particle-step of every variant's step, its ratio to the paper's PIC step, and its
-    ratio to the bound of moving the bytes it must move (step_bytes) at the bandwidth the streaming
-    kernel measures on arrays of that size."""
+    ratio to the bound of moving the bytes it must move (step_bytes) at the bandwidth that the
+    streaming kernel measures on arrays of that size. The variants run in turn, ``rounds`` times
+    (one call each a round), so that a slow spell of the machine slows every variant of its round
+    alike: a variant's cost is its median over the rounds, its ratio to PIC the median of its
+    per-round ratios (one run measured this machine's spells at up to 25%)."""
     from pictune.kernels import pic as k
 
-    out = {}
+    cases = {}
     bandwidth = None
     for name, flags in VARIANTS.items():
         scene, s, tau = pic_case(cells, ppc)
@@ -341,16 +344,37 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7):
             bandwidth = streaming_bandwidth(s.x.size, steps)
         work = s.work()
         args = pic_args(scene, s, tau, *flags)
-        k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
-        t = median_time(lambda: k.advance(*args, steps, 1.0, 1e9, *work))
-        ns = 1e9 * t / (steps * s.x.size)
+        k.advance(*args, steps, 1.0, 1e9, *work)  # compile / load, and the first steps' transient, untimed
+        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
+        cases[name] = (args, work, steps, s.x.size, start)
+    times = {name: [] for name in VARIANTS}
+    for _ in range(rounds):
+        for name, (args, work, steps, count, start) in cases.items():
+            # every round from the same state, so that each times the same steps (NGP, with no
+            # stable step, blows up a few hundred steps in)
+            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
+                np.copyto(a, a0)
+            t0 = time.perf_counter()
+            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
+            times[name].append(1e9 * (time.perf_counter() - t0) / (steps * count))
+            if code != k.OK or done != steps:  # a run that stopped early would time fewer steps
+                raise RuntimeError(f"variant {name!r} stopped after {done} of {steps} steps (code {code})")
+    out = {}
+    pic = np.array(times["pic"])
+    for name, flags in VARIANTS.items():
+        ns = np.array(times[name])
         bound = 1e9 * step_bytes(*flags) / bandwidth
-        out[name] = {"ns_per_particle_step": ns, "bytes": step_bytes(*flags), "bound_ns": bound, "vs_bound": ns / bound}
-    for row in out.values():
-        row["vs_pic"] = row["ns_per_particle_step"] / out["pic"]["ns_per_particle_step"]
+        out[name] = {
+            "ns_per_particle_step": float(np.median(ns)),
+            "bytes": step_bytes(*flags),
+            "bound_ns": bound,
+            "vs_bound": float(np.median(ns)) / bound,
+            "vs_pic": float(np.median(ns / pic)),
+        }
     return {
         "cells": cells,
         "ppc": ppc,
+        "rounds": rounds,
         "bandwidth_bytes_per_second": bandwidth,
         "variants": out,
         "max_variant_vs_pic": max(r["vs_pic"] for r in out.values()),

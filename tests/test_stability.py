@@ -41,8 +41,8 @@ def _measured_symbol(kernel, affine, ppc=4, wavelength=8):
     if kernel == "tophat":
         k.lagrangian_stage(*args, grad, push, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, mass, mom, etot, affine)
     else:
-        k.lagrangian_stage3(*args, frac2, grad, push, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, KERNELS[kernel],
-                            mass, mom, etot, affine)  # fmt: skip
+        k.stage_two(*args, frac2, grad, push, v, v, v * 0.0, eps, eps, 0.0, h, 1.0, 0.0, False, KERNELS[kernel],
+                    mass, mom, etot, affine)  # fmt: skip
     k.grid_from_totals(mass, mom, etot, vol, rho, v_out, eps_out)
     inner = slice(16, 48)
     return theta, np.dot(v_out[inner], v[inner]) / np.dot(v[inner], v[inner])

@@ -352,7 +352,8 @@ STAGE_VARIANTS = {
 def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
     """Stage two takes and deposits by segments (many particles per cell) or particle by particle
     (few): both must give the same particles and the same grid totals, for every transfer and
-    kernel, on a disturbed explosion (spherical, jittered particles, a moving grid, FLIP's own
+    kernel (with the three-cell kernel PIC and APIC run particle by particle at any count, so their
+    two ways coincide), on a disturbed explosion (spherical, jittered particles, a moving grid, FLIP's own
     values different from the grid's) stepped three times. They differ only in the order of the
     sums (segment sums are reassociated), so to round-off: within 2e-14 relative, or 1e-15 of the
     array's largest value for entries near zero (measured: 1.1e-14 relative at most where a value
@@ -377,18 +378,90 @@ def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
         k.all_weights(s.x, s.h, s.length, n, s.sph, kernel, s.cell, s.frac, s.frac2)
         tau = 0.02 * s.h / 0.3
         for _ in range(3):
-            if kernel == 0:
-                code, _ = k.lagrangian_stage(
-                    s.x, s.m, s.up, s.qp, s.cell, s.frac, s.grad, s.push, v_old, v_new, 0.5 * (v_old + v_new),
-                    q_old, q_new, alpha, s.h, s.length, tau, s.sph, mass, mom, qtot, affine, segment_min_ppc,
-                )  # fmt: skip
-            else:
-                code, _ = k.lagrangian_stage3(
-                    s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, v_old, v_new,
-                    0.5 * (v_old + v_new), q_old, q_new, alpha, s.h, s.length, tau, s.sph, kernel, mass, mom, qtot,
-                    affine, segment_min_ppc,
-                )  # fmt: skip
+            code, _ = k.stage_two(
+                s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, v_old, v_new, 0.5 * (v_old + v_new),
+                q_old, q_new, alpha, s.h, s.length, tau, s.sph, kernel, mass, mom, qtot, affine, segment_min_ppc,
+            )  # fmt: skip
             assert code == k.OK
         out.append((s.x.copy(), s.up.copy(), s.qp.copy(), mass, mom, qtot))
     for a, b in zip(*out):
         np.testing.assert_allclose(a, b, rtol=2e-14, atol=1e-15 * np.abs(b).max())
+
+
+def _numpy_stage_two(s, kernel, v_old, v_new, theta, q_old, q_new, alpha, affine, tau):
+    """Stage two with a three-cell kernel written out in numpy from its weights (NGP's are one cell
+    of the three): take at the old weights (APIC's slope measured from the weights' centre), move,
+    reflect at r = 0 and the wall, weigh again, deposit by bincount."""
+    from pictune.kernels import pic as k
+
+    n, h = s.rho.size, s.h
+    cell, w0, w1 = (np.empty(s.x.size, np.int64), np.empty(s.x.size), np.empty(s.x.size))
+    k.all_weights(s.x, h, s.length, n, s.sph, kernel, cell, w0, w1)
+    w = (w0, w1, 1.0 - w0 - w1)
+    c = [np.minimum(cell + i, n - 1) for i in range(3)]
+
+    def interp(g):
+        return sum(w[i] * g[c[i]] for i in range(3))
+
+    up = alpha * (s.up + interp(v_new) - interp(v_old)) + (1 - alpha) * interp(v_new)
+    qp = alpha * (s.qp + interp(q_new) - interp(q_old)) + (1 - alpha) * interp(q_new)
+    slope = np.zeros(s.x.size)
+    if affine:
+        d0 = (cell + 0.5) * h - s.x
+        d0 = d0 - sum(w[i] * (d0 + i * h) for i in range(3))
+        d = [d0 + i * h for i in range(3)]
+        spread = sum(w[i] * d[i] ** 2 for i in range(3))
+        slope = np.where(
+            spread > 0, sum(w[i] * v_new[c[i]] * d[i] for i in range(3)) / np.where(spread > 0, spread, 1), 0
+        )
+    x = s.x + tau * interp(theta)
+    x = np.where(x < 0, -x, x)
+    x = np.where(x > s.length, 2 * s.length - x, x)
+    k.all_weights(x, h, s.length, n, s.sph, kernel, cell, w0, w1)
+    w = (w0, w1, 1.0 - w0 - w1)
+    c = [np.minimum(cell + i, n - 1) for i in range(3)]
+    d0 = -h * (w1 + 2.0 * w[2])
+    mass = sum(np.bincount(c[i], s.m * w[i], n) for i in range(3))
+    mom = sum(np.bincount(c[i], s.m * (up + slope * (d0 + i * h)) * w[i], n) for i in range(3))
+    qtot = sum(np.bincount(c[i], s.m * qp * w[i], n) for i in range(3))
+    return x, up, qp, mass, mom, qtot
+
+
+@pytest.mark.parametrize("alpha, affine", [(0.0, False), (0.5, False), (0.0, True)])
+@pytest.mark.parametrize("ppc", [3, 16])
+@pytest.mark.parametrize("kernel", ["ngp", "quadratic"])
+def test_stage_two_of_ngp_and_the_quadratic_kernel_equals_it_written_out_in_numpy(kernel, ppc, alpha, affine):
+    """The solver's stage two (pictune.kernels.transfer.stage_two: NGP by the top-hat's two-cell
+    loops with one-cell weights, the quadratic B-spline by the three-cell loops, both taking a run
+    of particles' grid values once) against the same stage written out in numpy, particle by
+    particle, from the kernels' weights (tested against their integrals above): the same particles
+    and grid totals, for PIC, a blend and APIC (whose affine term NGP has not: APIC with NGP is PIC
+    with NGP), on a disturbed explosion (spherical, jittered particles, a moving grid, the
+    particles' own values unlike the grid's), NGP's deposit both by segments and in registers.
+    Only the order of the sums differs: within 1e-13 relative, or 1e-15 of the array's largest
+    value for entries near zero."""
+    from pictune.kernels import pic as k
+    from pictune.pic import KERNELS, initial_state
+
+    scene = get_scene("paper")
+    s = initial_state(scene, 0.02, ppc, jitter=0.4, seed=3, kernel=kernel)
+    n = s.rho.size
+    rng = np.random.default_rng(1)
+    v_old, v_new = rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n)
+    q_old, q_new = 1.0 + rng.random(n), 1.0 + rng.random(n)
+    theta = 0.5 * (v_old + v_new)
+    s.up[:] = rng.normal(0.0, 0.3, s.x.size)
+    s.qp[:] = 1.0 + rng.random(s.x.size)
+    tau = 0.02 * s.h / 0.3
+    want = _numpy_stage_two(s, KERNELS[kernel], v_old, v_new, theta, q_old, q_new, alpha, affine, tau)
+    for segment_min_ppc in (0, 10**9):  # the two-cell deposit by segments, in registers
+        t = initial_state(scene, 0.02, ppc, jitter=0.4, seed=3, kernel=kernel)
+        t.up[:], t.qp[:] = s.up, s.qp
+        k.all_weights(t.x, t.h, t.length, n, t.sph, KERNELS[kernel], t.cell, t.frac, t.frac2)
+        mass, mom, qtot = np.empty(n), np.empty(n), np.empty(n)
+        code, _ = k.stage_two(t.x, t.m, t.up, t.qp, t.cell, t.frac, t.frac2, t.grad, t.push, v_old, v_new, theta,
+                              q_old, q_new, alpha, t.h, t.length, tau, t.sph, KERNELS[kernel], mass, mom, qtot, affine,
+                              segment_min_ppc)  # fmt: skip
+        assert code == k.OK
+        for a, b in zip((t.x, t.up, t.qp, mass, mom, qtot), want):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15 * np.abs(b).max())

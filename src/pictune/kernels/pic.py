@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
-from .transfer import lagrangian_stage, lagrangian_stage3
+from .transfer import lagrangian_stage, lagrangian_stage3, stage_two  # noqa: F401 (the stages, also for callers)
 from .weights import _weights, _weights3, all_weights, particle_weights, particle_weights3  # noqa: F401 (re-exported)
 
 
@@ -246,17 +246,10 @@ def step(
         else:
             q_old[i] = eps[i] + 0.5 * v[i] * v[i]
             q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
-    if kernel == 0:
-        code, ordered = lagrangian_stage(
-            x, m, up, qp, cell, frac, grad, push, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass,
-            mom, etot, affine,
-        )  # fmt: skip
-    else:
-        code, ordered = lagrangian_stage3(
-            x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
-            kernel,
-            mass, mom, etot, affine,
-        )  # fmt: skip
+    code, ordered = stage_two(
+        x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
+        mass, mom, etot, affine,
+    )  # fmt: skip
     if code != OK:
         return code, False
     if not ordered:

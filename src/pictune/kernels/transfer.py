@@ -15,10 +15,13 @@ the particles being ordered by position): within a segment those grid values are
 so the loop reads and writes only contiguous particle arrays, with no gather and no scatter, and
 is vectorised, and the deposit sums of a segment are reassociated (SIMD partial sums). With few
 particles per cell a segment is too short for a vector loop to pay its set-up, and the two passes
-run over all particles at once: take gathers the grid values particle by particle, deposit
-accumulates in registers while consecutive particles share a cell pair (or triple); take, move and
-weigh run block by block (:data:`BLOCK`) so that a block stays in cache through them. Both give the
-same results to round-off (``tests/test_variants.py``); the choice is :data:`SEGMENT_MIN_PPC`.
+run over all particles at once, reading the grid values into registers once per run of
+consecutive particles that share their cells (take: no gather; the deposit accumulates in
+registers the same way, and the three-cell deposit by segments at any count, its nine sums staying
+in registers either way); take, move and weigh run block by block (:data:`BLOCK`) so that a block
+stays in cache through them. With the three-cell kernel, PIC runs so at any count (measured faster;
+:data:`SEGMENT_MIN_PPC`). Both give the same results to round-off (``tests/test_variants.py``);
+the choice is :data:`SEGMENT_MIN_PPC`.
 
 Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
 the vectoriser), and the kernels use numpy's error model (a division by zero gives inf rather than
@@ -29,16 +32,21 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, OK
-from .weights import _weights, _weights3, quadratic_interior
+from .weights import _weights, quadratic_weights, weights3_near_walls
 
 _FAST = {"cache": True, "error_model": "numpy"}
 # Segment sums may be reassociated: their round-off differs from a sequential sum's, the deposit's
 # conservation does not (every particle's shares are added exactly once).
 _SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
-# Mean particles per cell from which take and deposit run segment by segment (make bench, key
-# variants and pic: at 4 ppc the per-particle passes take about half the time of the segmented
-# ones, at 32 ppc the segmented ones about 0.8 of theirs; the two cross near 12).
-SEGMENT_MIN_PPC = 12
+# Mean particles per cell from which take and deposit run segment by segment: with the top-hat
+# kernel for every transfer, with the three-cell kernel for FLIP and blends only. Stage two at 20000
+# cells, both ways called in turn 22 times in one process (a /tmp script; median of the per-call
+# ratios), time by segments over time particle by particle, the particles moving: top-hat PIC 2.14
+# at 4 ppc, 1.52 at 8, 1.28 at 12, 1.06 at 16, 1.00 at 24, 0.99 at 32; top-hat blend 0.89 at 16,
+# 0.83 at 32; quadratic PIC 1.99 at 8, 1.35 at 16, 1.12 at 24, 1.10 at 32, 1.05 at 48, 1.03 at 64
+# (its take by runs reads three cells' values once, where the segment's vector loop pays its set-up
+# for three products a particle); quadratic blend 1.05 at 16, 0.95 at 24, 0.92 at 32, 0.88 at 48.
+SEGMENT_MIN_PPC = 20
 # Particles per block of the particle-by-particle passes: the block's arrays (about 60 bytes a
 # particle) stay in the first-level cache from one pass to the next.
 BLOCK = 512
@@ -97,48 +105,21 @@ def _weigh2(x, cell, frac, lo, hi, h, length, n, sph):
 
 
 @njit(**_FAST)
-def _weigh_ngp(x, cell, frac, frac2, lo, hi, h, n):
-    """NGP weights of particles lo to hi - 1: the cell holding each takes all."""
+def _weigh_ngp(x, cell, frac, lo, hi, h, n):
+    """NGP weights of particles lo to hi - 1 as a two-cell pair: the cell holding each takes all
+    (left fraction 1), its right neighbour nothing."""
     inv_h = 1.0 / h
     for p in range(uint64(lo), uint64(hi)):
         cell[p] = min(int(x[p] * inv_h), n - 1)
         frac[p] = 1.0
-        frac2[p] = 0.0
-
-
-@njit(**_FAST)
-def _weigh_quadratic(x, cell, frac, frac2, lo, hi, h, length, n, sph):
-    """Quadratic B-spline weights of particles lo to hi - 1 by the branch-free interior form
-    (:func:`pictune.kernels.weights.quadratic_interior`); returns how many particles lie within h
-    of r = 0 or the wall, where that form does not hold."""
-    inv_h = 1.0 / h
-    clipped = 0
-    for p in range(uint64(lo), uint64(hi)):
-        xp = x[p]
-        clipped += 0 if (xp - h > 0.0) & (xp + h < length) else 1
-        k, frac[p], frac2[p] = quadratic_interior(xp, h, inv_h, sph)
-        cell[p] = min(k, n - 1)
-    return clipped
-
-
-@njit(**_FAST)
-def _weigh_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
-    """The exact three-cell weights of those of particles lo to hi - 1 within h of r = 0 or the wall."""
-    inv_h = 1.0 / h
-    for p in range(lo, hi):
-        if not (x[p] - h > 0.0 and x[p] + h < length):
-            cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
 
 
 @njit(**_FAST, inline="always")
 def _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
-    """Three-cell weights of particles lo to hi - 1 at their positions (kernel 1 NGP, 2 the
-    quadratic B-spline): a vectorised loop, then the exact routine where the interior form does not
-    hold."""
-    if kernel == 1:
-        _weigh_ngp(x, cell, frac, frac2, lo, hi, h, n)
-    elif _weigh_quadratic(x, cell, frac, frac2, lo, hi, h, length, n, sph):
-        _weigh_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
+    """Quadratic B-spline weights of particles lo to hi - 1 at their positions: a vectorised loop,
+    then the exact routine where the interior form does not hold."""
+    if quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph):
+        weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
 
 
 # ---- two-cell (top-hat) transfer and deposit ------------------------------------------------
@@ -177,18 +158,28 @@ def _fill(a, lo, hi, value):
 @njit(**_FAST)
 def _take2(up, qp, push, grad, cell, frac, lo, hi, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old, q_new,
            theta):  # fmt: skip
-    """:func:`_take2_one` for particles lo to hi - 1, gathering their cells' values; and APIC's
-    gradient of the grid velocity between a particle's two cells."""
+    """:func:`_take2_one` for particles lo to hi - 1, reading their cells' values once per run of
+    consecutive particles that share a cell pair and holding them in registers (correct in any
+    order); and APIC's gradient of the grid velocity between a particle's two cells. A scalar loop:
+    at 4 particles per cell it takes 1.5 ns a particle against 2.6 for the vectorised loop that
+    gathers the ten values particle by particle (make bench's cases (2000, 4) and (20000, 4))."""
     n = v_new.shape[0]
+    last = -1
+    vn0 = vn1 = vo0 = vo1 = qn0 = qn1 = qo0 = qo1 = t0 = t1 = slope = 0.0
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
-        k2 = min(k + 1, n - 1)
+        if k != last:
+            k2 = min(k + 1, n - 1)
+            vn0, vn1, vo0, vo1 = v_new[k], v_new[k2], v_old[k], v_old[k2]
+            qn0, qn1, qo0, qo1 = q_new[k], q_new[k2], q_old[k], q_old[k2]
+            t0, t1 = theta[k], theta[k2]
+            slope = (vn1 - vn0) * inv_h if k2 != k else 0.0
+            last = k
         up[p], qp[p], push[p] = _take2_one(
-            frac[p], up[p], qp[p], flip, alpha, beta, v_new[k], v_new[k2], v_old[k], v_old[k2], q_new[k], q_new[k2],
-            q_old[k], q_old[k2], theta[k], theta[k2],
-        )  # fmt: skip
+            frac[p], up[p], qp[p], flip, alpha, beta, vn0, vn1, vo0, vo1, qn0, qn1, qo0, qo1, t0, t1
+        )
         if affine:
-            grad[p] = (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0
+            grad[p] = slope
 
 
 @njit(**_SUMS)
@@ -216,45 +207,78 @@ def _sums2(m, up, qp, frac, grad, lo, hi, affine, h):
 
 @njit(**_FAST)
 def _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot):
-    """:func:`_sums2` over all particles, accumulated in registers while consecutive particles
-    share a cell pair and written when the pair changes (correct in any order). The sums are
-    written out here rather than calling :func:`_sums2` per segment: at 4 particles per cell the
-    call per segment made the whole step 1.2 times slower (8.5 to 10.2 ns per particle-step)."""
+    """:func:`_sums2` over all particles in one pass, accumulated in registers while consecutive
+    particles share a cell pair and added to the grid when the pair changes (correct in any order).
+    The sums and their addition to the grid are written out here rather than calling helpers: at 4
+    particles per cell, :func:`_sums2` called per segment made the whole step 1.2 times slower (8.5
+    to 10.2 ns per particle-step), and a helper adding a pair's sums to the grid (arrays passed to a
+    function cost a reference count each) twice as slow (7.3 to 14.7); finding each segment's end
+    first made the deposit 1.2 times slower than this one pass (2.45 against 2.07 ns a particle)."""
     n = mass.shape[0]
     count = m.shape[0]
-    p = 0
-    while p < count:
-        q = _segment_end(cell, p, count)
-        k = cell[p]
-        ml = mr = pl = pr = el = er = 0.0
-        for j in range(uint64(p), uint64(q)):
-            wl = frac[j]
-            a = m[j] * wl
-            b = m[j] * (1.0 - wl)
-            ml += a
-            mr += b
-            pl += a * up[j]
-            pr += b * up[j]
-            el += a * qp[j]
-            er += b * qp[j]
-            if affine:
-                c = a * (1.0 - wl) * h * grad[j]
-                pl -= c
-                pr += c
-        mass[k] += ml
-        mom[k] += pl
-        qtot[k] += el
-        if k + 1 < n:
-            mass[k + 1] += mr
-            mom[k + 1] += pr
-            qtot[k + 1] += er
-        p = q
+    if count == 0:
+        return
+    last = cell[0]
+    ml = mr = pl = pr = el = er = 0.0
+    for j in range(uint64(0), uint64(count)):
+        k = cell[j]
+        if k != last:
+            mass[last] += ml
+            mom[last] += pl
+            qtot[last] += el
+            if last + 1 < n:
+                mass[last + 1] += mr
+                mom[last + 1] += pr
+                qtot[last + 1] += er
+            ml = mr = pl = pr = el = er = 0.0
+            last = k
+        wl = frac[j]
+        a = m[j] * wl
+        b = m[j] * (1.0 - wl)
+        ml += a
+        mr += b
+        pl += a * up[j]
+        pr += b * up[j]
+        el += a * qp[j]
+        er += b * qp[j]
+        if affine:
+            c = a * (1.0 - wl) * h * grad[j]
+            pl -= c
+            pr += c
+    mass[last] += ml
+    mom[last] += pl
+    qtot[last] += el
+    if last + 1 < n:
+        mass[last + 1] += mr
+        mom[last + 1] += pr
+        qtot[last + 1] += er
+
+
+@njit(**_FAST)
+def stage_two(
+    x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
+    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+):  # fmt: skip
+    """Stage two with the kernel in use (0 the top-hat, 1 NGP, 2 the quadratic B-spline), arguments
+    as for :func:`lagrangian_stage3`. NGP's weights are a two-cell pair whose right cell takes
+    nothing, so NGP runs the top-hat's two-cell loops (:func:`lagrangian_stage` with ``ngp``) and
+    not the three-cell ones with two zero weights; its APIC term vanishes (a one-cell weight has no
+    spread: the three-cell form's slope is 0 too), so APIC with NGP is PIC with NGP."""
+    if kernel == 2:
+        return lagrangian_stage3(
+            x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau,
+            sph, kernel, mass, mom, qtot, affine, segment_min_ppc,
+        )  # fmt: skip
+    return lagrangian_stage(
+        x, m, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass,
+        mom, qtot, affine and kernel == 0, segment_min_ppc, kernel == 1,
+    )  # fmt: skip
 
 
 @njit(**_FAST)
 def lagrangian_stage(
     x, m, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass, mom,
-    qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+    qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC, ngp=False,
 ):  # fmt: skip
     """Stage two: particles take velocity and specific energy from the grid with the top-hat
     kernel, move with the interpolated time-centred grid velocity (paper eq. 8, one explicit step
@@ -300,6 +324,8 @@ def lagrangian_stage(
         cell centre x_i, so the projection does not average the velocity's slope away.
     segment_min_ppc : mean particles per cell from which take and deposit run by segments (see the
         module's docstring; a parameter so that the tests can compare the two ways).
+    ngp : the nearest-grid-point kernel instead of the top-hat: the same loops with one-cell weights
+        (left fraction 1; see :func:`stage_two`).
 
     Returns
     -------
@@ -326,7 +352,10 @@ def lagrangian_stage(
                 _fill(grad, p, q, (v_new[k2] - v_new[k]) * inv_h if k2 != k else 0.0)
             # move and weigh the segment while it is in cache
             escaped += _move(x, push, p, q, tau, length)
-            _weigh2(x, cell, frac, p, q, h, length, n, sph)
+            if ngp:
+                _weigh_ngp(x, cell, frac, p, q, h, n)
+            else:
+                _weigh2(x, cell, frac, p, q, h, length, n, sph)
             p = q
     else:
         for lo in range(0, count, BLOCK):  # blocks that stay in cache through the three passes
@@ -334,7 +363,10 @@ def lagrangian_stage(
             _take2(up, qp, push, grad, cell, frac, lo, hi, flip, alpha, beta, affine, inv_h, v_old, v_new, q_old,
                    q_new, theta)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
-            _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
+            if ngp:
+                _weigh_ngp(x, cell, frac, lo, hi, h, n)
+            else:
+                _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
@@ -399,16 +431,25 @@ def _take3_segment(x, up, qp, push, grad, frac, frac2, lo, hi, k, h, flip, alpha
 @njit(**_FAST)
 def _take3(x, up, qp, push, grad, cell, frac, frac2, lo, hi, h, flip, alpha, beta, affine, v_old, v_new, q_old,
            q_new, theta):  # fmt: skip
+    """:func:`_take3_one` for particles lo to hi - 1, reading their cells' values once per run of
+    consecutive particles that share a cell triple (as :func:`_take2`)."""
     n = v_new.shape[0]
+    last = -1
+    vn = vo = qn = qo = th = (0.0, 0.0, 0.0)
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
-        k1 = min(k + 1, n - 1)
-        k2 = min(k + 2, n - 1)
+        if k != last:
+            k1 = min(k + 1, n - 1)
+            k2 = min(k + 2, n - 1)
+            vn = (v_new[k], v_new[k1], v_new[k2])
+            vo = (v_old[k], v_old[k1], v_old[k2])
+            qn = (q_new[k], q_new[k1], q_new[k2])
+            qo = (q_old[k], q_old[k1], q_old[k2])
+            th = (theta[k], theta[k1], theta[k2])
+            last = k
         up[p], qp[p], push[p], g = _take3_one(
-            x[p], frac[p], frac2[p], k, h, flip, alpha, beta, affine, up[p], qp[p],
-            (v_new[k], v_new[k1], v_new[k2]), (v_old[k], v_old[k1], v_old[k2]),
-            (q_new[k], q_new[k1], q_new[k2]), (q_old[k], q_old[k1], q_old[k2]), (theta[k], theta[k1], theta[k2]),
-        )  # fmt: skip
+            x[p], frac[p], frac2[p], k, h, flip, alpha, beta, affine, up[p], qp[p], vn, vo, qn, qo, th
+        )
         if affine:
             grad[p] = g
 
@@ -468,14 +509,15 @@ def lagrangian_stage3(
     x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
     kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
 ):  # fmt: skip
-    """Stage two with a three-cell kernel (NGP or the quadratic B-spline,
+    """Stage two with the three-cell quadratic B-spline (``kernel`` 2,
     :func:`pictune.kernels.weights._weights3`): the same transfer, push and projection as
-    :func:`lagrangian_stage`, whose docstring states them."""
+    :func:`lagrangian_stage`, whose docstring states them. (NGP runs the two-cell stage:
+    :func:`stage_two`.)"""
     n = v_new.shape[0]
     count = x.shape[0]
     flip = alpha > 0.0
     beta = 1.0 - alpha
-    segments = count >= segment_min_ppc * n
+    segments = flip and count >= segment_min_ppc * n  # PIC by runs at any count (SEGMENT_MIN_PPC)
     escaped = 0
     if segments:
         p = 0

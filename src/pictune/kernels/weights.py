@@ -111,12 +111,43 @@ def _weights3(x, h, inv_h, length, n, sph, kernel):
     return k, (c1 - ca) * inv_total, (c2 - c1) * inv_total
 
 
-@njit(cache=True)
-def particle_weights3(x, h, length, n, sph, kernel, cell, frac, frac2):
-    """Three-cell kernel weights of every particle (see :func:`_weights3`)."""
+@njit(cache=True, error_model="numpy")
+def quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph):
+    """Quadratic B-spline weights of particles lo to hi - 1 by the branch-free interior form
+    (:func:`quadratic_interior`); returns how many particles lie within h
+    of r = 0 or the wall, where that form does not hold."""
     inv_h = 1.0 / h
-    for p in range(x.shape[0]):
-        cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+    clipped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        xp = x[p]
+        clipped += 0 if (xp - h > 0.0) & (xp + h < length) else 1
+        k, frac[p], frac2[p] = quadratic_interior(xp, h, inv_h, sph)
+        cell[p] = min(k, n - 1)
+    return clipped
+
+
+@njit(cache=True, error_model="numpy")
+def weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
+    """The exact three-cell weights of those of particles lo to hi - 1 within h of r = 0 or the wall."""
+    inv_h = 1.0 / h
+    for p in range(lo, hi):
+        if not (x[p] - h > 0.0 and x[p] + h < length):
+            cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+
+
+@njit(cache=True, error_model="numpy")
+def particle_weights3(x, h, length, n, sph, kernel, cell, frac, frac2):
+    """Three-cell kernel weights of every particle (see :func:`_weights3`): NGP's, or the quadratic
+    B-spline's by the vectorised interior pass and the exact routine near the walls."""
+    count = x.shape[0]
+    if kernel == 1:
+        inv_h = 1.0 / h
+        for p in range(uint64(count)):
+            cell[p] = min(int(x[p] * inv_h), n - 1)
+            frac[p] = 1.0
+            frac2[p] = 0.0
+    elif quadratic_weights(x, cell, frac, frac2, 0, count, h, length, n, sph):
+        weights3_near_walls(x, cell, frac, frac2, 0, count, h, length, n, sph, kernel)
 
 
 @njit(cache=True, error_model="numpy")
