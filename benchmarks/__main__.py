@@ -25,6 +25,13 @@ ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 5
 
 
+def timed(fn) -> float:
+    """Seconds one call of ``fn`` takes."""
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def median_time(fn, repeats=REPEATS):
     times = []
     for _ in range(repeats):
@@ -63,15 +70,22 @@ def bench_pic(cases, target_particle_steps=2e7):
     for cells, ppc in cases:
         scene, s, tau = pic_case(cells, ppc)
         npart = s.x.size
-        steps = max(2, int(target_particle_steps / npart))
+        # at most the scene's end time: a run that goes on past it (the shock reflected, the hot
+        # spot re-compressed) ends unstable on the coarse grids, and would time fewer steps
+        steps = max(2, min(int(target_particle_steps / npart), int(scene.t_end / tau)))
         work = s.work()
-        k.advance(*pic_args(scene, s, tau), 1, 1.0, 1e9, *work)  # compile / load outside the timing
-        t_pic = median_time(lambda: k.advance(*pic_args(scene, s, tau), steps, 1.0, 1e9, *work))
+        args = pic_args(scene, s, tau)
+        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
+        k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         xs = s.x.copy()
         streaming_bound(xs, s.m, 1, 0.0)
-        t_stream = median_time(lambda: streaming_bound(xs, s.m, steps, 0.0))
         np_steps = max(1, steps // 20)
         state = (s.x.copy(), s.rho.copy(), s.v.copy(), s.eps.copy())
+
+        def pic_run():  # from t = 0 each round
+            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
+            if code != k.OK or done != steps:  # a run that stopped early would time fewer steps
+                raise RuntimeError(f"PIC at {(cells, ppc)} stopped after {done} of {steps} steps (code {code})")
 
         def numpy_run():
             x, rho, v, eps = state
@@ -80,8 +94,18 @@ def bench_pic(cases, target_particle_steps=2e7):
                     x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph
                 )
 
-        t_numpy = median_time(numpy_run, repeats=3)
-        pic_rate = npart * steps / t_pic
+        # PIC, the streaming kernel and numpy in turn, REPEATS rounds: each figure is a median over
+        # the rounds and each ratio the median of the per-round ratios, so that a slow spell of the
+        # machine slows both sides of a ratio alike
+        t_pic, t_stream, t_numpy = [], [], []
+        for _ in range(REPEATS):
+            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
+                np.copyto(a, a0)
+            t_pic.append(timed(pic_run) / (npart * steps))
+            t_stream.append(timed(lambda: streaming_bound(xs, s.m, steps, 0.0)) / (npart * steps))
+            t_numpy.append(timed(numpy_run) / (npart * np_steps))
+        t_pic, t_stream, t_numpy = np.array(t_pic), np.array(t_stream), np.array(t_numpy)
+        pic_rate = 1.0 / float(np.median(t_pic))
         rows.append(
             {
                 "cells": cells,
@@ -90,10 +114,10 @@ def bench_pic(cases, target_particle_steps=2e7):
                 "steps": steps,
                 "pic_particle_steps_per_second": pic_rate,
                 "pic_ns_per_particle_step": 1e9 / pic_rate,
-                "streaming_particle_steps_per_second": npart * steps / t_stream,
-                "numpy_particle_steps_per_second": npart * np_steps / t_numpy,
-                "pic_vs_streaming_ratio": (npart * steps / t_stream) / pic_rate,
-                "pic_vs_numpy_speedup": pic_rate / (npart * np_steps / t_numpy),
+                "streaming_particle_steps_per_second": 1.0 / float(np.median(t_stream)),
+                "numpy_particle_steps_per_second": 1.0 / float(np.median(t_numpy)),
+                "pic_vs_streaming_ratio": float(np.median(t_pic / t_stream)),
+                "pic_vs_numpy_speedup": float(np.median(t_numpy / t_pic)),
             }
         )
     return rows
@@ -130,11 +154,23 @@ def bench_scaling(variants=None, repeats=3):
     from pictune.kernels import pic as k
 
     def cost(cells, ppc, steps, flags):
+        """Median seconds of ``steps`` steps, each repeat from the same state (after an untimed
+        first call); a run that stops early would time fewer steps, so it stops the bench."""
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
-        run = lambda: k.advance(*pic_args(scene, s, tau, *flags), steps, 1.0, 1e9, *work)
-        run()
-        return median_time(run, repeats)
+        args = pic_args(scene, s, tau, *flags)
+        k.advance(*args, steps, 1.0, 1e9, *work)
+        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
+        times = []
+        for _ in range(repeats):
+            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
+                np.copyto(a, a0)
+            t0 = time.perf_counter()
+            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
+            times.append(time.perf_counter() - t0)
+            if code != k.OK or done != steps:
+                raise RuntimeError(f"{flags} at {(cells, ppc)} stopped after {done} of {steps} steps (code {code})")
+        return float(np.median(times))
 
     particles = [(2500, 8), (10000, 8), (40000, 8), (160000, 8)]
     steps = [10, 40, 160]
