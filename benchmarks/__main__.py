@@ -345,9 +345,10 @@ VARIANTS = {
 def step_bytes(alpha, internal, kernel, affine) -> int:
     """Bytes a step must move per particle, whatever the implementation: its position read and
     written, its mass read, its kernel weights read and written (left cell and fraction; the
-    second fraction of a three-cell kernel), and for FLIP-like transfers (alpha > 0) and APIC the
-    carried velocity and energy read and written. The grid is a few cells' worth and stays in cache."""
-    weights = 2 * 8 + 2 * 8 + (2 * 8 if kernel != 0 else 0)
+    second fraction of the quadratic kernel, code 2: NGP runs the two-cell loops with one), and for
+    FLIP-like transfers (alpha > 0) and APIC the carried velocity and energy read and written. The
+    grid is a few cells' worth and stays in cache."""
+    weights = 2 * 8 + 2 * 8 + (2 * 8 if kernel == 2 else 0)
     carried = 4 * 8 if (alpha > 0 or affine) else 0
     return 2 * 8 + 8 + weights + carried
 

@@ -23,11 +23,13 @@ def _num(value, digits=3) -> str:
     return f"{value:.{digits}g}"
 
 
-def _target(bench: dict, key: str) -> str:
-    t = bench.get("targets", {}).get(key)
-    if t is None:
+def _target(bench: dict, key: str, *more: str) -> str:
+    """The target of ``key`` and whether it was met: by every one of ``key`` and ``more`` (a row
+    showing several figures against one target, e.g. the smallest and largest exponent)."""
+    ts = [bench.get("targets", {}).get(k) for k in (key, *more)]
+    if any(t is None for t in ts):
         return ""
-    return f"{t['target']}: {'met' if t['met'] else '**missed**'}"
+    return f"{ts[0]['target']}: {'met' if all(t['met'] for t in ts) else '**missed**'}"
 
 
 def _commit(bench: dict) -> str:
@@ -54,7 +56,7 @@ def render(bench: dict) -> str:
         ("slowest variant / PIC", _num(bench["max_variant_vs_pic"]), _target(bench, "max_variant_vs_pic")),
         ("cost exponents in particles and steps, over every variant (min, max)",
          f"{_num(bench['scaling_exponent_min'])}, {_num(bench['scaling_exponent_max'])}",
-         _target(bench, "scaling_exponent_min")),
+         _target(bench, "scaling_exponent_min", "scaling_exponent_max")),
         ("peak memory of a 1e6-particle FLIP run / its arrays", _num(bench["peak_memory_ratio"]),
          _target(bench, "peak_memory_ratio")),
         ("fresh process, smallest run, numba cache warm / cold (s)",

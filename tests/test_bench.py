@@ -62,6 +62,14 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
     assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
+    assert "(min, max) | 0.97, 1.04 | in [0.9, 1.1]: met |" in text
+
+
+def test_a_row_of_two_figures_is_met_only_when_both_are():
+    bench = _bench()
+    bench["scaling_exponent_max"] = 1.12
+    bench["targets"]["scaling_exponent_max"] = {"value": 1.12, "target": "in [0.9, 1.1]", "met": False}
+    assert "(min, max) | 0.97, 1.12 | in [0.9, 1.1]: **missed** |" in readme.render(bench)
 
 
 def test_update_replaces_only_the_table_between_the_markers(tmp_path):
@@ -90,8 +98,9 @@ def test_the_readme_table_is_the_generated_one():
 
 def test_the_bytes_a_step_must_move():
     """Position read and written, mass read, weights (cell and fraction) read and written: 56 bytes;
-    a FLIP-like transfer or APIC adds the carried velocity and energy read and written (32), a
-    three-cell kernel its second fraction (16)."""
-    assert step_bytes(0.0, False, 0, False) == 56
+    a FLIP-like transfer or APIC adds the carried velocity and energy read and written (32), the
+    quadratic kernel its second fraction (16); NGP runs the two-cell loops with one fraction
+    (pictune.kernels.transfer.stage_two)."""
+    assert step_bytes(0.0, False, 0, False) == step_bytes(0.0, False, 1, False) == 56
     assert step_bytes(1.0, False, 0, False) == step_bytes(0.0, False, 0, True) == 88
     assert step_bytes(0.0, False, 2, False) == 72
