@@ -148,37 +148,43 @@ def bench_lagrangian(sizes, target_zone_steps=2e7):
     return rows
 
 
-def bench_scaling(variants=None, repeats=3):
+def bench_scaling(variants=None, repeats=5):
     """Cost against particle count at fixed steps, and against steps at fixed particles, for every
-    variant: the fitted exponents (1 when the cost is linear)."""
+    variant: the fitted exponents (1 when the cost is linear). A variant's seven cases run in turn,
+    ``repeats`` rounds, each call from the same state (after an untimed first call); a case's
+    cost is its median over the rounds, so that a slow spell of the machine does not tilt the fit.
+    A run that stops early would time fewer steps, so it stops the bench."""
     from pictune.kernels import pic as k
 
-    def cost(cells, ppc, steps, flags):
-        """Median seconds of ``steps`` steps, each repeat from the same state (after an untimed
-        first call); a run that stops early would time fewer steps, so it stops the bench."""
+    def case(cells, ppc, steps, flags, warm):
+        """A case timed from the state after ``warm`` untimed steps (the same for every case of
+        one fit: the first steps from the initial state cost more than later ones)."""
         scene, s, tau = pic_case(cells, ppc)
         work = s.work()
         args = pic_args(scene, s, tau, *flags)
-        k.advance(*args, steps, 1.0, 1e9, *work)
-        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
-        times = []
-        for _ in range(repeats):
-            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
-                np.copyto(a, a0)
-            t0 = time.perf_counter()
-            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
-            times.append(time.perf_counter() - t0)
-            if code != k.OK or done != steps:
-                raise RuntimeError(f"{flags} at {(cells, ppc)} stopped after {done} of {steps} steps (code {code})")
-        return float(np.median(times))
+        k.advance(*args, warm, 1.0, 1e9, *work)
+        return args, work, steps, [a.copy() for a in args if isinstance(a, np.ndarray)]
+
+    def timed_call(args, work, steps, start):
+        for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
+            np.copyto(a, a0)
+        t0 = time.perf_counter()
+        code, done = k.advance(*args, steps, 1.0, 1e9, *work)
+        seconds = time.perf_counter() - t0
+        if code != k.OK or done != steps:
+            raise RuntimeError(f"a scaling case stopped after {done} of {steps} steps (code {code})")
+        return seconds
 
     particles = [(2500, 8), (10000, 8), (40000, 8), (160000, 8)]
     steps = [10, 40, 160]
     nparts = [c * p for c, p in particles]
-    out = {"particles": nparts, "steps": steps, "variants": {}}
+    out = {"particles": nparts, "steps": steps, "repeats": repeats, "variants": {}}
     for name, flags in (variants or VARIANTS).items():
-        tp = [cost(c, p, 20, flags) for c, p in particles]
-        ts = [cost(5000, 8, n, flags) for n in steps]
+        cases = [case(c, p, 20, flags, 20) for c, p in particles] + [case(5000, 8, n, flags, max(steps)) for n in steps]
+        times = np.array([[timed_call(*c) for c in cases] for _ in range(repeats)])
+        med = np.median(times, axis=0)
+        tp, ts = list(med[: len(particles)]), list(med[len(particles) :])
+        del cases
         out["variants"][name] = {
             "seconds_at_20_steps": tp,
             "seconds_at_40000_particles": ts,
