@@ -9,19 +9,18 @@ A stage is four passes over the particles, each a loop the compiler can vectoris
 3. weigh: the kernel weights at the new positions;
 4. deposit: mass, momentum and carried energy onto the grid.
 
-Take and deposit read grid values at each particle's cells. With many particles per cell they run
-over *segments*, the runs of consecutive particles that share a kernel cell (a cell's particles,
-the particles being ordered by position): within a segment those grid values are a few numbers,
-so the loop reads and writes only contiguous particle arrays, with no gather and no scatter, and
-is vectorised, and the deposit sums of a segment are reassociated (SIMD partial sums). With few
-particles per cell a segment is too short for a vector loop to pay its set-up, and the two passes
-run over all particles at once, reading the grid values into registers once per run of
-consecutive particles that share their cells (take: no gather; the deposit accumulates in
-registers the same way, and the three-cell deposit by segments at any count, its nine sums staying
-in registers either way); take, move and weigh run block by block (:data:`BLOCK`) so that a block
-stays in cache through them. With the three-cell kernel, PIC runs so at any count (measured faster;
-:data:`SEGMENT_MIN_PPC`). Both give the same results to round-off (``tests/test_variants.py``);
-the choice is :data:`SEGMENT_MIN_PPC`.
+Take and deposit read grid values at each particle's cells. The particles are ordered by position,
+so consecutive particles share their cells in runs (a cell's particles). With many particles per
+cell (:data:`SEGMENT_MIN_PPC`) take and deposit run over these runs as *segments*: within a segment
+the grid values are a few numbers, so the loops read and write only contiguous particle arrays,
+with no gather and no scatter, and are vectorised, and a segment's deposit sums are reassociated
+(SIMD partial sums). With few particles per cell a segment is too short for a vector loop to pay
+its set-up: take, move and weigh run block by block (:data:`BLOCK`), so that a block stays in
+cache through them, take reading a run's grid values once into registers (no gather), and the
+deposit accumulates a run's sums in registers in one pass over all particles. The three-cell
+deposit sums by segments at any count (its nine sums stay in registers either way), and the
+three-cell kernel's PIC takes by runs at any count (measured faster: :data:`SEGMENT_MIN_PPC`). The
+ways give the same results to round-off (``tests/test_variants.py``).
 
 Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
 the vectoriser), and the kernels use numpy's error model (a division by zero gives inf rather than
