@@ -50,3 +50,22 @@ def test_foreign_file_is_refused(tmp_path):
         read(path)
     with pytest.raises(ResultError, match="does not exist"):
         read(tmp_path / "missing.nc")
+
+
+@pytest.mark.parametrize("query", [-1.0, 0.0, 0.05, 0.149, 0.15, 0.25, 0.3, 1.0])
+def test_profile_takes_the_snapshot_that_dataset_sel_nearest_takes(query):
+    """profile reads a snapshot by index (cheaper than Dataset.sel, which the metrics called 36 times
+    a run); it must pick the same one, the later of two at equal distance (0.05) included."""
+    import xarray as xr
+
+    from pictune.results import FIELDS, profile
+
+    times = np.array([0.0, 0.1, 0.2, 0.3])
+    ds = xr.Dataset(
+        {f: (("time", "r"), np.arange(8.0).reshape(4, 2) + 10 * i) for i, f in enumerate(FIELDS)},
+        coords={"time": times, "r": [0.25, 0.75]},
+    )
+    _, fields = profile(ds, query)
+    want = ds.sel(time=query, method="nearest")
+    for f in FIELDS:
+        np.testing.assert_array_equal(fields[f], want[f].values)

@@ -117,6 +117,7 @@ def profile(ds: xr.Dataset, time: float) -> tuple[np.ndarray, dict]:
         Cell centres (PIC) or the zones' current centres (Lagrangian), ascending.
     fields : dict of (n,) arrays, keyed by the names of :data:`FIELDS`.
     """
-    j = int(np.argmin(np.abs(ds["time"].values - time)))  # the nearest snapshot, as sel(method="nearest")
+    d = np.abs(ds["time"].values - time)
+    j = int(np.flatnonzero(d == d.min())[-1])  # the nearest snapshot, the later on a tie (as Dataset.sel)
     x = ds["position"].values[j] if "position" in ds else ds["r"].values
     return x, {name: ds[name].values[j] for name in FIELDS}
