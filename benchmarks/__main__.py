@@ -2,7 +2,9 @@
 
 Every figure is the median over repeats (``REPEATS``), measured on this machine in this process
 (or in fresh subprocesses where start-up is the subject), beside the core count and the package
-versions. Targets are ratios measured in the same run (see docs/performance.md).
+versions. What a ratio compares is timed in turn, round after round, and the ratio is the median of
+the per-round ratios, so that a slow spell of the machine slows both sides alike. Targets are
+ratios measured in the same run (see docs/performance.md).
 """
 
 from __future__ import annotations
