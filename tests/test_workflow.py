@@ -75,6 +75,23 @@ def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
     assert planned_jobs(out)["sweep_batch"] == sum(len(sp.batches) for sp in plans.values())
 
 
+def test_config_overrides_apply_on_top_of_the_default_study(tmp_path):
+    """`snakemake --config batch_seconds=60` (no --configfile) plans the default study with longer
+    batches: the keys given apply on top of config/config.yaml, not instead of it."""
+    default = planned_jobs(snakemake(tmp_path, "-n", "--quiet", "rules"))
+    out = snakemake(tmp_path, "-n", "--quiet", "rules", "--config", "batch_seconds=60")
+    assert out.returncode == 0, out.stderr[-2000:]
+    longer = planned_jobs(out)
+    cfg = load(ROOT / "config" / "config.yaml")
+    cfg["batch_seconds"] = 60
+    validate(cfg, root=ROOT)
+    assert longer["sweep_batch"] == sum(len(sp.batches) for sp in plan(cfg, root=ROOT).values())
+    assert longer["sweep_batch"] < default["sweep_batch"]
+    assert {k: v for k, v in longer.items() if k not in ("sweep_batch", "total")} == {
+        k: v for k, v in default.items() if k not in ("sweep_batch", "total")
+    }
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     """config/test.yaml run end to end in a fresh folder."""

@@ -14,9 +14,11 @@ min_version("9.0")
 
 # No `configfile:` directive: Snakemake merges --configfile into it key by key, so a study given
 # with --configfile would still contain the default study's scenes. The default applies only when
-# no config is given.
-if not config:
+# no study is given; keys given with --config (e.g. batch_seconds=60) then apply on top of it.
+if "scenes" not in config:
+    _given = dict(config)
     config.update(load(Path(workflow.basedir) / "config" / "config.yaml"))
+    config.update(_given)
 try:
     validate(config, root=workflow.basedir)
     PLANS = plan(config, root=Path.cwd())
