@@ -43,6 +43,27 @@ def median_time(fn, repeats=REPEATS):
     return float(np.median(times))
 
 
+def arrays_of(args) -> list:
+    """The arrays among pictune.kernels.pic.advance's arguments: the state a call changes."""
+    return [a for a in args if isinstance(a, np.ndarray)]
+
+
+def timed_advance(args, steps, work, start, what) -> float:
+    """Seconds of ``steps`` steps of pictune.kernels.pic.advance from the state ``start`` (a copy of
+    ``arrays_of(args)``, put back first, untimed), so that every call times the same steps. A run
+    that stops early would time fewer steps, so it stops the bench, naming ``what``."""
+    from pictune.kernels import pic as k
+
+    for a, a0 in zip(arrays_of(args), start):
+        np.copyto(a, a0)
+    t0 = time.perf_counter()
+    code, done = k.advance(*args, steps, 1.0, 1e9, *work)
+    seconds = time.perf_counter() - t0
+    if code != k.OK or done != steps:
+        raise RuntimeError(f"{what} stopped after {done} of {steps} steps (code {code})")
+    return seconds
+
+
 def pic_case(cells, ppc):
     from pictune.pic import initial_state
     from pictune.scenes import get_scene
@@ -77,17 +98,12 @@ def bench_pic(cases, target_particle_steps=2e7):
         steps = max(2, min(int(target_particle_steps / npart), int(scene.t_end / tau)))
         work = s.work()
         args = pic_args(scene, s, tau)
-        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
+        start = [a.copy() for a in arrays_of(args)]  # every PIC call from t = 0
         k.advance(*args, 1, 1.0, 1e9, *work)  # compile / load outside the timing
         xs = s.x.copy()
         streaming_bound(xs, s.m, 1, 0.0)
         np_steps = max(1, steps // 20)
         state = (s.x.copy(), s.rho.copy(), s.v.copy(), s.eps.copy())
-
-        def pic_run():  # from t = 0 each round
-            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
-            if code != k.OK or done != steps:  # a run that stopped early would time fewer steps
-                raise RuntimeError(f"PIC at {(cells, ppc)} stopped after {done} of {steps} steps (code {code})")
 
         def numpy_run():
             x, rho, v, eps = state
@@ -101,9 +117,7 @@ def bench_pic(cases, target_particle_steps=2e7):
         # machine slows both sides of a ratio alike
         t_pic, t_stream, t_numpy = [], [], []
         for _ in range(REPEATS):
-            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
-                np.copyto(a, a0)
-            t_pic.append(timed(pic_run) / (npart * steps))
+            t_pic.append(timed_advance(args, steps, work, start, f"PIC at {(cells, ppc)}") / (npart * steps))
             t_stream.append(timed(lambda: streaming_bound(xs, s.m, steps, 0.0)) / (npart * steps))
             t_numpy.append(timed(numpy_run) / (npart * np_steps))
         t_pic, t_stream, t_numpy = np.array(t_pic), np.array(t_stream), np.array(t_numpy)
@@ -165,17 +179,7 @@ def bench_scaling(variants=None, repeats=5):
         work = s.work()
         args = pic_args(scene, s, tau, *flags)
         k.advance(*args, warm, 1.0, 1e9, *work)
-        return args, work, steps, [a.copy() for a in args if isinstance(a, np.ndarray)]
-
-    def timed_call(args, work, steps, start):
-        for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
-            np.copyto(a, a0)
-        t0 = time.perf_counter()
-        code, done = k.advance(*args, steps, 1.0, 1e9, *work)
-        seconds = time.perf_counter() - t0
-        if code != k.OK or done != steps:
-            raise RuntimeError(f"a scaling case stopped after {done} of {steps} steps (code {code})")
-        return seconds
+        return args, steps, work, [a.copy() for a in arrays_of(args)], f"{flags} at {(cells, ppc)}"
 
     particles = [(2500, 8), (10000, 8), (40000, 8), (160000, 8)]
     steps = [10, 40, 160]
@@ -183,7 +187,7 @@ def bench_scaling(variants=None, repeats=5):
     out = {"particles": nparts, "steps": steps, "repeats": repeats, "variants": {}}
     for name, flags in (variants or VARIANTS).items():
         cases = [case(c, p, 20, flags, 20) for c, p in particles] + [case(5000, 8, n, flags, max(steps)) for n in steps]
-        times = np.array([[timed_call(*c) for c in cases] for _ in range(repeats)])
+        times = np.array([[timed_advance(*c) for c in cases] for _ in range(repeats)])
         med = np.median(times, axis=0)
         tp, ts = list(med[: len(particles)]), list(med[len(particles) :])
         del cases
@@ -390,20 +394,14 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
         work = s.work()
         args = pic_args(scene, s, tau, *flags)
         k.advance(*args, steps, 1.0, 1e9, *work)  # compile / load, and the first steps' transient, untimed
-        start = [a.copy() for a in args if isinstance(a, np.ndarray)]
-        cases[name] = (args, work, steps, s.x.size, start)
+        cases[name] = (args, work, steps, s.x.size, [a.copy() for a in arrays_of(args)])
     times = {name: [] for name in VARIANTS}
     for _ in range(rounds):
         for name, (args, work, steps, count, start) in cases.items():
-            # every round from the same state, so that each times the same steps (NGP, with no
-            # stable step, blows up a few hundred steps in)
-            for a, a0 in zip((a for a in args if isinstance(a, np.ndarray)), start):
-                np.copyto(a, a0)
-            t0 = time.perf_counter()
-            code, done = k.advance(*args, steps, 1.0, 1e9, *work)
-            times[name].append(1e9 * (time.perf_counter() - t0) / (steps * count))
-            if code != k.OK or done != steps:  # a run that stopped early would time fewer steps
-                raise RuntimeError(f"variant {name!r} stopped after {done} of {steps} steps (code {code})")
+            # every round from the same state (NGP, with no stable step, blows up a few hundred
+            # steps in)
+            seconds = timed_advance(args, steps, work, start, f"variant {name!r}")
+            times[name].append(1e9 * seconds / (steps * count))
     out = {}
     pic = np.array(times["pic"])
     for name, flags in VARIANTS.items():

@@ -82,10 +82,10 @@ def few_minor_ticks(ax) -> None:
     for axis in (ax.xaxis, ax.yaxis):
         if axis.get_scale() == "log":
             axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
-            for major, get, put in ((True, axis.get_major_formatter, axis.set_major_formatter),
-                                    (False, axis.get_minor_formatter, axis.set_minor_formatter)):  # fmt: skip
-                if isinstance(get(), LogFormatterSciNotation) and not isinstance(get(), PlainLogFormatter):
-                    put(PlainLogFormatter(labelOnlyBase=major))
+            if isinstance(axis.get_major_formatter(), LogFormatterSciNotation):
+                axis.set_major_formatter(PlainLogFormatter(labelOnlyBase=True))
+            if isinstance(axis.get_minor_formatter(), LogFormatterSciNotation):
+                axis.set_minor_formatter(PlainLogFormatter(labelOnlyBase=False))
 
 
 def variant_order(df) -> list:
