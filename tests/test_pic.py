@@ -40,6 +40,40 @@ def test_compatible_gradient_conserves_energy_to_round_off():
     assert np.max(np.abs(e / e[0] - 1)) < 1e-12
 
 
+@pytest.mark.parametrize("internal", [False, True])
+def test_the_grid_state_from_totals_returns_its_total_energy(internal):
+    """grid_from_totals sums the new state's energy in its own loop, which the step checks against
+    the energy bound: it must equal total_energy of the state it wrote. Random totals with empty
+    (vacuum) cells among them; summed in another order, so equal to round-off: 1e-14 relative
+    (2000 positive terms, each rounded at 1e-16)."""
+    rng = np.random.default_rng(3)
+    n = 2000
+    mass = rng.random(n) * (rng.random(n) > 0.1)  # about 10% empty
+    mom = rng.normal(size=n) * mass
+    kinetic = 0.5 * np.where(mass > 0, mom**2 / np.where(mass > 0, mass, 1.0), 0.0)
+    etot = mass * (1.0 + rng.random(n)) + (0.0 if internal else kinetic)
+    vol = 0.5 + rng.random(n)
+    rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
+    code, energy = k.grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
+    assert code == k.OK
+    assert np.all(rho[mass == 0] == 0) and np.all(v[mass == 0] == 0) and np.all(eps[mass == 0] == 0)
+    np.testing.assert_allclose(eps[mass > 0], (etot - (0.0 if internal else kinetic))[mass > 0] / mass[mass > 0],
+                               rtol=1e-12)  # fmt: skip
+    assert energy == pytest.approx(k.total_energy(rho, v, eps, vol), rel=1e-14)
+
+
+@pytest.mark.parametrize("internal", [False, True])
+def test_the_carried_energy_on_the_grid_is_the_carrier_s(internal):
+    """The specific energy the particles carry, on the grid before and after stage one: eps, or
+    eps + v^2 / 2 (the same floating-point operations as written here, so equal to the last bit)."""
+    rng = np.random.default_rng(4)
+    v, eps, v_new, eps_new = (rng.normal(size=50) for _ in range(4))
+    q_old, q_new = np.empty(50), np.empty(50)
+    k.carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new)
+    np.testing.assert_array_equal(q_old, eps if internal else eps + 0.5 * v * v)
+    np.testing.assert_array_equal(q_new, eps_new if internal else eps_new + 0.5 * v_new * v_new)
+
+
 def test_uniform_gas_stays_uniform():
     """No spurious force or heat: a uniform gas at rest (A -> 0) stays exactly at rest, including
     at the centre, thanks to the volume correction of the kernel."""
@@ -113,7 +147,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
         if not ordered:
             k.sort_particles(s.x, s.m, s.up, s.qp, 64 * s.x.size)
             k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
-        assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps) == k.OK
+        assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps)[0] == k.OK
     assert through_centre >= 100 and through_wall >= 100
     ds = run(scene, "pic", h=h, tau=tau, ppc=ppc)
     assert ds.attrs["status"] == "ok"

@@ -119,7 +119,7 @@ class State:
     frac: np.ndarray  # (np,) work: fraction of the kernel in that cell
     frac2: np.ndarray  # (np,) work: fraction in the next cell (three-cell kernels only)
     grad: np.ndarray  # (np,) work: APIC's velocity gradient at each particle
-    push: np.ndarray  # (np,) work: the velocity that moves each particle in a step
+    push: np.ndarray  # (np,) work: the velocities that move a block of particles (kernels.transfer)
     rho: np.ndarray  # (n,) cell density
     v: np.ndarray  # (n,) cell velocity
     eps: np.ndarray  # (n,) cell specific internal energy

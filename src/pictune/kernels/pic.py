@@ -156,7 +156,7 @@ def sort_particles(x, m, up, qp, budget):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"reassoc"})
 def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
     """Cell density, velocity and specific internal energy from projected totals: ``etot`` holds
     the projected total energy, or the projected internal energy when ``internal`` (the particles
@@ -168,22 +168,43 @@ def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
 
     Returns
     -------
-    int
-        OK or NEGATIVE_ENERGY.
+    (int, float)
+        OK or NEGATIVE_ENERGY; and the total energy of the new grid state (as :func:`total_energy`,
+        summed in another order).
     """
     bad = 0
+    energy = 0.0
     for i in range(uint64(mass.shape[0])):  # no branches: the loop vectorises
         mi = mass[i]
         full = mi > 0.0
-        vv = mom[i] / mi
-        q = etot[i] / mi
+        r = 1.0 / mi
+        vv = mom[i] * r
+        q = etot[i] * r
         e = q if internal else q - 0.5 * vv * vv
         small = (e < 0.0) & (e > -1e-12 * abs(q))
         bad += 1 if full & (e < 0.0) & (e <= -1e-12 * abs(q)) else 0
-        rho[i] = mi / vol[i] if full else 0.0
-        v[i] = vv if full else 0.0
-        eps[i] = (0.0 if small else e) if full else 0.0
-    return NEGATIVE_ENERGY if bad else OK
+        rho_i = mi / vol[i] if full else 0.0
+        v_i = vv if full else 0.0
+        eps_i = (0.0 if small else e) if full else 0.0
+        rho[i] = rho_i
+        v[i] = v_i
+        eps[i] = eps_i
+        energy += rho_i * vol[i] * (0.5 * v_i * v_i + eps_i)
+    return (NEGATIVE_ENERGY if bad else OK), energy
+
+
+@njit(cache=True, error_model="numpy")
+def carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new):
+    """The specific energy the particles carry, on the grid before and after stage one: internal
+    (eps) or total (eps + v^2 / 2)."""
+    if internal:  # loops, not slice assignments: those take seconds to compile
+        for i in range(uint64(v.shape[0])):
+            q_old[i] = eps[i]
+            q_new[i] = eps_new[i]
+        return
+    for i in range(uint64(v.shape[0])):
+        q_old[i] = eps[i] + 0.5 * v[i] * v[i]
+        q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
 
 
 @njit(cache=True)
@@ -239,13 +260,7 @@ def step(
     code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
     if code != OK:
         return code, False
-    for i in range(n):  # the carried energy on the grid, before and after stage one
-        if internal:
-            q_old[i] = eps[i]
-            q_new[i] = eps_new[i]
-        else:
-            q_old[i] = eps[i] + 0.5 * v[i] * v[i]
-            q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
+    carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new)
     code, ordered = stage_two(
         x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
         mass, mom, etot, affine,
@@ -255,10 +270,9 @@ def step(
     if not ordered:
         sort_particles(x, m, up, qp, 64 * x.shape[0])
         all_weights(x, h, length, n, sph, kernel, cell, frac, frac2)
-    code = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
+    code, e = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
     if code != OK:
         return code, False
-    e = total_energy(rho, v, eps, vol)
     if not np.isfinite(e):
         return NONFINITE, False
     if abs(e - e_ref) > energy_tol * abs(e_ref):
