@@ -44,8 +44,10 @@ def test_compatible_gradient_conserves_energy_to_round_off():
 def test_the_grid_state_from_totals_returns_its_total_energy(internal):
     """grid_from_totals sums the new state's energy in its own loop, which the step checks against
     the energy bound: it must equal total_energy of the state it wrote. Random totals with empty
-    (vacuum) cells among them; summed in another order, so equal to round-off: 1e-14 relative
-    (2000 positive terms, each rounded at 1e-16)."""
+    (vacuum) cells among them. The two sums add the same 2000 positive terms in another order
+    (reassociated): each bounded by about 2000 x 1.1e-16 = 2e-13 relative, a random-walk estimate
+    sqrt(2000) x 1.1e-16 = 5e-15, measured 2.1e-15 at this seed; 1e-14 is twice the estimate. The
+    state itself against the totals: one reciprocal instead of a division, a few roundings, 1e-12."""
     rng = np.random.default_rng(3)
     n = 2000
     mass = rng.random(n) * (rng.random(n) > 0.1)  # about 10% empty
@@ -57,8 +59,10 @@ def test_the_grid_state_from_totals_returns_its_total_energy(internal):
     code, energy = k.grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
     assert code == k.OK
     assert np.all(rho[mass == 0] == 0) and np.all(v[mass == 0] == 0) and np.all(eps[mass == 0] == 0)
-    np.testing.assert_allclose(eps[mass > 0], (etot - (0.0 if internal else kinetic))[mass > 0] / mass[mass > 0],
-                               rtol=1e-12)  # fmt: skip
+    full = mass > 0
+    np.testing.assert_allclose(rho[full], mass[full] / vol[full], rtol=1e-12)
+    np.testing.assert_allclose(v[full], mom[full] / mass[full], rtol=1e-12)
+    np.testing.assert_allclose(eps[full], (etot - (0.0 if internal else kinetic))[full] / mass[full], rtol=1e-12)
     assert energy == pytest.approx(k.total_energy(rho, v, eps, vol), rel=1e-14)
 
 

@@ -25,12 +25,13 @@ ways give the same results to round-off (``tests/test_variants.py``).
 Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
 the vectoriser), and the kernels use numpy's error model (a division by zero gives inf rather than
 an exception check in the loop; the stages test for non-finite values themselves). The stages call
-their passes (:func:`_passes2`, :func:`_passes3`, inlined) in one branch per combination of the
-transfer's flags (FLIP-like, affine), each with the flags as constants, so that the compiled loops
-carry no test of them (at 4 particles per cell the step measured 0.93 times as long). The velocity
-that moves a particle is needed only from its take to its move, within one block or segment, so
+their passes (:func:`_passes2`, :func:`_passes3`, inlined) in two branches: PIC's (not FLIP-like,
+not affine) with the flags as constants, so that its compiled loops carry no test of them (at 4
+particles per cell the step measured 0.93 times as long), and the other transfers' with the flags
+as values (a branch for every combination of the flags compiled 7 s longer). The velocity that
+moves a particle is needed only from its take to its move, within one block or segment, so
 ``push`` holds it at the particle's place in the block (``push[p - lo]``): the first entries of
-the array are a scratch that stays in cache, and the array is never streamed through memory.
+the array are a scratch that stays in cache, and the step does not stream the array through memory.
 """
 
 import numpy as np
