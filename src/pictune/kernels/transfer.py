@@ -576,12 +576,13 @@ def lagrangian_stage3(
     beta = 1.0 - alpha
     segments = flip and count >= segment_min_ppc * n  # PIC by runs at any count (SEGMENT_MIN_PPC)
     # PIC's passes with its flags as constants, so that the compiled loops carry no test of them
+    # (and without the segment path: the three-cell PIC takes by runs at any count)
     if flip or affine:
         escaped = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
                            h, length, tau, sph, kernel, segments, flip, affine)  # fmt: skip
     else:
         escaped = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
-                           h, length, tau, sph, kernel, segments, False, False)  # fmt: skip
+                           h, length, tau, sph, kernel, False, False, False)  # fmt: skip
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
