@@ -156,6 +156,8 @@ def sort_particles(x, m, up, qp, budget):
     return True
 
 
+# reassoc: the energy sum may be reassociated, so that the loop vectorises with it (its round-off
+# differs from total_energy's sequential sum, tests/test_pic.py)
 @njit(cache=True, error_model="numpy", fastmath={"reassoc"})
 def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
     """Cell density, velocity and specific internal energy from projected totals: ``etot`` holds
