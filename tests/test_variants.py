@@ -388,6 +388,41 @@ def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
         np.testing.assert_allclose(a, b, rtol=2e-14, atol=1e-15 * np.abs(b).max())
 
 
+@pytest.mark.parametrize("ppc", [3, 16])
+@pytest.mark.parametrize("name", list(STAGE_VARIANTS))
+def test_stage_two_reports_whether_the_particles_are_still_in_order(name, ppc):
+    """Stage two counts the moved particles' descents block by block (or segment by segment) and
+    reports whether there are none; the step sorts the particles when there are. Particles that do
+    not move (a grid at rest), with two neighbours swapped at the start, inside, at either side of a
+    block boundary (transfer.BLOCK) or at the end, and not at all: the stage reports them out of
+    order exactly when a pair is swapped, both ways (by segments, particle by particle)."""
+    from pictune.kernels import pic as k
+    from pictune.kernels.transfer import BLOCK
+    from pictune.pic import KERNELS, initial_state
+
+    alpha, internal, kernel, affine = STAGE_VARIANTS[name]
+    scene = get_scene("paper")
+    kname = {v: key for key, v in KERNELS.items()}[kernel]
+    base = initial_state(scene, 0.005, ppc, jitter=0.4, seed=3, kernel=kname)
+    count, n = base.x.size, base.rho.size
+    assert count > BLOCK + 1
+    rest = np.zeros(n)
+    for swapped in (None, 1, 7, BLOCK - 1, BLOCK, BLOCK + 1, count - 1):
+        for segment_min_ppc in (0, 10**9):
+            s = initial_state(scene, 0.005, ppc, jitter=0.4, seed=3, kernel=kname)
+            if swapped is not None:
+                s.x[[swapped - 1, swapped]] = s.x[[swapped, swapped - 1]]
+            k.all_weights(s.x, s.h, s.length, n, s.sph, kernel, s.cell, s.frac, s.frac2)
+            mass, mom, qtot = np.empty(n), np.empty(n), np.empty(n)
+            code, ordered = k.stage_two(
+                s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, rest, rest, rest, rest + 1.0,
+                rest + 1.0, alpha, s.h, s.length, 1e-3 * s.h, s.sph, kernel, mass, mom, qtot, affine, segment_min_ppc,
+            )  # fmt: skip
+            assert code == k.OK
+            assert ordered == (swapped is None), (swapped, segment_min_ppc)
+            assert ordered == bool(np.all(np.diff(s.x) >= 0.0))
+
+
 def _numpy_stage_two(s, kernel, v_old, v_new, theta, q_old, q_new, alpha, affine, tau):
     """Stage two with a three-cell kernel written out in numpy from its weights (NGP's are one cell
     of the three): take at the old weights (APIC's slope measured from the weights' centre), move,

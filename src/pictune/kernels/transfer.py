@@ -6,7 +6,8 @@ A stage is four passes over the particles, each a loop the compiler can vectoris
 1. take: each particle's new velocity and carried energy and the velocity that moves it, from the
    grid at its old kernel weights;
 2. move: every particle by tau times that velocity, reflected at r = 0 and at the wall;
-3. weigh: the kernel weights at the new positions;
+3. weigh: the kernel weights at the new positions (and whether the moved particles are still in
+   order: :func:`_descents`);
 4. deposit: mass, momentum and carried energy onto the grid.
 
 Take and deposit read grid values at each particle's cells. The particles are ordered by position,
@@ -76,12 +77,15 @@ def _segment_end(cell, p, count):
 
 
 @njit(**_FAST)
-def _ascending(x):
-    """Whether the particle positions are in ascending order."""
+def _descents(x, lo, hi):
+    """How many of particles lo to hi - 1 lie below the particle before them: the order check of
+    the moved particles, counted block by block (or segment by segment) while the block is in cache,
+    not in a pass of its own over all positions (which made the step at 1.3e6 particles about 1.1
+    times as long: docs/performance.md)."""
     down = 0
-    for p in range(uint64(1), uint64(x.shape[0])):
+    for p in range(uint64(max(lo, 1)), uint64(hi)):
         down += 1 if x[p] < x[p - uint64(1)] else 0
-    return down == 0
+    return down
 
 
 @njit(**_FAST)
@@ -271,6 +275,7 @@ def _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_ne
     count = x.shape[0]
     inv_h = 1.0 / h
     escaped = 0
+    down = 0
     if segments:
         p = 0
         while p < count:
@@ -287,6 +292,7 @@ def _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_ne
                 _weigh_ngp(x, cell, frac, p, q, h, n)
             else:
                 _weigh2(x, cell, frac, p, q, h, length, n, sph)
+            down += _descents(x, p, q)
             p = q
     else:
         for lo in range(0, count, BLOCK):  # blocks that stay in cache through the three passes
@@ -298,7 +304,8 @@ def _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_ne
                 _weigh_ngp(x, cell, frac, lo, hi, h, n)
             else:
                 _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
-    return escaped
+            down += _descents(x, lo, hi)
+    return escaped, down
 
 
 @njit(**_FAST)
@@ -388,10 +395,10 @@ def lagrangian_stage(
     segments = count >= segment_min_ppc * n
     # PIC's passes with its flags as constants, so that the compiled loops carry no test of them
     if flip or affine:
-        escaped = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
+        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
                            length, tau, sph, segments, ngp, flip, affine)  # fmt: skip
     else:
-        escaped = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
+        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
                            length, tau, sph, segments, ngp, False, False)  # fmt: skip
     mass[:] = 0.0
     mom[:] = 0.0
@@ -412,7 +419,7 @@ def lagrangian_stage(
             p = q
     else:
         _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot)
-    return (ESCAPED if escaped else OK), _ascending(x)
+    return (ESCAPED if escaped else OK), down == 0
 
 
 # ---- three-cell (NGP, quadratic B-spline) transfer and deposit ---------------------------------
@@ -537,6 +544,7 @@ def _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_ol
     n = v_new.shape[0]
     count = x.shape[0]
     escaped = 0
+    down = 0
     if segments:
         p = 0
         while p < count:
@@ -550,6 +558,7 @@ def _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_ol
                            (theta[k], theta[k1], theta[k2]))  # fmt: skip
             escaped += _move(x, push, p, q, tau, length)
             _weigh3(x, cell, frac, frac2, p, q, h, length, n, sph, kernel)
+            down += _descents(x, p, q)
             p = q
     else:
         for lo in range(0, count, BLOCK):
@@ -558,7 +567,8 @@ def _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_ol
                    q_old, q_new, theta)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
             _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
-    return escaped
+            down += _descents(x, lo, hi)
+    return escaped, down
 
 
 @njit(**_FAST)
@@ -578,10 +588,10 @@ def lagrangian_stage3(
     # PIC's passes with its flags as constants, so that the compiled loops carry no test of them
     # (and without the segment path: the three-cell PIC takes by runs at any count)
     if flip or affine:
-        escaped = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
+        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
                            h, length, tau, sph, kernel, segments, flip, affine)  # fmt: skip
     else:
-        escaped = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
+        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
                            h, length, tau, sph, kernel, False, False, False)  # fmt: skip
     mass[:] = 0.0
     mom[:] = 0.0
@@ -591,4 +601,4 @@ def lagrangian_stage3(
         q = _segment_end(cell, p, count)
         _add3(cell[p], n, _sums3(m, up, qp, frac, frac2, grad, p, q, affine, h), mass, mom, qtot)
         p = q
-    return (ESCAPED if escaped else OK), _ascending(x)
+    return (ESCAPED if escaped else OK), down == 0
