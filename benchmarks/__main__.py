@@ -83,13 +83,20 @@ def pic_args(scene, s, tau, alpha=0.0, internal=False, kernel=0, affine=False):
             s.length, tau, scene.gamma, s.sph, True, alpha, internal, kernel, affine)  # fmt: skip
 
 
-def bench_pic(cases, target_particle_steps=2e7):
-    """Particle-steps per second of the full step against the streaming bound and plain numpy."""
+def bench_pic(cases, target_particle_steps=2e7, rounds=2 * REPEATS + 1):
+    """Particle-steps per second of the full step against the streaming bound and plain numpy.
+
+    Every case is set up first; then ``rounds`` rounds each time every case in turn (PIC, the
+    streaming kernel, numpy), so that a case's samples are spread over the whole measurement
+    (about half a minute) rather than taken within a few seconds: a slow spell of the machine then
+    moves a few samples of every case, not every sample of one (two fresh-clone runs on this machine
+    timed the (20000, 32) step at 10.9 and 6.9 ns when all five of its rounds were back to back,
+    6.3 ns minutes later in the same run)."""
     from benchmarks.kernels import streaming_bound
     from pictune.kernels import numpy_step
     from pictune.kernels import pic as k
 
-    rows = []
+    setups = []
     for cells, ppc in cases:
         scene, s, tau = pic_case(cells, ppc)
         npart = s.x.size
@@ -105,35 +112,42 @@ def bench_pic(cases, target_particle_steps=2e7):
         np_steps = max(1, steps // 20)
         state = (s.x.copy(), s.rho.copy(), s.v.copy(), s.eps.copy())
 
-        def numpy_run():
+        def numpy_run(s=s, state=state, np_steps=np_steps, tau=tau, gamma=scene.gamma):
             x, rho, v, eps = state
             for _ in range(np_steps):
-                x, rho, v, eps = numpy_step.step(
-                    x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau, scene.gamma, s.sph
-                )
+                x, rho, v, eps = numpy_step.step(x, s.m, rho, v, eps, s.area, s.vol, s.h, s.length, tau, gamma, s.sph)
 
-        # PIC, the streaming kernel and numpy in turn, REPEATS rounds: each figure is a median over
-        # the rounds and each ratio the median of the per-round ratios, so that a slow spell of the
-        # machine slows both sides of a ratio alike
-        t_pic, t_stream, t_numpy = [], [], []
-        for _ in range(REPEATS):
-            t_pic.append(timed_advance(args, steps, work, start, f"PIC at {(cells, ppc)}") / (npart * steps))
-            t_stream.append(timed(lambda: streaming_bound(xs, s.m, steps, 0.0)) / (npart * steps))
-            t_numpy.append(timed(numpy_run) / (npart * np_steps))
-        t_pic, t_stream, t_numpy = np.array(t_pic), np.array(t_stream), np.array(t_numpy)
-        pic_rate = 1.0 / float(np.median(t_pic))
+        setups.append((cells, ppc, npart, steps, args, work, start, xs, s.m, np_steps, numpy_run))
+
+    # PIC, the streaming kernel and numpy in turn: each figure is a median over the rounds and each
+    # ratio the median of the per-round ratios, so that a slow spell slows both sides of a ratio alike
+    t_pic, t_stream, t_numpy = ({c[:2]: [] for c in setups} for _ in range(3))
+    for _ in range(rounds):
+        for cells, ppc, npart, steps, args, work, start, xs, m, np_steps, numpy_run in setups:
+            key = (cells, ppc)
+            t_pic[key].append(timed_advance(args, steps, work, start, f"PIC at {key}") / (npart * steps))
+            t_stream[key].append(timed(lambda: streaming_bound(xs, m, steps, 0.0)) / (npart * steps))
+            t_numpy[key].append(timed(numpy_run) / (npart * np_steps))
+    rows = []
+    for cells, ppc, npart, steps, *_ in setups:
+        key = (cells, ppc)
+        tp, ts, tn = np.array(t_pic[key]), np.array(t_stream[key]), np.array(t_numpy[key])
+        pic_rate = 1.0 / float(np.median(tp))
         rows.append(
             {
                 "cells": cells,
                 "ppc": ppc,
                 "particles": npart,
                 "steps": steps,
+                "rounds": rounds,
                 "pic_particle_steps_per_second": pic_rate,
                 "pic_ns_per_particle_step": 1e9 / pic_rate,
-                "streaming_particle_steps_per_second": 1.0 / float(np.median(t_stream)),
-                "numpy_particle_steps_per_second": 1.0 / float(np.median(t_numpy)),
-                "pic_vs_streaming_ratio": float(np.median(t_pic / t_stream)),
-                "pic_vs_numpy_speedup": float(np.median(t_numpy / t_pic)),
+                # the spread of the rounds: how much the machine moved while this case was timed
+                "pic_ns_quartiles": [float(q) * 1e9 for q in np.percentile(tp, [25, 75])],
+                "streaming_particle_steps_per_second": 1.0 / float(np.median(ts)),
+                "numpy_particle_steps_per_second": 1.0 / float(np.median(tn)),
+                "pic_vs_streaming_ratio": float(np.median(tp / ts)),
+                "pic_vs_numpy_speedup": float(np.median(tn / tp)),
             }
         )
     return rows

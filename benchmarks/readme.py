@@ -46,6 +46,9 @@ def render(bench: dict) -> str:
     rows = [
         (f"PIC step, ns per particle-step ({largest['cells']} cells, {largest['ppc']} ppc)",
          _num(bench["pic_ns_per_particle_step"]), _target(bench, "pic_ns_per_particle_step")),
+        (f"PIC step there, middle half of its {largest.get('rounds', '?')} rounds (spread over the cases' timing)",
+         " to ".join(_num(q) for q in largest["pic_ns_quartiles"]) if "pic_ns_quartiles" in largest
+         else "not measured", ""),
         (f"PIC step / bound of moving its {v['variants']['pic']['bytes']} bytes at the streaming bandwidth "
          f"({_num(v['bandwidth_bytes_per_second'] / 1e9)} GB/s)", _num(bench["pic_vs_bandwidth_bound"]), ""),
         ("PIC speed-up over plain numpy, largest case", _num(bench["pic_vs_numpy_speedup"]),

@@ -19,7 +19,7 @@ def _bench():
         "date": "2026-12-14",
         "pic": [
             {"cells": 200, "ppc": 4, "pic_vs_numpy_speedup": 11.25},
-            {"cells": 20000, "ppc": 32, "pic_vs_numpy_speedup": 23.5},
+            {"cells": 20000, "ppc": 32, "pic_vs_numpy_speedup": 23.5, "rounds": 11, "pic_ns_quartiles": [5.5, 6.25]},
         ],
         "variants": {
             "cells": 20000,
@@ -58,6 +58,7 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     text = readme.render(_bench())
     assert "at commit 0123456 with uncommitted changes on 2026-12-14" in text
     assert "| PIC step, ns per particle-step (20000 cells, 32 ppc) | 5.75 | <= 6.0: met |" in text
+    assert "middle half of its 11 rounds (spread over the cases' timing) | 5.5 to 6.25 |" in text
     assert "| share of core time outside the solvers | 0.625 | <= 0.15: **missed** |" in text
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
