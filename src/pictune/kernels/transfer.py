@@ -395,11 +395,11 @@ def lagrangian_stage(
     segments = count >= segment_min_ppc * n
     # PIC's passes with its flags as constants, so that the compiled loops carry no test of them
     if flip or affine:
-        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
-                           length, tau, sph, segments, ngp, flip, affine)  # fmt: skip
+        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
+                                 h, length, tau, sph, segments, ngp, flip, affine)  # fmt: skip
     else:
-        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h,
-                           length, tau, sph, segments, ngp, False, False)  # fmt: skip
+        escaped, down = _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
+                                 h, length, tau, sph, segments, ngp, False, False)  # fmt: skip
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
@@ -588,11 +588,11 @@ def lagrangian_stage3(
     # PIC's passes with its flags as constants, so that the compiled loops carry no test of them
     # (and without the segment path: the three-cell PIC takes by runs at any count)
     if flip or affine:
-        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
-                           h, length, tau, sph, kernel, segments, flip, affine)  # fmt: skip
+        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha,
+                                 beta, h, length, tau, sph, kernel, segments, flip, affine)  # fmt: skip
     else:
-        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta,
-                           h, length, tau, sph, kernel, False, False, False)  # fmt: skip
+        escaped, down = _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha,
+                                 beta, h, length, tau, sph, kernel, False, False, False)  # fmt: skip
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
