@@ -224,7 +224,7 @@ def test_report_renders(study):
     from docutils.core import publish_parts
 
     targets = "".join(f"\n.. _{scene}: #\n" for scene in ("paper", "acoustic", "stiff", "sedov", "extremes"))
-    publish_parts(front + targets, writer_name="html", settings_overrides={"halt_level": 2, "report_level": 5})
+    publish_parts(front + targets, writer="html", settings_overrides={"halt_level": 2, "report_level": 5})
 
 
 def _refused(tmp_path, cfg, *needles):
