@@ -268,8 +268,8 @@ ds = run(scene, "pic", h=1e-4, tau=1e-5, ppc=100, transfer="flip")  # a FLIP run
 peak = status("VmHWM:")
 n, npart = ds.sizes["r"], ds.attrs["particles"]
 # particle x, m, u, q and five work arrays (cell, two kernel fractions, gradient, push velocity);
-# grid state, geometry, eight work arrays
-arrays = 9 * 8 * npart + 14 * 8 * n
+# grid state, geometry, seven work arrays
+arrays = 9 * 8 * npart + 13 * 8 * n
 print(json.dumps({"particles": npart, "cells": n, "import_rss_bytes": base, "peak_rss_bytes": peak,
                   "array_bytes": arrays, "peak_memory_ratio": (peak - base) / arrays}))
 """

@@ -67,15 +67,49 @@ def test_the_grid_state_from_totals_returns_its_total_energy(internal):
 
 
 @pytest.mark.parametrize("internal", [False, True])
-def test_the_carried_energy_on_the_grid_is_the_carrier_s(internal):
-    """The specific energy the particles carry, on the grid before and after stage one: eps, or
-    eps + v^2 / 2 (the same floating-point operations as written here, so equal to the last bit)."""
-    rng = np.random.default_rng(4)
-    v, eps, v_new, eps_new = (rng.normal(size=50) for _ in range(4))
-    q_old, q_new = np.empty(50), np.empty(50)
-    k.carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new)
-    np.testing.assert_array_equal(q_old, eps if internal else eps + 0.5 * v * v)
+@pytest.mark.parametrize("blocks", [(1,), (2,), (3,), (1, -1), (1, 0), (1, 1), (1, 2), (1, 3), (2, 5)])
+def test_stage_one_and_the_carried_energy_equal_stage_one_written_out_in_numpy(blocks, internal):
+    """Stage one as the step calls it (``stage_one``: velocity and energy loops block by block,
+    writing the carried energies) against stage one written out in numpy
+    (pictune.kernels.numpy_step.eulerian), on grids of 1, 2 and 3 cells and of one or two blocks
+    (``GRID_BLOCK``) and a few cells more or less, so that every block edge and both boundary cells
+    are met: a random spherical state with empty (vacuum) cells. The velocities agree to round-off
+    (the two divide in another order: 1e-13 relative, or 1e-15 of the largest value near zero); the
+    carried energies are eps^{n+1} of ``eulerian_stage`` (internal) or eps^{n+1} + v^2 / 2, and
+    q^n = eps^n + v^2 / 2 (total) or not written (internal: the step passes eps itself), to the last
+    bit (the same operations). A negative and a non-finite energy are reported from any block."""
+    from pictune.kernels import numpy_step
+
+    n = blocks[0] if len(blocks) == 1 else blocks[0] * k.GRID_BLOCK + blocks[1]
+    rng = np.random.default_rng(n)
+    h, tau, gamma = 1.0 / n, 0.05 / n, 1.4
+    faces = h * np.arange(n + 1)
+    area, vol = 4 * np.pi * faces**2, 4 * np.pi / 3 * np.diff(faces**3)
+    rho, eps, v = 0.5 + rng.random(n), 1.0 + rng.random(n), rng.normal(0.0, 0.3, n)
+    if n > 3:
+        rho[[n // 3, n - 2]] = 0.0  # vacuum
+        eps[[n // 3, n - 2]] = v[[n // 3, n - 2]] = 0.0
+    v_new, theta, q_old, q_new = (np.full(n, np.nan) for _ in range(4))
+    code = k.stage_one(rho, v, eps, area, vol, h, tau, gamma, True, internal, v_new, theta, q_old, q_new)
+    assert code == k.OK
+    want_v, want_theta, want_eps = numpy_step.eulerian(rho, v, eps, area, vol, h, tau, gamma)
+    for got, want in ((v_new, want_v), (theta, want_theta), (q_new - (0.0 if internal else 0.5 * v_new**2), want_eps)):
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-15 * np.abs(want).max())
+    if internal:
+        assert np.all(np.isnan(q_old))
+    else:
+        np.testing.assert_array_equal(q_old, eps + 0.5 * v * v)
+    # the eulerian_stage of the tests and callers is the same loops, writing eps^{n+1}
+    eps_new = np.empty(n)
+    assert k.eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, True, np.empty(n), np.empty(n), eps_new) == k.OK
     np.testing.assert_array_equal(q_new, eps_new if internal else eps_new + 0.5 * v_new * v_new)
+    for cell in {0, n - 1, min(k.GRID_BLOCK, n - 1), min(k.GRID_BLOCK + 1, n - 1)}:
+        for bad, verdict in ((-1.0, k.NEGATIVE_ENERGY), (np.nan, k.NONFINITE)):
+            e = eps.copy()
+            rho_c = rho.copy()
+            rho_c[cell], e[cell] = 1.0, bad
+            assert k.stage_one(rho_c, v, e, area, vol, h, tau, gamma, True, internal, v_new, theta, q_old,
+                               q_new) == verdict, (cell, bad)  # fmt: skip
 
 
 def test_uniform_gas_stays_uniform():
@@ -122,7 +156,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
     tau = 0.5 * h / scene.max_signal_speed()
     s = initial_state(scene, h, ppc)
     n = s.rho.size
-    v_new, theta, e_new, mass, mom, etot, q_old, _ = s.work()
+    v_new, theta, mass, mom, etot, q_old, e_new = s.work()
     k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
     steps = int(np.rint(scene.t_end / tau))
     through_centre = through_wall = 0

@@ -135,8 +135,8 @@ class State:
         return (self.x, self.m, self.up, self.qp, self.cell, self.frac, self.frac2, self.grad, self.push)
 
     def work(self):
-        """The eight (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
-        return [np.empty(self.rho.size) for _ in range(8)]
+        """The seven (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
+        return [np.empty(self.rho.size) for _ in range(7)]
 
 
 def initial_state(

@@ -30,9 +30,9 @@ def _deposit(left, wl, wr, values, n):
     return np.bincount(left, wl * values, minlength=n) + np.bincount(right, wr * values, minlength=n)
 
 
-def step(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph):
-    """One full PIC step; returns the new (x, rho, v, eps) (inputs are not modified)."""
-    n = rho.size
+def eulerian(rho, v, eps, area, vol, h, tau, gamma):
+    """Stage one with the paper's gradient: the new velocity, the time-centred velocity and the new
+    specific internal energy of every cell (empty cells vacuum)."""
     g1 = gamma - 1.0
     p = g1 * rho * eps
     pl = np.concatenate(([p[0]], p[:-1]))
@@ -44,6 +44,13 @@ def step(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph):
     w = np.concatenate(([0.0], 0.5 * (theta[1:] + theta[:-1]), [0.0]))
     div = (area[1:] * w[1:] - area[:-1] * w[:-1]) / vol
     eps_new = np.where(full, eps * (1.0 - tau * g1 * div), 0.0)
+    return v_new, theta, eps_new
+
+
+def step(x, m, rho, v, eps, area, vol, h, length, tau, gamma, sph):
+    """One full PIC step; returns the new (x, rho, v, eps) (inputs are not modified)."""
+    n = rho.size
+    v_new, theta, eps_new = eulerian(rho, v, eps, area, vol, h, tau, gamma)
     left, wl, wr = _weights(x, h, length, n, sph)
     right = np.minimum(left + 1, n - 1)
     u = wl * theta[left] + wr * theta[right]

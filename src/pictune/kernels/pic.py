@@ -58,9 +58,22 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
     int
         OK, or NEGATIVE_ENERGY if some eps^{n+1} < 0, or NONFINITE.
     """
+    return stage_one(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, True, v_new, theta, eps_new, eps_new)
+
+
+# Cells per block of stage one: its velocity loop and its energy loop run block by block, so that
+# the energy loop reads the block's values from cache (one pass over the grid's arrays, not two).
+GRID_BLOCK = 1024
+
+
+@njit(cache=True, error_model="numpy")
+def stage_one(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, internal, v_new, theta, q_old, q_new):
+    """:func:`eulerian_stage`, writing instead of eps^{n+1} the specific energy the particles carry
+    before and after it: q_new = eps^{n+1}, q_old untouched (``internal``: the caller passes eps as
+    q_old), or q = eps + v^2 / 2 at both times. Returns as :func:`eulerian_stage`."""
     n = rho.shape[0]
     g1 = gamma - 1.0
-    # The first and last cells (their ghosts), then the interior in a loop without branches, which
+    # The first and last cells (their ghosts), then the interior in loops without branches, which
     # the compiler vectorises; the same operations in the same order in every cell. (The helpers
     # take scalars: an array passed to an inlined function costs a reference count per call.)
     last = n - 1
@@ -68,29 +81,66 @@ def eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new,
     p_last = g1 * rho[last] * eps[last]
     v_new[0], theta[0] = _new_velocity(rho[0], v[0], area[0], area[1], vol[0], h, tau, paper_gradient, p_first,
                                        p_first, g1 * rho[1] * eps[1] if n > 1 else p_first)  # fmt: skip
-    for i in range(1, last):  # a known positive start: no wraparound check
-        v_new[i], theta[i] = _new_velocity(rho[i], v[i], area[i], area[i + 1], vol[i], h, tau, paper_gradient,
-                                           g1 * rho[i - 1] * eps[i - 1], g1 * rho[i] * eps[i],
-                                           g1 * rho[i + 1] * eps[i + 1])  # fmt: skip
+    bad = 0
+    for lo in range(1, last, GRID_BLOCK):
+        hi = min(lo + GRID_BLOCK, last)
+        _velocities(rho, v, eps, area, vol, h, tau, g1, paper_gradient, v_new, theta, lo, hi)
+        # the energies whose face velocities are known: up to the cell before the block's last
+        bad += _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, max(lo - 1, 1), hi - 1)
     if n > 1:
         v_new[last], theta[last] = _new_velocity(rho[last], v[last], area[last], area[n], vol[last], h, tau,
                                                  paper_gradient, g1 * rho[last - 1] * eps[last - 1], p_last,
                                                  p_last)  # fmt: skip
+    if last > 1:
+        bad += _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, last - 1, last)
     # face velocities: zero at r = 0 and at the wall
-    eps_new[0], bad = _new_energy(rho[0], eps[0], area[0], area[1], vol[0], tau, g1, 0.0,
-                                  0.5 * (theta[0] + theta[1]) if n > 1 else 0.0, v_new[0])  # fmt: skip
-    for i in range(1, last):
-        eps_new[i], flag = _new_energy(rho[i], eps[i], area[i], area[i + 1], vol[i], tau, g1,
-                                       0.5 * (theta[i - 1] + theta[i]), 0.5 * (theta[i] + theta[i + 1]),
-                                       v_new[i])  # fmt: skip
-        bad += flag
+    e, flag = _new_energy(rho[0], eps[0], area[0], area[1], vol[0], tau, g1, 0.0,
+                          0.5 * (theta[0] + theta[1]) if n > 1 else 0.0, v_new[0])  # fmt: skip
+    bad += flag
+    _carry(q_old, q_new, 0, e, eps[0], v[0], v_new[0], internal)
     if n > 1:
-        eps_new[last], flag = _new_energy(rho[last], eps[last], area[last], area[n], vol[last], tau, g1,
-                                          0.5 * (theta[last - 1] + theta[last]), 0.0, v_new[last])  # fmt: skip
+        e, flag = _new_energy(rho[last], eps[last], area[last], area[n], vol[last], tau, g1,
+                              0.5 * (theta[last - 1] + theta[last]), 0.0, v_new[last])  # fmt: skip
         bad += flag
+        _carry(q_old, q_new, last, e, eps[last], v[last], v_new[last], internal)
     if bad >= _NONFINITE_MARK:
         return NONFINITE
     return NEGATIVE_ENERGY if bad else OK
+
+
+@njit(cache=True, error_model="numpy")
+def _velocities(rho, v, eps, area, vol, h, tau, g1, paper_gradient, v_new, theta, lo, hi):
+    """Stage one's velocities of the interior cells lo to hi - 1."""
+    one = uint64(1)
+    for i in range(uint64(lo), uint64(hi)):
+        v_new[i], theta[i] = _new_velocity(rho[i], v[i], area[i], area[i + one], vol[i], h, tau, paper_gradient,
+                                           g1 * rho[i - one] * eps[i - one], g1 * rho[i] * eps[i],
+                                           g1 * rho[i + one] * eps[i + one])  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, lo, hi):
+    """Stage one's energies of the interior cells lo to hi - 1, as carried energies (see
+    :func:`stage_one`); returns the sum of their flags (:func:`_new_energy`)."""
+    one = uint64(1)
+    bad = 0
+    for i in range(uint64(lo), uint64(hi)):
+        e, flag = _new_energy(rho[i], eps[i], area[i], area[i + one], vol[i], tau, g1,
+                              0.5 * (theta[i - one] + theta[i]), 0.5 * (theta[i] + theta[i + one]),
+                              v_new[i])  # fmt: skip
+        bad += flag
+        _carry(q_old, q_new, i, e, eps[i], v[i], v_new[i], internal)
+    return bad
+
+
+@njit(cache=True, inline="always")
+def _carry(q_old, q_new, i, e, eps_i, v_i, vnew_i, internal):
+    """The carried energies of cell i from its new specific internal energy e."""
+    if internal:
+        q_new[i] = e
+    else:
+        q_old[i] = eps_i + 0.5 * v_i * v_i
+        q_new[i] = e + 0.5 * vnew_i * vnew_i
 
 
 # _new_energy counts a negative energy as 1 and a non-finite value as this (so one sum says both)
@@ -195,20 +245,6 @@ def grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal=False):
     return (NEGATIVE_ENERGY if bad else OK), energy
 
 
-@njit(cache=True, error_model="numpy")
-def carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new):
-    """The specific energy the particles carry, on the grid before and after stage one: internal
-    (eps) or total (eps + v^2 / 2)."""
-    if internal:  # loops, not slice assignments: those take seconds to compile
-        for i in range(uint64(v.shape[0])):
-            q_old[i] = eps[i]
-            q_new[i] = eps_new[i]
-        return
-    for i in range(uint64(v.shape[0])):
-        q_old[i] = eps[i] + 0.5 * v[i] * v[i]
-        q_new[i] = eps_new[i] + 0.5 * v_new[i] * v_new[i]
-
-
 @njit(cache=True)
 def deposit(x, m, q, h, length, n, sph, mass, total, kernel=0):
     """Project particles to the grid: cell mass and cell total of a per-particle specific quantity q,
@@ -248,7 +284,7 @@ def total_energy(rho, v, eps, vol):
 @njit(cache=True)
 def step(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-    alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -259,13 +295,14 @@ def step(
         step; the other failures stop inside it).
     """
     n = rho.shape[0]
-    code = eulerian_stage(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, v_new, theta, eps_new)
+    # the particles carry eps (then q_old is eps itself) or eps + v^2 / 2
+    q_before = eps if internal else q_old
+    code = stage_one(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, internal, v_new, theta, q_before, q_new)
     if code != OK:
         return code, False
-    carried_energy(v, eps, v_new, eps_new, internal, q_old, q_new)
     code, ordered = stage_two(
-        x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, kernel,
-        mass, mom, etot, affine,
+        x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_before, q_new, alpha, h, length, tau, sph,
+        kernel, mass, mom, etot, affine,
     )  # fmt: skip
     if code != OK:
         return code, False
@@ -298,7 +335,7 @@ def max_signal_speed(rho, v, eps, gamma):
 @njit(cache=True)
 def advance(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-    alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot, q_old, q_new,
+    alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -323,7 +360,7 @@ def advance(
     affine : APIC's affine velocity transfer (see :func:`lagrangian_stage`).
     nsteps : int
     e_ref, energy_tol : initial total energy and the relative bound on its change.
-    v_new, theta, eps_new, mass, mom, etot, q_old, q_new : (n,) work arrays.
+    v_new, theta, mass, mom, etot, q_old, q_new : (n,) work arrays.
 
     Returns
     -------
@@ -334,7 +371,7 @@ def advance(
     for k in range(nsteps):
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
-            paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot,
+            paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
             q_old, q_new,
         )  # fmt: skip
         if code != OK:
@@ -345,7 +382,7 @@ def advance(
 @njit(cache=True)
 def advance_to(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
-    paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, eps_new, mass, mom,
+    paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, mass, mom,
     etot, q_old, q_new,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
@@ -368,7 +405,7 @@ def advance_to(
             tau = t_target - t
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
-            paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, eps_new, mass, mom, etot,
+            paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
             q_old, q_new,
         )  # fmt: skip
         if completed:
