@@ -178,12 +178,17 @@ def bench_lagrangian(sizes, target_zone_steps=2e7):
     return rows
 
 
-def bench_scaling(variants=None, repeats=5):
+def bench_scaling(variants=None, rounds=2 * REPEATS + 1):
     """Cost against particle count at fixed steps, and against steps at fixed particles, for every
-    variant: the fitted exponents (1 when the cost is linear). A variant's seven cases run in turn,
-    ``repeats`` rounds, each call from the same state (after an untimed first call); a case's
-    cost is its median over the rounds, so that a slow spell of the machine does not tilt the fit.
-    A run that stops early would time fewer steps, so it stops the bench."""
+    variant: the fitted exponents (1 when the cost is linear). Every variant's seven cases are set
+    up first (each from the state after the same untimed steps); then ``rounds`` rounds each time
+    every case of every variant in turn, so that a case's samples are spread over the whole
+    measurement (under a minute) and a slow spell of the machine moves a few samples of every case
+    rather than every sample of one variant. A case's cost is its median over the rounds. (With the
+    rounds of one variant back to back, two runs timed APIC's, blend's or blend-internal's cases
+    in cache about 1.8 times slower than the other variants' while their largest case was not, and
+    fitted them exponents of 0.98 to 1.03.) A run that stops early would time fewer steps, so it
+    stops the bench."""
     from pictune.kernels import pic as k
 
     def case(cells, ppc, steps, flags, warm):
@@ -198,13 +203,20 @@ def bench_scaling(variants=None, repeats=5):
     particles = [(2500, 8), (10000, 8), (40000, 8), (160000, 8)]
     steps = [10, 40, 160]
     nparts = [c * p for c, p in particles]
-    out = {"particles": nparts, "steps": steps, "repeats": repeats, "variants": {}}
-    for name, flags in (variants or VARIANTS).items():
-        cases = [case(c, p, 20, flags, 20) for c, p in particles] + [case(5000, 8, n, flags, max(steps)) for n in steps]
-        times = np.array([[timed_advance(*c) for c in cases] for _ in range(repeats)])
-        med = np.median(times, axis=0)
+    variants = variants or VARIANTS
+    cases = {
+        name: [case(c, p, 20, flags, 20) for c, p in particles] + [case(5000, 8, n, flags, max(steps)) for n in steps]
+        for name, flags in variants.items()
+    }
+    times = {name: [] for name in variants}
+    for _ in range(rounds):
+        for name, cs in cases.items():
+            times[name].append([timed_advance(*c) for c in cs])
+    del cases
+    out = {"particles": nparts, "steps": steps, "rounds": rounds, "variants": {}}
+    for name in variants:
+        med = np.median(np.array(times[name]), axis=0)
         tp, ts = list(med[: len(particles)]), list(med[len(particles) :])
-        del cases
         out["variants"][name] = {
             "seconds_at_20_steps": tp,
             "seconds_at_40000_particles": ts,
