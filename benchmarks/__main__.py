@@ -1,6 +1,7 @@
 """Run every benchmark, print a table and write results/bench/bench.json.
 
-Every figure is the median over repeats (``REPEATS``), measured on this machine in this process
+Every figure is the median over repeated calls (``REPEATS``; 2 ``REPEATS`` + 1 rounds where cases
+are timed in turn), measured on this machine in this process
 (or in fresh subprocesses where start-up is the subject), beside the core count and the package
 versions. What a ratio compares is timed in turn, round after round, and the ratio is the median of
 the per-round ratios, so that a slow spell of the machine slows both sides alike. Targets are
@@ -187,8 +188,8 @@ def bench_scaling(variants=None, rounds=2 * REPEATS + 1):
     rather than every sample of one variant. A case's cost is its median over the rounds. (With the
     rounds of one variant back to back, two runs timed APIC's, blend's or blend-internal's cases
     in cache about 1.8 times slower than the other variants' while their largest case was not, and
-    fitted them exponents of 0.98 to 1.03.) A run that stops early would time fewer steps, so it
-    stops the bench."""
+    fitted them exponents of 0.98 to 1.04.) Every case is held at once with a copy of its starting
+    state: about 2 GB. A run that stops early would time fewer steps, so it stops the bench."""
     from pictune.kernels import pic as k
 
     def case(cells, ppc, steps, flags, warm):

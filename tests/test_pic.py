@@ -87,8 +87,8 @@ def test_stage_one_and_the_carried_energy_equal_stage_one_written_out_in_numpy(b
     area, vol = 4 * np.pi * faces**2, 4 * np.pi / 3 * np.diff(faces**3)
     rho, eps, v = 0.5 + rng.random(n), 1.0 + rng.random(n), rng.normal(0.0, 0.3, n)
     if n > 3:
-        rho[[n // 3, n - 2]] = 0.0  # vacuum
-        eps[[n // 3, n - 2]] = v[[n // 3, n - 2]] = 0.0
+        rho[[n // 3, n // 2]] = 0.0  # vacuum
+        eps[[n // 3, n // 2]] = v[[n // 3, n // 2]] = 0.0
     v_new, theta, q_old, q_new = (np.full(n, np.nan) for _ in range(4))
     code = k.stage_one(rho, v, eps, area, vol, h, tau, gamma, True, internal, v_new, theta, q_old, q_new)
     assert code == k.OK
@@ -147,9 +147,10 @@ def test_particles_never_cross_the_centre_or_the_wall():
     moves by tau u. The stiff scene (A = 1e3, hot-spot sound speed 32 c0) at h = 0.02, ppc = 4 and
     half the initial CFL step is chosen because it exercises both reflections: in its 1846 steps
     to t = 0.35 the push carries a particle through the centre 1712 times and through the wall 813
-    times (measured; the test requires at least 100 of each). Without the reflection the kernel
-    would report ESCAPED (and clamp the particle), which fails the checks on the code and on the
-    mirrored positions. At the end the grid equals the solver's own run (pictune.run), so the
+    times (measured; the test requires at least 100 of each), and 554 steps leave particles out of
+    order, which the stage must report (it counts descents block by block after the move; the test
+    requires 100). Without the reflection the kernel would report ESCAPED (and clamp the particle),
+    which fails the checks on the code and on the mirrored positions. At the end the grid equals the solver's own run (pictune.run), so the
     stepping here is the solver's."""
     scene = get_scene("stiff")
     h, ppc, length = 0.02, 4, scene.length
@@ -159,7 +160,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
     v_new, theta, mass, mom, etot, q_old, e_new = s.work()
     k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
     steps = int(np.rint(scene.t_end / tau))
-    through_centre = through_wall = 0
+    through_centre = through_wall = disordered = 0
     for _ in range(steps):
         assert (
             k.eulerian_stage(s.rho, s.v, s.eps, s.area, s.vol, h, tau, scene.gamma, True, v_new, theta, e_new) == k.OK
@@ -175,6 +176,9 @@ def test_particles_never_cross_the_centre_or_the_wall():
         )  # fmt: skip
         assert code == k.OK
         assert np.all((s.x >= 0.0) & (s.x <= length))
+        # the stage's order verdict, counted block by block after the move, is the positions' own
+        assert ordered == bool(np.all(np.diff(s.x) >= 0.0))
+        disordered += not ordered
         below, above = pushed < 0.0, pushed > length
         # the same floating-point operations as the kernel's, so equal to the last bit
         np.testing.assert_array_equal(s.x[below], -pushed[below])
@@ -187,6 +191,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
             k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
         assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps)[0] == k.OK
     assert through_centre >= 100 and through_wall >= 100
+    assert disordered >= 100
     ds = run(scene, "pic", h=h, tau=tau, ppc=ppc)
     assert ds.attrs["status"] == "ok"
     np.testing.assert_array_equal(ds["density"].values[-1], s.rho)

@@ -270,7 +270,8 @@ def _deposit2(m, up, qp, cell, frac, grad, affine, h, mass, mom, qtot):
 def _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, beta, h, length, tau, sph,
              segments, ngp, flip, affine):  # fmt: skip
     """Take, move and weigh of :func:`lagrangian_stage` (segment by segment, or block by block);
-    returns the count of escaped particles."""
+    returns the count of escaped particles and the count of descents of the moved particles
+    (:func:`_descents`)."""
     n = v_new.shape[0]
     count = x.shape[0]
     inv_h = 1.0 / h
