@@ -150,8 +150,8 @@ def test_particles_never_cross_the_centre_or_the_wall():
     times (measured; the test requires at least 100 of each), and 554 steps leave particles out of
     order, which the stage must report (it counts descents block by block after the move; the test
     requires 100). Without the reflection the kernel would report ESCAPED (and clamp the particle),
-    which fails the checks on the code and on the mirrored positions. At the end the grid equals the solver's own run (pictune.run), so the
-    stepping here is the solver's."""
+    which fails the checks on the code and on the mirrored positions. At the end the grid equals the
+    solver's own run (pictune.run), so the stepping here is the solver's."""
     scene = get_scene("stiff")
     h, ppc, length = 0.02, 4, scene.length
     tau = 0.5 * h / scene.max_signal_speed()
