@@ -184,12 +184,12 @@ def bench_scaling(variants=None, rounds=2 * REPEATS + 1):
     variant: the fitted exponents (1 when the cost is linear). Every variant's seven cases are set
     up first (each from the state after the same untimed steps); then ``rounds`` rounds each time
     every case of every variant in turn, so that a case's samples are spread over the whole
-    measurement (under a minute) and a slow spell of the machine moves a few samples of every case
+    measurement and a slow spell of the machine moves a few samples of every case
     rather than every sample of one variant. A case's cost is its median over the rounds. (With the
     rounds of one variant back to back, two runs timed APIC's, blend's or blend-internal's cases
     in cache about 1.8 times slower than the other variants' while their largest case was not, and
     fitted them exponents of 0.98 to 1.04.) Every case is held at once with a copy of its starting
-    state: about 2 GB. A run that stops early would time fewer steps, so it stops the bench."""
+    state: about 2 GB by count. A run that stops early would time fewer steps, so it stops the bench."""
     from pictune.kernels import pic as k
 
     def case(cells, ppc, steps, flags, warm):
