@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from benchmarks import readme
@@ -105,3 +106,28 @@ def test_the_bytes_a_step_must_move():
     assert step_bytes(0.0, False, 0, False) == step_bytes(0.0, False, 1, False) == 56
     assert step_bytes(1.0, False, 0, False) == step_bytes(0.0, False, 0, True) == 88
     assert step_bytes(0.0, False, 2, False) == 72
+
+
+def test_the_layout_experiment_compares_two_layouts_of_the_same_step():
+    """benchmarks/layout.py times one step in two layouts of the particle arrays; the comparison is
+    fair only if both do the same arithmetic. They do it in the same order, so after 50 steps of a
+    fiftieth of a cell at speeds up to about 1 (particles cross cells, so the weights change) every
+    particle quantity and every grid sum must agree to the last bit."""
+    from benchmarks import layout
+
+    arrays, rows = layout.case(3 * layout.BLOCK + 17, seed=3)  # three blocks and a partial one
+    h = arrays[-1]
+    arrays = arrays[:-2] + (h / 50, h)
+    rows = rows[:-2] + (h / 50, h)
+    cells_before = arrays[5].copy()
+    for _ in range(50):
+        layout.step_arrays(*arrays)
+        layout.step_rows(*rows)
+    x, m, up, qp, frac, cell = arrays[:6]
+    P = rows[0]
+    assert (cell != cells_before).any(), "no particle changed cell: the test would not see the weights"
+    for j, a in enumerate((x, m, up, qp, frac, cell.astype(np.float64))):
+        assert np.array_equal(a, P[:, j]), layout.FIELDS[j]
+    for a, b in zip(arrays[-5:-2], rows[-5:-2]):  # mass, momentum, energy on the grid
+        assert np.array_equal(a, b)
+        assert a.any()
