@@ -298,13 +298,33 @@ READY = re.compile(r"ready for the first solve after ([0-9.]+) s")
 WROTE = re.compile(r"wrote (\d+) figures \(PNG and PDF\) in ([0-9.]+) s")
 
 
+def solver_seconds(results: Path) -> tuple[float, int]:
+    """The seconds a study's solvers spent, and the runs they made: the ``wall_seconds`` of every
+    run file under ``results`` (sweep points, bisection probes, references), each file once. The
+    run store keeps every solved run in its cache and hard-links it into each job folder that uses
+    it (pictune.study.store), so a run served again is the same file and was solved once. Files
+    without the attribute (the metrics tables) are not runs."""
+    import netCDF4
+
+    seen, total, runs = set(), 0.0, 0
+    for f in sorted(results.rglob("*.nc")):
+        st = f.stat()
+        if (st.st_dev, st.st_ino) in seen:
+            continue
+        seen.add((st.st_dev, st.st_ino))
+        with netCDF4.Dataset(f) as ds:
+            if "wall_seconds" in ds.ncattrs():
+                total += float(ds.getncattr("wall_seconds"))
+                runs += 1
+    return total, runs
+
+
 def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
     """The default study in a fresh folder (numba cache shared and warm): wall time, the sum of
-    solver times (every run's wall_seconds), the share of the cores' time outside the solvers,
+    solver times (:func:`solver_seconds`), the share of the cores' time outside the solvers,
     1 - solver / (wall x cores), and core utilisation, sum of job times / (wall x cores), with
     job times from Snakemake's benchmark files."""
     import pandas as pd
-    import xarray as xr
 
     work = Path(tempfile.mkdtemp(prefix="pictune-study-"))
     try:
@@ -327,17 +347,7 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
             capture_output=True,
         )
         wall = time.perf_counter() - t0
-        solver = 0.0
-        for f in (work / "results").glob("*/metrics.csv"):
-            solver += pd.read_csv(f)["wall_seconds"].sum()
-        counted = {str(p) for f in (work / "results").glob("*/metrics.csv") for p in pd.read_csv(f)["run_file"]}
-        for f in (work / "results").glob("*/runs/*.nc"):
-            if str(f.relative_to(work)) not in counted:
-                with xr.open_dataset(f) as ds:
-                    solver += float(ds.attrs["wall_seconds"])
-        for f in (work / "results").glob("*/reference.nc"):
-            with xr.open_dataset(f) as ds:
-                solver += float(ds.attrs["wall_seconds"])
+        solver, runs = solver_seconds(work / "results")
         jobs = 0.0
         njobs = 0
         for f in (work / "results").glob("*/benchmarks/*.tsv"):
@@ -357,6 +367,7 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
             "figures": len(per_figure),
             "study_wall_seconds": wall,
             "study_solver_seconds": solver,
+            "study_runs": runs,
             "study_job_seconds": jobs,
             "study_jobs": njobs,
             "cores": cores,

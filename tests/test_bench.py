@@ -1,6 +1,8 @@
 """The README's performance table is rendered from bench.json (benchmarks/readme.py), not typed."""
 
+import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -131,3 +133,65 @@ def test_the_layout_experiment_compares_two_layouts_of_the_same_step():
     for a, b in zip(arrays[-5:-2], rows[-5:-2]):  # mass, momentum, energy on the grid
         assert np.array_equal(a, b)
         assert a.any()
+
+
+def test_the_study_bench_names_a_bad_config_or_core_count(tmp_path, capsys):
+    from benchmarks import study
+
+    for argv, named in (
+        (["--configfile", str(tmp_path / "missing.yaml")], "--configfile"),
+        (["--cores", "0"], "--cores 0"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            study.main(argv)
+        assert exc.value.code == 2
+        assert named in capsys.readouterr().err
+
+
+def test_the_study_bench_writes_what_it_measured(tmp_path, monkeypatch, capsys):
+    """The JSON holds the measured figures with the config and commit beside them (the study itself
+    is stood in for: running one is make bench's job)."""
+    from benchmarks import study
+
+    figures = {
+        "study_jobs": 7,
+        "study_wall_seconds": 12.5,
+        "study_solver_seconds": 20.0,
+        "study_outside_solver_fraction": 0.2,
+        "core_utilisation": 0.9,
+    }
+    calls = []
+    monkeypatch.setattr(study, "bench_study", lambda cores, config: calls.append((cores, config)) or figures)
+    config = ROOT / "config" / "test.yaml"
+    out = tmp_path / "s.json"
+    study.main(["--configfile", str(config), "--cores", "1", "--out", str(out)])
+    assert calls == [(1, config.resolve())]
+    written = json.loads(out.read_text())
+    assert written["config"] == str(config) and written["study_outside_solver_fraction"] == 0.2
+    assert "0.200 of the cores' time" in capsys.readouterr().out
+
+
+def test_the_study_s_solver_time_counts_every_run_file_once(tmp_path):
+    """Runs sit in job folders below results/{scene}/runs/ (a batch's, a bisection's), the store's
+    cache holds each solved run once and the job folders hard-link it; a metrics table is not a
+    run. The solver time is each run file's wall_seconds, once per file, at any depth."""
+    import netCDF4
+
+    from benchmarks.__main__ import solver_seconds
+
+    def nc(path, **attrs):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with netCDF4.Dataset(path, "w") as ds:
+            ds.setncatts(attrs)
+        return path
+
+    results = tmp_path / "results"
+    a = nc(results / ".run-cache" / "a.nc", wall_seconds=1.5)
+    b = nc(results / ".run-cache" / "b.nc", wall_seconds=0.25)
+    c = nc(results / ".run-cache" / "c.nc", wall_seconds=2.0)
+    for run, folder in ((a, "paper/runs/pic-h0.01-x"), (b, "paper/runs/boundary-pic-h0.01-ppc4-y"), (a, "sod/runs/z")):
+        (results / folder).mkdir(parents=True, exist_ok=True)
+        os.link(run, results / folder / run.name)
+    os.link(c, results / "paper" / "reference.nc")
+    nc(results / "paper" / "metrics.nc", scene="paper")
+    assert solver_seconds(results) == (3.75, 3)

@@ -112,6 +112,23 @@ def test_stage_one_and_the_carried_energy_equal_stage_one_written_out_in_numpy(b
                                q_new) == verdict, (cell, bad)  # fmt: skip
 
 
+def test_stage_one_reports_a_grid_of_non_finite_energies_however_many_cells():
+    """Stage one's cells flag a negative energy and a non-finite value in one reduction. When the
+    flags were summed, with a non-finite cell counted as 2^40, a blown-up grid of 2^24 cells summed
+    to 2^64, wrapped to 0 and was reported OK; they are or-ed now. 2^24 planar cells of NaN energy
+    (nine arrays of the grid: 1.2 GB, about two seconds) must be reported non-finite, and the same
+    grid with one negative energy instead must say so."""
+    n = 1 << 24
+    h, tau, gamma = 1.0 / n, 0.1 / n, 1.4
+    area, vol = np.ones(n + 1), np.full(n, h)
+    rho, v, eps = np.ones(n), np.zeros(n), np.full(n, np.nan)
+    work = [np.empty(n) for _ in range(4)]
+    assert k.stage_one(rho, v, eps, area, vol, h, tau, gamma, True, True, *work) == k.NONFINITE
+    eps[:] = 1.0
+    eps[n // 2] = -1.0
+    assert k.stage_one(rho, v, eps, area, vol, h, tau, gamma, True, True, *work) == k.NEGATIVE_ENERGY
+
+
 def test_uniform_gas_stays_uniform():
     """No spurious force or heat: a uniform gas at rest (A -> 0) stays exactly at rest, including
     at the centre, thanks to the volume correction of the kernel."""

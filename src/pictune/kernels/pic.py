@@ -86,24 +86,24 @@ def stage_one(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, internal, v
         hi = min(lo + GRID_BLOCK, last)
         _velocities(rho, v, eps, area, vol, h, tau, g1, paper_gradient, v_new, theta, lo, hi)
         # the energies whose face velocities are known: up to the cell before the block's last
-        bad += _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, max(lo - 1, 1), hi - 1)
+        bad |= _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, max(lo - 1, 1), hi - 1)
     if n > 1:
         v_new[last], theta[last] = _new_velocity(rho[last], v[last], area[last], area[n], vol[last], h, tau,
                                                  paper_gradient, g1 * rho[last - 1] * eps[last - 1], p_last,
                                                  p_last)  # fmt: skip
     if last > 1:
-        bad += _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, last - 1, last)
+        bad |= _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, last - 1, last)
     # face velocities: zero at r = 0 and at the wall
     e, flag = _new_energy(rho[0], eps[0], area[0], area[1], vol[0], tau, g1, 0.0,
                           0.5 * (theta[0] + theta[1]) if n > 1 else 0.0, v_new[0])  # fmt: skip
-    bad += flag
+    bad |= flag
     _carry(q_old, q_new, 0, e, eps[0], v[0], v_new[0], internal)
     if n > 1:
         e, flag = _new_energy(rho[last], eps[last], area[last], area[n], vol[last], tau, g1,
                               0.5 * (theta[last - 1] + theta[last]), 0.0, v_new[last])  # fmt: skip
-        bad += flag
+        bad |= flag
         _carry(q_old, q_new, last, e, eps[last], v[last], v_new[last], internal)
-    if bad >= _NONFINITE_MARK:
+    if bad & _NONFINITE_BIT:
         return NONFINITE
     return NEGATIVE_ENERGY if bad else OK
 
@@ -121,14 +121,14 @@ def _velocities(rho, v, eps, area, vol, h, tau, g1, paper_gradient, v_new, theta
 @njit(cache=True, error_model="numpy")
 def _energies(rho, v, eps, area, vol, tau, g1, theta, v_new, internal, q_old, q_new, lo, hi):
     """Stage one's energies of the interior cells lo to hi - 1, as carried energies (see
-    :func:`stage_one`); returns the sum of their flags (:func:`_new_energy`)."""
+    :func:`stage_one`); returns their flags or-ed together (:func:`_new_energy`)."""
     one = uint64(1)
     bad = 0
     for i in range(uint64(lo), uint64(hi)):
         e, flag = _new_energy(rho[i], eps[i], area[i], area[i + one], vol[i], tau, g1,
                               0.5 * (theta[i - one] + theta[i]), 0.5 * (theta[i] + theta[i + one]),
                               v_new[i])  # fmt: skip
-        bad += flag
+        bad |= flag
         _carry(q_old, q_new, i, e, eps[i], v[i], v_new[i], internal)
     return bad
 
@@ -143,8 +143,10 @@ def _carry(q_old, q_new, i, e, eps_i, v_i, vnew_i, internal):
         q_new[i] = e + 0.5 * vnew_i * vnew_i
 
 
-# _new_energy counts a negative energy as 1 and a non-finite value as this (so one sum says both)
-_NONFINITE_MARK = 1 << 40
+# _new_energy flags a negative energy with bit 0 and a non-finite value with this bit; the cells'
+# flags are or-ed together, so one reduction says both (a sum of a large mark per cell, as before,
+# wrapped to 0 at 2^24 non-finite cells and reported such a grid as OK)
+_NONFINITE_BIT = 2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -163,12 +165,12 @@ def _new_velocity(rho_i, v_i, a_l, a_r, vol_i, h, tau, paper_gradient, pl, pc, p
 @njit(cache=True, error_model="numpy", inline="always")
 def _new_energy(rho_i, eps_i, a_l, a_r, vol_i, tau, g1, wl, wr, vnew_i):
     """Stage one's specific internal energy in a cell from its face velocities wl, wr (P / rho =
-    (gamma - 1) eps), and a flag: 1 for a negative energy, _NONFINITE_MARK for a non-finite value."""
+    (gamma - 1) eps), and a flag: 1 for a negative energy, _NONFINITE_BIT for a non-finite value."""
     div = (a_r * wr - a_l * wl) / vol_i
     e = eps_i * (1.0 - tau * g1 * div)
     e = e if rho_i > 0.0 else 0.0
     finite = np.isfinite(e) & np.isfinite(vnew_i)
-    return e, (0 if finite else _NONFINITE_MARK) + (1 if finite & (e < 0.0) else 0)
+    return e, (0 if finite else _NONFINITE_BIT) | (1 if finite & (e < 0.0) else 0)
 
 
 @njit(cache=True)
