@@ -84,7 +84,9 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
 def write(ds: xr.Dataset, path) -> Path:
     """Write ``ds`` to ``path`` atomically (:func:`pictune.atomic.atomic_write`): a crash at any
     point leaves either the old file or the new one, never a half-written file."""
-    encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars}
+    # zlib level 1: 24 against 28 ms a run file of the default study's paper scene (36 snapshots of
+    # 1600 cells), 549 against 534 kB (uncompressed: 12 ms, 2030 kB); a study writes thousands.
+    encoding = {name: {"zlib": True, "complevel": 1} for name in ds.data_vars}
     try:
         return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding))
     except FileNotFoundError as exc:
