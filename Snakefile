@@ -2,11 +2,11 @@
 # exact solution. `make study` runs it with config/config.yaml; give another study with
 # `--configfile config/paper.yaml`. Outputs: results/{scene}/..., figures: reports/{scene}/...
 include: "workflow/rules/common.smk"
-# Batch and pair ids are exact ids (pictune.study.config.exact_id); the scene must be a planned one.
+# Batch ids (sweep and bisection jobs) are exact ids (pictune.study.config.exact_id); the scene
+# must be a planned one.
 wildcard_constraints:
     scene="|".join(PLANS),
     batch=r"[A-Za-z0-9_.\-]+",
-    pair=r"[A-Za-z0-9_.\-]+",
     stamp=r"[0-9]+",
 
 

@@ -3,7 +3,8 @@
 # explosions with both time-step policies. Planned: 543 PIC runs (paper 288 = 2 variants x 144,
 # acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
 # 18, extremes 12) in 23 batch jobs, 10 bisections of the adaptive step's Courant number
-# (stiff_a1e4_adaptive and sedov_adaptive), and 8 Lagrangian reference runs; 69 jobs in all.
+# (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, and 8 Lagrangian reference runs;
+# 61 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.

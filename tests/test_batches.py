@@ -4,6 +4,7 @@ could have been one, names that survive a change elsewhere in the sweep, and the
 run against the measured runs it was fitted to."""
 
 import copy
+import math
 from pathlib import Path
 
 import pytest
@@ -151,3 +152,62 @@ def test_the_expected_solver_time_is_within_a_factor_of_two_of_measured_runs(h, 
     assert resources._steps(point, scene.max_signal_speed(), scene.t_end, {}) == pytest.approx(steps, abs=1)
     solver = _expected(sp, point) - resources.EXPECTED_SECONDS_PER_RUN
     assert 0.5 < solver / wall < 2.0, solver / wall
+
+
+def _bisected(**top):
+    cfg = _config(**top)
+    cfg["scenes"]["paper"]["boundary"] = {"enabled": True}
+    return plan(validate(cfg, root=ROOT))["paper"]
+
+
+@pytest.mark.parametrize("seconds, size", [(10.0, 200), (1.0, 200), (0.05, 200), (1e6, 4)])
+def test_bisection_jobs_hold_every_pair_once_in_order_and_keep_to_their_budget(seconds, size):
+    """Bisections are grouped into jobs as sweep points are: a variant's (h, ppc) pairs in the order
+    of ScenePlan.boundary_pairs, each job within batch_seconds of expected work (unless alone) and
+    batch_size pairs, and greedy (the next job's first pair would not have fitted)."""
+    sp = _bisected(batch_seconds=seconds, batch_size=size)
+    jobs = list(sp.boundary_batches.values())
+    assert [q for job in jobs for q in job] == list(sp.boundary_pairs)  # every pair once, in order
+    assert len(sp.boundary_pairs) == 2 * 5 * 3  # variants x h x ppc
+
+    def cost(q):
+        return resources.expected_bisection_seconds(sp, sp.boundary_pairs[q])
+
+    for i, job in enumerate(jobs):
+        assert len({sp.boundary_pairs[q].variant for q in job}) == 1
+        assert len(job) <= size
+        assert len(job) == 1 or sum(map(cost, job)) <= seconds
+        if i + 1 < len(jobs) and sp.boundary_pairs[jobs[i + 1][0]].variant == sp.boundary_pairs[job[0]].variant:
+            assert len(job) == size or sum(map(cost, job)) + cost(jobs[i + 1][0]) > seconds
+    if seconds == 0.05:  # below the cheapest bisection's cost: one job each
+        assert all(len(job) == 1 for job in jobs)
+    if seconds == 10.0:  # the whole scene is cheap: one job a variant, named after it and its ppc range
+        assert sorted(k.rsplit("-", 1)[0] for k in sp.boundary_batches) == ["blend-ppc4-16", "pic-ppc4-16"]
+
+
+def test_a_bisection_costs_its_probes_and_its_job_asks_for_each_bisection_s_worst_case():
+    """The expected cost of a bisection is its expected probes, each a run at the first probe's step
+    (the CFL step); the job's runtime request covers every bisection's worst case (the bracketing
+    down to 2^-10 of that step), so it is above the sum of the expectations and grows with each
+    pair added to a job."""
+    sp = _bisected(batch_seconds=1e6)
+    scene = sp.scene()
+    cmax = scene.max_signal_speed()
+    for job, pairs in sp.boundary_batches.items():
+        expected = 0.0
+        for q in (sp.boundary_pairs[i] for i in pairs):
+            point = next(p for p in sp.points if (p.variant, p.h, p.ppc) == (q.variant, q.h, q.ppc))
+            first = type(point)(q.h, q.h / cmax, cmax * (q.h / cmax) / q.h, q.ppc, point.extra, q.variant)
+            probes = 2 + math.ceil(math.log2(math.log(2.0) / math.log1p(sp.boundary["tolerance"]))) + 1
+            one = resources.expected_bisection_seconds(sp, q)
+            assert one == pytest.approx(probes * _expected(sp, first))
+            expected += one
+        asked = 60.0 * resources.boundary_batch(sp, job)["runtime"]
+        assert asked > expected
+    one_pair = _bisected(batch_seconds=1e-9)
+    for job, pairs in sp.boundary_batches.items():
+        alone = [j for j, ps in one_pair.boundary_batches.items() if ps[0] in pairs]
+        assert len(alone) == len(pairs)
+        assert resources.boundary_batch(sp, job)["runtime"] >= max(
+            resources.boundary_batch(one_pair, j)["runtime"] for j in alone
+        )

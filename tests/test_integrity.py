@@ -25,7 +25,7 @@ from pictune.study.store import RunStore, damaged, stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).parent / "snakemake"
-WILDCARD = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the workflow's constraint on batch and pair ids
+WILDCARD = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the workflow's constraint on batch ids (sweep and bisection jobs)
 
 # A study with every rule (reference, batch, metrics, maps, bisection, boundary, claim, tuning,
 # summary, Fig. 1, Fig. 2) in a few seconds: one coarse point, a short run.
@@ -44,7 +44,7 @@ TINY = {
         }
     },
 }
-SOLVER_RULES = {"reference", "sweep_batch", "boundary_pair"}
+SOLVER_RULES = {"reference", "sweep_batch", "boundary_batch"}
 ALL_RULES = SOLVER_RULES | {"metrics", "figures_tiny", "boundary", "claim", "tuning", "summary", "fig1", "fig2"}
 
 # Which rules an edit of each module must rerun (at least), and which it must leave alone, read off
@@ -57,17 +57,17 @@ EDITS = {
     "kernels/pic.py": (SOLVER_RULES, set()),
     "kernels/transfer.py": (SOLVER_RULES, set()),
     "kernels/weights.py": (SOLVER_RULES, set()),
-    "metrics.py": ({"sweep_batch", "boundary_pair"}, set()),
-    "problems.py": ({"sweep_batch", "boundary_pair"}, set()),
-    "stability.py": ({"boundary_pair"}, {"reference", "sweep_batch"}),
-    "study/evaluate.py": ({"sweep_batch", "boundary_pair"}, set()),
+    "metrics.py": ({"sweep_batch", "boundary_batch"}, set()),
+    "problems.py": ({"sweep_batch", "boundary_batch"}, set()),
+    "stability.py": ({"boundary_batch"}, {"reference", "sweep_batch"}),
+    "study/evaluate.py": ({"sweep_batch", "boundary_batch"}, set()),
     "study/store.py": (SOLVER_RULES, set()),
     "study/sweep.py": ({"reference", "sweep_batch"}, set()),
-    "study/boundary.py": ({"boundary_pair", "boundary"}, {"reference", "sweep_batch"}),
-    "study/tables.py": ({"sweep_batch", "metrics", "boundary_pair", "boundary", "tuning", "claim", "summary"}, set()),
-    "study/analysis.py": ({"tuning", "claim", "summary"}, {"reference", "sweep_batch", "boundary_pair"}),
-    "study/figures.py": ({"figures_tiny", "claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_pair"}),
-    "study/paper_figures.py": ({"claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_pair", "metrics"}),
+    "study/boundary.py": ({"boundary_batch", "boundary"}, {"reference", "sweep_batch"}),
+    "study/tables.py": ({"sweep_batch", "metrics", "boundary_batch", "boundary", "tuning", "claim", "summary"}, set()),
+    "study/analysis.py": ({"tuning", "claim", "summary"}, {"reference", "sweep_batch", "boundary_batch"}),
+    "study/figures.py": ({"figures_tiny", "claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_batch"}),
+    "study/paper_figures.py": ({"claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_batch", "metrics"}),
     "study/config.py": (ALL_RULES, set()),
     "study/jobs.py": (ALL_RULES, set()),
     # The guard and the schema run before Snakemake plans; no job executes them.
@@ -152,7 +152,7 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
     """Measured, not derived: each job logs the package modules it had loaded when it ended; every
     one of them must be covered by the job's code hash (the import graph read statically)."""
     logs = project / "work" / "results" / "tiny" / "logs"
-    job_of = {"batch": "batch", "boundary": "boundary_pair", "fig2": "fig2"}
+    job_of = {"batch": "batch", "boundary": "boundary_batch", "fig2": "fig2"}
     checked = 0
     for log in logs.glob("*.log"):
         stem = log.stem
@@ -189,10 +189,11 @@ def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
     (proj / "tiny.yaml").write_text(yaml.safe_dump(cfg))
     p = plan(validate(yaml.safe_load((proj / "tiny.yaml").read_text()), root=ROOT))["tiny"]
     ((pair, q),) = p.boundary_pairs.items()
-    assert q.h == 1 / 48 and q.variant == "pic" and WILDCARD.match(pair)
+    ((batch, pairs),) = p.boundary_batches.items()
+    assert q.h == 1 / 48 and q.variant == "pic" and pairs == [pair] and WILDCARD.match(batch)
     cmd = [
         str(SNAKEMAKE),
-        f"results/tiny/boundary/{pair}.csv",
+        f"results/tiny/boundary/{batch}.csv",
         "-s",
         str(ROOT / "Snakefile"),
         "-d",
@@ -203,7 +204,7 @@ def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
     ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    row = (proj / "work" / "results" / "tiny" / "boundary" / f"{pair}.csv").read_text()
+    row = (proj / "work" / "results" / "tiny" / "boundary" / f"{batch}.csv").read_text()
     assert "0.0208333" in row
 
 

@@ -153,7 +153,7 @@ def test_an_adaptive_variant_is_bisected_in_its_courant_number(tmp_path):
     p = plan(validate(yaml.safe_load(yaml.safe_dump(cfg)), root=ROOT), root=ROOT)["pulse"]
     ((pair, q),) = p.boundary_pairs.items()
     assert q.variant == "adaptive"
-    row = boundary.boundary_pair(p, pair, tmp_path / "row.csv", tmp_path / "runs").iloc[0]
+    row = boundary.boundary_batch(p, [pair], tmp_path / "row.csv", tmp_path / "runs").iloc[0]
     assert row["timestep"] == "adaptive" and row["sigma_max"] == row["courant_max"]
     c0 = get_scene("acoustic").ambient_sound_speed
     assert row["tau_max"] == pytest.approx(row["sigma_max"] * 0.01 / c0)

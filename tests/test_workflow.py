@@ -35,7 +35,9 @@ TEST_YAML_JOBS = {
     "sweep_batch": 7,
     "metrics": 5,  # one per scene
     **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes")},
-    "boundary_pair": 4,  # paper: (variant, h, ppc) = (pic or blend, 0.02 or 0.01, 4)
+    # paper: (variant, h, ppc) = (pic or blend, 0.02 or 0.01, 4), a job per variant (its two
+    # bisections are expected to take well under batch_seconds)
+    "boundary_batch": 2,
     "boundary": 1,
     "claim": 1,
     "tuning": 1,
@@ -293,7 +295,7 @@ def test_every_job_asks_for_resources_that_cover_what_it_used(study):
         bench = study / "results" / name / "benchmarks"
         asked = {f"batch-{b}.tsv": resources.batch(p, b) for b in p.batches}
         if p.boundary:
-            asked.update({f"boundary-{q}.tsv": resources.boundary_pair(p, q) for q in p.boundary_pairs})
+            asked.update({f"boundary-{b}.tsv": resources.boundary_batch(p, b) for b in p.boundary_batches})
         if p.has_reference_run:
             asked["reference.tsv"] = resources.reference(p)
         asked["metrics.tsv"] = resources.table(p)

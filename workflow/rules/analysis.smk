@@ -1,32 +1,33 @@
 # The stability boundary, the paper's claim measured, tuned parameters, summary, paper figures.
 
 
-rule boundary_pair:
-    """Bisect for tau_max at one (h, ppc) pair: the largest tau whose run is stable. Output: the
-    pair's row (with the metrics of the run at tau_max) and the runs of every probe."""
+rule boundary_batch:
+    """Bisect for tau_max, the largest tau whose run is stable, at each (h, ppc) of one bisection job
+    (pictune.study.config: a variant's pairs, grouped by planned cost). Output: a row per pair (with
+    the metrics of the run at tau_max) and the runs of every probe."""
     input:
         unpack(reference_input),
     output:
-        row="results/{scene}/boundary/{pair}.csv",
-        runs=directory("results/{scene}/runs/boundary-{pair}"),
+        rows="results/{scene}/boundary/{batch}.csv",
+        runs=directory("results/{scene}/runs/boundary-{batch}"),
     params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, PLANS[w.scene].boundary_pairs[w.pair]),
-        code=code("boundary_pair"),
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, boundary_batch_pairs(w)),
+        code=code("boundary_batch"),
     log:
-        "results/{scene}/logs/boundary-{pair}.log",
+        "results/{scene}/logs/boundary-{batch}.log",
     benchmark:
-        "results/{scene}/benchmarks/boundary-{pair}.tsv"
+        "results/{scene}/benchmarks/boundary-{batch}.tsv"
     threads: 1
     resources:
-        **job_resources("boundary_pair"),
+        **job_resources("boundary_batch"),
     script:
-        "../scripts/boundary_pair.py"
+        "../scripts/boundary_batch.py"
 
 
 rule boundary:
     """The scene's boundary table: tau_max, sigma_max, runs used, CFL and von Neumann estimates."""
     input:
-        boundary_pair_files,
+        boundary_batch_files,
     output:
         "results/{scene}/boundary.csv",
     params:

@@ -40,7 +40,7 @@ def job_resources(kind, scene=None):
     for the rules generated per scene (their outputs have no scene wildcard)."""
     of = {
         "sweep_batch": lambda w: _resources.batch(PLANS[w.scene], w.batch),
-        "boundary_pair": lambda w: _resources.boundary_pair(PLANS[w.scene], w.pair),
+        "boundary_batch": lambda w: _resources.boundary_batch(PLANS[w.scene], w.batch),
         "reference": lambda w: _resources.reference(PLANS[w.scene]),
         "figures": lambda w: _resources.table(PLANS[scene or w.scene], figures=True),
         "table": lambda w: _resources.table(PLANS[w.scene]),
@@ -89,8 +89,14 @@ def boundary_input(wildcards):
     return {"boundary": f"results/{wildcards.scene}/boundary.csv"} if PLANS[wildcards.scene].boundary else {}
 
 
-def boundary_pair_files(wildcards):
-    return [f"results/{wildcards.scene}/boundary/{pair}.csv" for pair in PLANS[wildcards.scene].boundary_pairs]
+def boundary_batch_files(wildcards):
+    return [f"results/{wildcards.scene}/boundary/{batch}.csv" for batch in PLANS[wildcards.scene].boundary_batches]
+
+
+def boundary_batch_pairs(wildcards):
+    """The (variant, h, ppc) of a bisection job, for its rerun key."""
+    plan = PLANS[wildcards.scene]
+    return [plan.boundary_pairs[pair] for pair in plan.boundary_batches[wildcards.batch]]
 
 
 def time_stamp(plan):

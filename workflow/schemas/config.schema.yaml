@@ -12,14 +12,16 @@ properties:
       are grouped so that each job is expected to take about this long (the expected cost of a
       run: pictune.study.resources.expected_seconds). One job runs its points in one process, so
       start-up, imports and kernel loading are paid once per job; a point expected to take longer
-      gets a job of its own. Smaller: more jobs to spread over cores or a cluster; larger: less
-      fixed cost.
+      gets a job of its own. Bisection jobs (boundary_batch) group a variant's (h, ppc) pairs the
+      same way (pictune.study.resources.expected_bisection_seconds). Smaller: more jobs to spread
+      over cores or a cluster; larger: less fixed cost.
     type: number
     exclusiveMinimum: 0
     default: 10
   batch_size:
     description: >
-      At most this many sweep points per job, whatever their cost (batch_seconds groups them).
+      At most this many sweep points per job, and bisections per bisection job, whatever their
+      cost (batch_seconds groups them).
     type: integer
     minimum: 1
     default: 200

@@ -85,25 +85,32 @@ def find_tau_max(
     return lo, hi, probes
 
 
-def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
-    """Locate tau_max for the (variant, h, ppc) ``pair`` (an id of ``plan.boundary_pairs``) and write
-    one row (plus the metrics of the run at tau_max) to ``out_csv``; the probes' runs go to
-    ``runs_dir``. The probes are runs of the variant with the sweep's options (those of its points).
+def boundary_batch(plan: ScenePlan, pairs, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
+    """Locate tau_max for each (variant, h, ppc) of ``pairs`` (ids of ``plan.boundary_pairs``; a
+    bisection job's are ``plan.boundary_batches[job]``) in turn and write one row each (plus the
+    metrics of the run at tau_max) to ``out_csv``; every probe's run goes to ``runs_dir``.
+    The probes are runs of the variant with the sweep's options (those of its points).
 
     A variant with an adaptive step is bisected in its Courant number on max(c + |v|) instead,
     starting at 1; its row gives that Courant number as ``sigma_max`` and ``courant_max`` (the sweep's
     sigma means the same for it) and, in the tau columns, the nominal steps sigma h / c0 that place
     it in the (h, tau) maps."""
-    q = plan.boundary_pairs[pair]
+    scene = plan.scene()
+    ref = reference_values(plan, scene, reference_file)
+    store = RunStore(runs_dir, cache)
+    df = pd.DataFrame([_bisect(plan, plan.boundary_pairs[pair], scene, ref, store) for pair in pairs])
+    write_csv(df, out_csv)
+    return df
+
+
+def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
+    """The boundary row of the pair ``q`` (:func:`boundary_batch`)."""
     h, ppc = q.h, q.ppc
     extra = next(p.extra for p in plan.points if p.variant == q.variant)
     options = dict(extra)
     adaptive = options.get("timestep") == "adaptive"
-    scene = plan.scene()
-    ref = reference_values(plan, scene, reference_file)
     cmax = scene.max_signal_speed()
     c0 = scene.ambient_sound_speed
-    store = RunStore(runs_dir, cache)
     results = {}
     # the probed quantity: tau (fixed step) or the Courant number (adaptive step), and its nominal tau
     nominal = (lambda courant: courant * h / c0) if adaptive else (lambda tau: tau)
@@ -145,9 +152,7 @@ def boundary_pair(plan: ScenePlan, pair: str, out_csv, runs_dir, reference_file=
         point, ds = results[lo]
         row.update({"wall_seconds": ds.attrs["wall_seconds"], **stamp(store.path(point.id))})
         row.update(evaluate(ds, scene, ref, plan.metrics, plan.options))
-    df = pd.DataFrame([row])
-    write_csv(df, out_csv)
-    return df
+    return row
 
 
 def collect(plan: ScenePlan, files, out_csv) -> pd.DataFrame:

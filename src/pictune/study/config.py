@@ -99,6 +99,7 @@ class ScenePlan:
     batches: dict = field(default_factory=dict)  # batch id -> list of Points
     variants: dict = field(default_factory=lambda: {"pic": ()})  # name -> sorted (key, value) PIC options
     boundary: dict | None = None  # bisection settings, or None when the scene does not locate tau_max
+    boundary_batches: dict = field(default_factory=dict)  # bisection job id -> list of boundary_pairs ids
     tuning: dict | None = None  # tuning settings, or None
     paper_figures: bool = False
     step_axis: str = "sigma"  # the sweep's step axis: 'tau' (steps given) or 'sigma' (Courant numbers given)
@@ -260,6 +261,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
         sp.step_axis = "tau" if sc["sweep"].get("tau") else "sigma"
         if sc.get("boundary", {}).get("enabled"):
             sp.boundary = dict(sc["boundary"])
+            sp.boundary_batches = _boundary_batches(sp, batch_size, batch_seconds)
         if sc.get("tuning", {}).get("enabled"):
             sp.tuning = dict(sc["tuning"])
             for col in [*sp.tuning.get("combine", []), sp.tuning["budget_metric"]]:
@@ -371,15 +373,40 @@ def _groups(points, scene, batch_size, batch_seconds, limits):
     from .resources import expected_seconds  # resources imports this module's Point
 
     speeds = scene.max_signal_speed(), scene.length, scene.t_end
-    groups, group, seconds = [], [], 0.0
-    for p in points:
-        cost = expected_seconds(p, *speeds, limits)
-        if group and (len(group) == batch_size or seconds + cost > batch_seconds):
+    return _cut(points, [expected_seconds(p, *speeds, limits) for p in points], batch_size, batch_seconds)
+
+
+def _cut(items, costs, size, seconds):
+    """``items`` in order, cut into consecutive groups of at most ``size`` items whose ``costs`` add
+    up to at most ``seconds``; an item that costs more alone is a group of its own."""
+    groups, group, total = [], [], 0.0
+    for item, cost in zip(items, costs):
+        if group and (len(group) == size or total + cost > seconds):
             groups.append(group)
-            group, seconds = [], 0.0
-        group.append(p)
-        seconds += cost
+            group, total = [], 0.0
+        group.append(item)
+        total += cost
     return groups + ([group] if group else [])
+
+
+def _boundary_batches(sp, batch_size, batch_seconds):
+    """The scene's bisections cut into jobs the way its sweep is: the (h, ppc) of one variant, in
+    the order of :attr:`ScenePlan.boundary_pairs`, grouped so that a job is expected to take about
+    ``batch_seconds`` (:func:`pictune.study.resources.expected_bisection_seconds`), so that cheap
+    bisections share a job's fixed cost. A job is named after its variant and its first and last
+    ppc, and a hash of its pairs."""
+    from .resources import expected_bisection_seconds
+
+    pairs = sp.boundary_pairs
+    out = {}
+    for variant in dict.fromkeys(q.variant for q in pairs.values()):
+        ids = [i for i, q in pairs.items() if q.variant == variant]
+        costs = [expected_bisection_seconds(sp, pairs[i]) for i in ids]
+        for group in _cut(ids, costs, batch_size, batch_seconds):
+            first, last = pairs[group[0]].ppc, pairs[group[-1]].ppc
+            name = f"{variant}-ppc{first}" + (f"-{last}" if last != first else "")
+            out[exact_id(name, group)] = group
+    return out
 
 
 def job_key(*parts) -> str:

@@ -67,7 +67,7 @@ def damaged_jobs(plans: dict, folder=".") -> dict:
     out = {}
     for p in plans.values():
         manifests = [f"results/{p.name}/batches/{b}.csv" for b in p.batches]
-        manifests += [f"results/{p.name}/boundary/{pair}.csv" for pair in (p.boundary_pairs if p.boundary else ())]
+        manifests += [f"results/{p.name}/boundary/{batch}.csv" for batch in p.boundary_batches]
         for m in manifests:
             bad = damaged(m, root=folder)
             if bad:

@@ -122,13 +122,13 @@ def figures(smk):
     logging.getLogger(__name__).info("wrote %d figures (PNG and PDF) in %.2f s", count, process_seconds() - start)
 
 
-def boundary_pair(smk):
+def boundary_batch(smk):
     from . import boundary
 
     p = _setup(smk)
     warm_up("pic")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
-    boundary.boundary_pair(p, smk.wildcards.pair, smk.output.row, smk.output.runs, ref)
+    boundary.boundary_batch(p, p.boundary_batches[smk.wildcards.batch], smk.output.rows, smk.output.runs, ref)
 
 
 def boundary_table(smk):

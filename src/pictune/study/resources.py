@@ -111,23 +111,47 @@ def batch(plan: ScenePlan, batch_id: str) -> dict:
     return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
 
 
-def boundary_pair(plan: ScenePlan, pair_id: str) -> dict:
-    """Resources of one bisection, in the worst case: the bracketing halves the step down to the
-    smallest it can reach (2^-10 of the start), costing less than two runs at that step, then the
-    bisection's probes, each no longer than that run (or its wall-time limit)."""
-    q = plan.boundary_pairs[pair_id]
+def _bisections(plan: ScenePlan) -> int:
+    """Probes of a bisection after its bracketing, at the plan's tolerance (pictune.study.boundary)."""
+    return math.ceil(math.log2(math.log(2.0) / math.log1p(plan.boundary["tolerance"]))) + 1
+
+
+def _first_probe(plan: ScenePlan, q, scale: float = 1.0) -> Point:
+    """The pair's probe at ``scale`` times the bisection's first step (pictune.study.boundary): the
+    CFL step h / max(c + |v|) of the initial state, or Courant number 1 for an adaptive step."""
     point = next(p for p in plan.points if p.variant == q.variant and p.h == q.h and p.ppc == q.ppc)
-    tolerance = plan.boundary["tolerance"]
-    bisections = math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))) + 1
-    probes = _MAX_BRACKET_STEPS + 1 + bisections
     cmax, _, _, _ = _speeds(plan)
-    start = 1.0 if point.adaptive else q.h / cmax  # the first probe (pictune.study.boundary)
-    smallest = start / 2.0**_MAX_BRACKET_STEPS
-    probe = Point(q.h, smallest if not point.adaptive else smallest * q.h / cmax,
-                  smallest if point.adaptive else cmax * smallest / q.h, q.ppc, point.extra, q.variant)  # fmt: skip
+    start = scale * (1.0 if point.adaptive else q.h / cmax)
+    tau, sigma = (start * q.h / cmax, start) if point.adaptive else (start, cmax * start / q.h)
+    return Point(q.h, tau, sigma, q.ppc, point.extra, q.variant)
+
+
+def expected_bisection_seconds(plan: ScenePlan, q) -> float:
+    """What a bisection of the pair ``q`` is expected to cost (not a bound): what bisection jobs are
+    sized by. Two bracketing probes and the bisection's, each a run at the first probe's step
+    (:func:`expected_seconds`); probes above the boundary stop early and those below cost more.
+    Probes counted: 6 in each of the default study's bisections (tolerance 0.05: 2 + 5 expected),
+    8.9 on average over the paper study's 192 (1709 runs, docs/findings.md; 0.02: 2 + 7)."""
+    cmax, length, t_end, _ = _speeds(plan)
+    return (2 + _bisections(plan)) * expected_seconds(_first_probe(plan, q), cmax, length, t_end, plan.limits)
+
+
+def _bisection_seconds(plan: ScenePlan, q) -> float:
+    """One bisection in the worst case: the bracketing halves the step down to the smallest it can
+    reach (2^-10 of the start), costing less than two runs at that step, then the bisection's
+    probes, each no longer than that run (or its wall-time limit)."""
+    probes = _MAX_BRACKET_STEPS + 1 + _bisections(plan)
+    smallest = _first_probe(plan, q, 2.0**-_MAX_BRACKET_STEPS)
     # the bracketing's probes cost a geometric series below twice the smallest step's run
-    seconds = SECONDS_PER_JOB + (2 + bisections) * point_seconds(plan, probe) + probes * SECONDS_PER_RUN
-    mb = BASE_MB["solver"] + MARGIN * point_mb(plan, point)
+    return (2 + _bisections(plan)) * point_seconds(plan, smallest) + probes * SECONDS_PER_RUN
+
+
+def boundary_batch(plan: ScenePlan, batch_id: str) -> dict:
+    """Resources of a bisection job: its bisections' worst cases (:func:`_bisection_seconds`) in
+    turn, the largest pair's memory."""
+    pairs = [plan.boundary_pairs[i] for i in plan.boundary_batches[batch_id]]
+    seconds = SECONDS_PER_JOB + sum(_bisection_seconds(plan, q) for q in pairs)
+    mb = BASE_MB["solver"] + MARGIN * max(point_mb(plan, _first_probe(plan, q)) for q in pairs)
     return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
 
 
