@@ -21,7 +21,8 @@ from pictune.results import read
 from pictune.scenes import SCENES, get_scene
 from pictune.study.config import ConfigError, Point, exact_id, plan
 from pictune.study.schema import load_schema, validate
-from pictune.study.store import RunStore, damaged, stamp
+from pictune.study.store import RunStore, damaged, manifest_frame, stamp
+from pictune.study.tables import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).parent / "snakemake"
@@ -301,6 +302,22 @@ def test_damaged_names_changed_and_missing_runs(tmp_path, small_scene):
     store.path("two").unlink()
     assert damaged(manifest) == [str(store.path("one")), str(store.path("two"))]
     assert damaged(tmp_path / "no-such-manifest.csv") == []
+
+
+def test_a_manifest_with_a_row_without_a_run_keeps_its_stamps_exact(tmp_path, small_scene):
+    """A batch's point that was not run, or a bisection that found no stable step, has a row without
+    a run file; the other rows' stamps must still read back exactly (as floats, the nanosecond
+    modification times would be rounded and the runs look changed at every study)."""
+    store = RunStore(tmp_path / "runs", tmp_path / "cache")
+    store.get("one", small_scene, "pic", PARAMS)
+    os.utime(store.path("one"), ns=(1765789012345678901, 1765789012345678901))  # 61 bits: not a float
+    rows = [{"status": "ok", **stamp(store.path("one"))}, {"status": "not_run"}]
+    manifest = tmp_path / "manifest.csv"
+    write_csv(manifest_frame(rows), manifest)
+    assert damaged(manifest) == []
+    assert "1765789012345678901" in manifest.read_text()
+    os.utime(store.path("one"), ns=(1765789012345678901, 1765789012345678902))  # a nanosecond later
+    assert damaged(manifest) == [str(store.path("one"))]
 
 
 # ---------------------------------------------------------------- the problem registry

@@ -23,7 +23,7 @@ import pandas as pd
 from ..stability import variant_sigma_max
 from .config import Point, ScenePlan
 from .evaluate import evaluate, reference_values
-from .store import RunStore, stamp
+from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 
 log = logging.getLogger("pictune.study")
@@ -98,7 +98,7 @@ def boundary_batch(plan: ScenePlan, pairs, out_csv, runs_dir, reference_file=Non
     scene = plan.scene()
     ref = reference_values(plan, scene, reference_file)
     store = RunStore(runs_dir, cache)
-    df = pd.DataFrame([_bisect(plan, plan.boundary_pairs[pair], scene, ref, store) for pair in pairs])
+    df = manifest_frame([_bisect(plan, plan.boundary_pairs[pair], scene, ref, store) for pair in pairs])
     write_csv(df, out_csv)
     return df
 

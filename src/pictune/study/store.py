@@ -110,6 +110,20 @@ def stamp(path) -> dict:
     return {"run_file": str(path), "run_bytes": st.st_size, "run_mtime_ns": st.st_mtime_ns}
 
 
+def manifest_frame(rows):
+    """A manifest's rows as a table whose stamp columns stay exact integers. Where a row has no run
+    file (a point not run, a bisection that found no stable step) pandas would make the column
+    float, and a float rounds a modification time in nanoseconds (about 1.8e18: 61 bits), so the
+    run would look changed to :func:`damaged` forever after."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    for column in STAMP_COLUMNS[1:]:
+        if column in df:
+            df[column] = pd.array([row.get(column) for row in rows], dtype="Int64")
+    return df
+
+
 def damaged(manifest, root=".") -> list[str]:
     """Run files listed in ``manifest`` (a CSV with :data:`STAMP_COLUMNS`) that are missing or
     changed (size or modification time) since it was written; [] when the manifest does not exist."""
@@ -133,4 +147,4 @@ def damaged(manifest, root=".") -> list[str]:
     return bad
 
 
-__all__ = ["RunStore", "run_key", "stamp", "damaged", "CACHE", "STAMP_COLUMNS"]
+__all__ = ["RunStore", "run_key", "stamp", "manifest_frame", "damaged", "CACHE", "STAMP_COLUMNS"]

@@ -18,7 +18,7 @@ import pandas as pd
 from ..results import ResultError, read, write
 from .config import ScenePlan
 from .evaluate import evaluate, reference_values
-from .store import RunStore, stamp
+from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 
 log = logging.getLogger("pictune.study")
@@ -155,7 +155,7 @@ def run_batch(
         rows.append(
             {**run_row(plan, point, ds, store.path(point.id)), **evaluate(ds, scene, ref, plan.metrics, plan.options)}
         )
-    df = pd.DataFrame(rows)
+    df = manifest_frame(rows)
     write_csv(df, out_csv)
     return df
 
