@@ -327,9 +327,10 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
     import pandas as pd
 
     work = Path(tempfile.mkdtemp(prefix="pictune-study-"))
+    failed = False
     try:
         t0 = time.perf_counter()
-        subprocess.run(
+        done = subprocess.run(
             [
                 str(Path(sys.executable).parent / "snakemake"),
                 "-s",
@@ -343,9 +344,12 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
                 "--quiet",
                 "all",
             ],
-            check=True,
             capture_output=True,
+            text=True,
         )
+        if done.returncode:  # the study's own error, not a bare exit status; its folder is kept
+            failed = True
+            raise RuntimeError(f"the study {config} failed (its folder, logs and all: {work}):\n{done.stderr[-3000:]}")
         wall = time.perf_counter() - t0
         solver, runs = solver_seconds(work / "results")
         jobs = 0.0
@@ -375,7 +379,8 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
             "core_utilisation": jobs / (wall * cores),
         }
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if not failed:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 # The PIC family (pictune.params.PIC: transfer, flip_fraction, energy_carrier, kernel), as kernel flags:

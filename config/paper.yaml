@@ -5,7 +5,7 @@
 # acoustic 128 and sod 60 = 2 variants x 64 and 30) in 36 batch jobs of about 10 s each, two Lagrangian references
 # (one run: the second is the same run, linked from the run cache), and a bisection of tau_max for
 # each of the 192 + 16 (variant, h, ppc) of the paper scenes (how many runs each takes depends on the
-# outcomes) in 24 bisection jobs; 82 jobs in all. What it found: docs/findings.md and docs/stability.md.
+# outcomes) in 32 bisection jobs; 90 jobs in all. What it found: docs/findings.md and docs/stability.md.
 batch_seconds: 10
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
 # half blend): transfer PIC (always a variant, the paper's method), FLIP, APIC and two blends, the

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from pictune.study import resources
-from pictune.study.config import plan
+from pictune.study.config import BISECTIONS_PER_JOB, plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,8 +164,10 @@ def _bisected(**top):
 def test_bisection_jobs_hold_every_pair_once_in_order_and_keep_to_their_budget(seconds, size):
     """Bisections are grouped into jobs as sweep points are: a variant's (h, ppc) pairs in the order
     of ScenePlan.boundary_pairs, each job within batch_seconds of expected work (unless alone) and
-    batch_size pairs, and greedy (the next job's first pair would not have fitted)."""
+    batch_size pairs, and at most BISECTIONS_PER_JOB (each asks a scheduler for its worst case),
+    and greedy (the next job's first pair would not have fitted)."""
     sp = _bisected(batch_seconds=seconds, batch_size=size)
+    size = min(size, BISECTIONS_PER_JOB)
     jobs = list(sp.boundary_batches.values())
     assert [q for job in jobs for q in job] == list(sp.boundary_pairs)  # every pair once, in order
     assert len(sp.boundary_pairs) == 2 * 5 * 3  # variants x h x ppc
@@ -181,8 +183,12 @@ def test_bisection_jobs_hold_every_pair_once_in_order_and_keep_to_their_budget(s
             assert len(job) == size or sum(map(cost, job)) + cost(jobs[i + 1][0]) > seconds
     if seconds == 0.05:  # below the cheapest bisection's cost: one job each
         assert all(len(job) == 1 for job in jobs)
-    if seconds == 10.0:  # the whole scene is cheap: one job a variant, named after it and its ppc range
-        assert sorted(k.rsplit("-", 1)[0] for k in sp.boundary_batches) == ["blend-ppc4-16", "pic-ppc4-16"]
+    if seconds == 10.0:  # the whole scene is cheap: the cap cuts a variant's 15 pairs, 8 and 7
+        assert [len(job) for job in jobs] == [8, 7, 8, 7]
+        # named after the variant and its ppc range (pairs by variant, ppc, h)
+        assert [k.rsplit("-", 1)[0] for k in sp.boundary_batches] == [
+            "blend-ppc4-8", "blend-ppc8-16", "pic-ppc4-8", "pic-ppc8-16"
+        ]  # fmt: skip
 
 
 def test_a_bisection_costs_its_probes_and_its_job_asks_for_each_bisection_s_worst_case():

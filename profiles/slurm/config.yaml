@@ -37,12 +37,13 @@ slurm-init-seconds-before-status-checks: 40
 seconds-between-status-checks: 30
 # Keep the SLURM logs of jobs that succeeded too (in .snakemake/slurm_logs/).
 slurm-keep-successful-logs: true
-# Cluster jobs worth their scheduling cost: up to 8 sweep batches (and 8 bisection jobs, each of
-# one or more bisections) of a study run in one SLURM job (Snakemake's job groups); locally each
-# stays its own job.
+# Cluster jobs worth their scheduling cost: up to 8 sweep batches of a study run in one SLURM job
+# (Snakemake's job groups; locally each stays its own job). A bisection job already holds up to 8
+# bisections (pictune.study.config.BISECTIONS_PER_JOB), each asking for its worst case, so it is a
+# cluster job of its own; raise `bisections` to bundle them too.
 groups:
   sweep_batch: sweeps
   boundary_batch: bisections
 group-components:
   sweeps: 8
-  bisections: 8
+  bisections: 1

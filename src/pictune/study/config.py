@@ -389,11 +389,20 @@ def _cut(items, costs, size, seconds):
     return groups + ([group] if group else [])
 
 
+# Bisections a bisection job holds at most. A job asks a scheduler for each bisection's worst case
+# (pictune.study.resources.boundary_batch: the bracketing down to 2^-10 of the CFL step), so its
+# request grows with every pair: config/paper.yaml's bisection jobs ask for 2.7 to 9 hours (`snakemake
+# -n` lists them), where 21 pairs a job, as its cost alone would group them, asked for 13.5. Eight
+# is also what the SLURM profile grouped into one cluster job before bisections were batched.
+BISECTIONS_PER_JOB = 8
+
+
 def _boundary_batches(sp, batch_size, batch_seconds):
     """The scene's bisections cut into jobs the way its sweep is: the (h, ppc) of one variant, in
     the order of :attr:`ScenePlan.boundary_pairs`, grouped so that a job is expected to take about
     ``batch_seconds`` (:func:`pictune.study.resources.expected_bisection_seconds`), so that cheap
-    bisections share a job's fixed cost. A job is named after its variant and its first and last
+    bisections share a job's fixed cost, and holds at most ``batch_size`` and
+    :data:`BISECTIONS_PER_JOB` of them. A job is named after its variant and its first and last
     ppc, and a hash of its pairs."""
     from .resources import expected_bisection_seconds
 
@@ -402,7 +411,7 @@ def _boundary_batches(sp, batch_size, batch_seconds):
     for variant in dict.fromkeys(q.variant for q in pairs.values()):
         ids = [i for i, q in pairs.items() if q.variant == variant]
         costs = [expected_bisection_seconds(sp, pairs[i]) for i in ids]
-        for group in _cut(ids, costs, batch_size, batch_seconds):
+        for group in _cut(ids, costs, min(batch_size, BISECTIONS_PER_JOB), batch_seconds):
             first, last = pairs[group[0]].ppc, pairs[group[-1]].ppc
             name = f"{variant}-ppc{first}" + (f"-{last}" if last != first else "")
             out[exact_id(name, group)] = group
