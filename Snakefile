@@ -2,6 +2,8 @@
 # exact solution. `make study` runs it with config/config.yaml; give another study with
 # `--configfile config/paper.yaml`. Outputs: results/{scene}/..., figures: reports/{scene}/...
 include: "workflow/rules/common.smk"
+
+
 # Batch ids (sweep and bisection jobs) are exact ids (pictune.study.config.exact_id); the scene
 # must be a planned one.
 wildcard_constraints:
@@ -29,6 +31,6 @@ localrules:
 
 
 rule all:
+    default_target: True
     input:
         all_outputs(),
-    default_target: True

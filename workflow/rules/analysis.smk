@@ -10,9 +10,6 @@ rule boundary_batch:
     output:
         rows="results/{scene}/boundary/{batch}.csv",
         runs=directory("results/{scene}/runs/boundary-{batch}"),
-    params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, boundary_batch_pairs(w)),
-        code=code("boundary_batch"),
     log:
         "results/{scene}/logs/boundary-{batch}.log",
     benchmark:
@@ -20,6 +17,9 @@ rule boundary_batch:
     threads: 1
     resources:
         **job_resources("boundary_batch"),
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), PLANS[w.scene].boundary, boundary_batch_pairs(w)),
+        code=code("boundary_batch"),
     script:
         "../scripts/boundary_batch.py"
 
@@ -30,8 +30,6 @@ rule boundary:
         boundary_batch_files,
     output:
         "results/{scene}/boundary.csv",
-    params:
-        code=code("boundary_table"),
     log:
         "results/{scene}/logs/boundary.log",
     benchmark:
@@ -39,6 +37,8 @@ rule boundary:
     threads: 1
     resources:
         **job_resources("table"),
+    params:
+        code=code("boundary_table"),
     script:
         "../scripts/boundary_table.py"
 
@@ -50,12 +50,14 @@ rule claim:
         boundary="results/{scene}/boundary.csv",
     output:
         csv="results/{scene}/claim.csv",
-        png=report("reports/{scene}/error_vs_tau_ratio.png", caption="../report/error_vs_tau_ratio.rst",
-                   category="{scene}", subcategory="the paper's claim",
-                   labels={"scene": "{scene}", "figure": "error vs tau / tau_max"}),
+        png=report(
+            "reports/{scene}/error_vs_tau_ratio.png",
+            caption="../report/error_vs_tau_ratio.rst",
+            category="{scene}",
+            subcategory="the paper's claim",
+            labels={"scene": "{scene}", "figure": "error vs tau / tau_max"},
+        ),
         pdf="reports/{scene}/error_vs_tau_ratio.pdf",
-    params:
-        code=code("claim"),
     log:
         "results/{scene}/logs/claim.log",
     benchmark:
@@ -63,6 +65,8 @@ rule claim:
     threads: 1
     resources:
         **job_resources("figures"),
+    params:
+        code=code("claim"),
     script:
         "../scripts/claim.py"
 
@@ -74,9 +78,6 @@ rule tuning:
         metrics="results/{scene}/metrics.csv",
     output:
         "results/{scene}/tuning.csv",
-    params:
-        tuning=lambda w: PLANS[w.scene].tuning,
-        code=code("tuning"),
     log:
         "results/{scene}/logs/tuning.log",
     benchmark:
@@ -84,6 +85,9 @@ rule tuning:
     threads: 1
     resources:
         **job_resources("table"),
+    params:
+        tuning=lambda w: PLANS[w.scene].tuning,
+        code=code("tuning"),
     script:
         "../scripts/tuning.py"
 
@@ -97,10 +101,13 @@ rule summary:
         claim="results/{scene}/claim.csv",
     output:
         md="reports/{scene}/summary.md",
-        html=report("reports/{scene}/summary.html", caption="../report/summary.rst", category="{scene}",
-                    subcategory="summary", labels={"scene": "{scene}", "figure": "summary"}),
-    params:
-        code=code("summary"),
+        html=report(
+            "reports/{scene}/summary.html",
+            caption="../report/summary.rst",
+            category="{scene}",
+            subcategory="summary",
+            labels={"scene": "{scene}", "figure": "summary"},
+        ),
     log:
         "results/{scene}/logs/summary.log",
     benchmark:
@@ -108,6 +115,8 @@ rule summary:
     threads: 1
     resources:
         **job_resources("table"),
+    params:
+        code=code("summary"),
     script:
         "../scripts/summary.py"
 
@@ -119,8 +128,6 @@ rule headline:
         headline_inputs,
     output:
         "reports/headline.rst",
-    params:
-        code=code("headline"),
     log:
         "results/logs/headline.log",
     benchmark:
@@ -128,6 +135,8 @@ rule headline:
     threads: 1
     resources:
         **job_resources("study"),
+    params:
+        code=code("headline"),
     script:
         "../scripts/headline.py"
 
@@ -137,11 +146,14 @@ rule fig1:
     input:
         reference="results/{scene}/reference.nc",
     output:
-        png=report("reports/{scene}/fig1_initial.png", caption="../report/fig1.rst", category="{scene}",
-                   subcategory="the paper's figures", labels={"scene": "{scene}", "figure": "Fig. 1"}),
+        png=report(
+            "reports/{scene}/fig1_initial.png",
+            caption="../report/fig1.rst",
+            category="{scene}",
+            subcategory="the paper's figures",
+            labels={"scene": "{scene}", "figure": "Fig. 1"},
+        ),
         pdf="reports/{scene}/fig1_initial.pdf",
-    params:
-        code=code("fig1"),
     log:
         "results/{scene}/logs/fig1.log",
     benchmark:
@@ -149,6 +161,8 @@ rule fig1:
     threads: 1
     resources:
         **job_resources("figures"),
+    params:
+        code=code("fig1"),
     script:
         "../scripts/fig1.py"
 
@@ -160,15 +174,22 @@ rule fig2:
         reference="results/{scene}/reference.nc",
         tuning="results/{scene}/tuning.csv",
     output:
-        fig2_png=report("reports/{scene}/fig2_t{stamp}.png", caption="../report/fig2.rst", category="{scene}",
-                        subcategory="the paper's figures", labels={"scene": "{scene}", "figure": "Fig. 2"}),
+        fig2_png=report(
+            "reports/{scene}/fig2_t{stamp}.png",
+            caption="../report/fig2.rst",
+            category="{scene}",
+            subcategory="the paper's figures",
+            labels={"scene": "{scene}", "figure": "Fig. 2"},
+        ),
         fig2_pdf="reports/{scene}/fig2_t{stamp}.pdf",
-        series_png=report("reports/{scene}/time_series_t{stamp}.png", caption="../report/time_series.rst",
-                          category="{scene}", subcategory="the paper's figures",
-                          labels={"scene": "{scene}", "figure": "radii against time"}),
+        series_png=report(
+            "reports/{scene}/time_series_t{stamp}.png",
+            caption="../report/time_series.rst",
+            category="{scene}",
+            subcategory="the paper's figures",
+            labels={"scene": "{scene}", "figure": "radii against time"},
+        ),
         series_pdf="reports/{scene}/time_series_t{stamp}.pdf",
-    params:
-        code=code("fig2"),
     log:
         "results/{scene}/logs/fig2-t{stamp}.log",
     benchmark:
@@ -176,5 +197,7 @@ rule fig2:
     threads: 1
     resources:
         **job_resources("figures"),
+    params:
+        code=code("fig2"),
     script:
         "../scripts/fig2.py"

@@ -73,8 +73,10 @@ if not workflow.remote_exec:
 
     _DAMAGED = _damaged_jobs(PLANS)
     for _manifest, _bad in _DAMAGED.items():
-        logger.warning(f"{', '.join(_bad)}: changed or missing since {_manifest} recorded it; its job must "
-                       f"rerun: `make study`, or add `--forcerun {_manifest}`")
+        logger.warning(
+            f"{', '.join(_bad)}: changed or missing since {_manifest} recorded it; its job must "
+            f"rerun: `make study`, or add `--forcerun {_manifest}`"
+        )
 
 
 def needs_reference(scene):
@@ -121,8 +123,12 @@ def all_outputs():
     out = ["reports/headline.rst"]
     for name, p in PLANS.items():
         out += [f"results/{name}/metrics.csv", f"results/{name}/metrics.nc", f"reports/{name}/metrics.html"]
-        out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
-                      fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns])
+        out += expand(
+            "reports/{scene}/{fig}.{ext}",
+            scene=name,
+            ext=("png", "pdf"),
+            fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns],
+        )
         if p.boundary:
             out.append(f"results/{name}/boundary.csv")
             out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=("png", "pdf"))
@@ -132,6 +138,10 @@ def all_outputs():
             out.append(f"results/{name}/tuning.csv")
         if p.paper_figures:
             stamp = time_stamp(p)
-            out += expand("reports/{scene}/{fig}.{ext}", scene=name, ext=("png", "pdf"),
-                          fig=["fig1_initial", f"fig2_t{stamp}", f"time_series_t{stamp}"])
+            out += expand(
+                "reports/{scene}/{fig}.{ext}",
+                scene=name,
+                ext=("png", "pdf"),
+                fig=["fig1_initial", f"fig2_t{stamp}", f"time_series_t{stamp}"],
+            )
     return out

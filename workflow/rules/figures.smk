@@ -13,17 +13,31 @@ for _scene, _plan in PLANS.items():
             **boundary_input(SimpleNamespace(scene=_scene)),
             metrics=f"results/{_scene}/metrics.csv",
         output:
-            stability=report(f"reports/{_scene}/stability_map.png", caption="../report/stability_map.rst",
-                             category=_scene, subcategory="maps", labels={"scene": _scene, "figure": "stability map"}),
-            cost=report(f"reports/{_scene}/error_vs_runtime.png", caption="../report/error_vs_runtime.rst",
-                        category=_scene, subcategory="cost", labels={"scene": _scene, "figure": "error vs run time"}),
-            maps=[report(f"reports/{_scene}/{m}.png", caption="../report/accuracy_map.rst", category=_scene,
-                         subcategory="maps", labels={"scene": _scene, "figure": m.replace("_", " ")}) for m in _maps],
+            stability=report(
+                f"reports/{_scene}/stability_map.png",
+                caption="../report/stability_map.rst",
+                category=_scene,
+                subcategory="maps",
+                labels={"scene": _scene, "figure": "stability map"},
+            ),
+            cost=report(
+                f"reports/{_scene}/error_vs_runtime.png",
+                caption="../report/error_vs_runtime.rst",
+                category=_scene,
+                subcategory="cost",
+                labels={"scene": _scene, "figure": "error vs run time"},
+            ),
+            maps=[
+                report(
+                    f"reports/{_scene}/{m}.png",
+                    caption="../report/accuracy_map.rst",
+                    category=_scene,
+                    subcategory="maps",
+                    labels={"scene": _scene, "figure": m.replace("_", " ")},
+                )
+                for m in _maps
+            ],
             pdf=[f"reports/{_scene}/{f}.pdf" for f in ["stability_map", "error_vs_runtime", *_maps]],
-        params:
-            scene=_scene,
-            columns=_plan.error_columns,
-            code=code("figures"),
         log:
             f"results/{_scene}/logs/figures.log",
         benchmark:
@@ -31,5 +45,9 @@ for _scene, _plan in PLANS.items():
         threads: 1
         resources:
             **job_resources("figures", _scene),
+        params:
+            scene=_scene,
+            columns=_plan.error_columns,
+            code=code("figures"),
         script:
             "../scripts/figures.py"

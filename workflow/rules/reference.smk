@@ -5,9 +5,6 @@ rule reference:
         lambda w: PLANS[w.scene].reference.get("path", []),
     output:
         "results/{scene}/reference.nc",
-    params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint()),
-        code=code("reference"),
     log:
         "results/{scene}/logs/reference.log",
     benchmark:
@@ -15,5 +12,8 @@ rule reference:
     threads: 1
     resources:
         **job_resources("reference"),
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint()),
+        code=code("reference"),
     script:
         "../scripts/reference.py"

@@ -6,13 +6,6 @@ rule sweep_batch:
     output:
         manifest="results/{scene}/batches/{batch}.csv",
         runs=directory("results/{scene}/runs/{batch}"),
-    params:
-        key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
-        code=code("sweep_batch"),
-        # under a scheduler the batch keeps within its runtime and memory (points that would not
-        # fit are recorded as not_run); a rerun with more of either must rerun it
-        runtime=batch_limit("runtime"),
-        mem_mb=batch_limit("mem_mb"),
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:
@@ -20,6 +13,13 @@ rule sweep_batch:
     threads: 1
     resources:
         **job_resources("sweep_batch"),
+    params:
+        key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
+        code=code("sweep_batch"),
+        # under a scheduler the batch keeps within its runtime and memory (points that would not
+        # fit are recorded as not_run); a rerun with more of either must rerun it
+        runtime=batch_limit("runtime"),
+        mem_mb=batch_limit("mem_mb"),
     script:
         "../scripts/sweep_batch.py"
 
@@ -32,10 +32,13 @@ rule metrics:
     output:
         csv="results/{scene}/metrics.csv",
         nc="results/{scene}/metrics.nc",
-        html=report("reports/{scene}/metrics.html", caption="../report/metrics.rst", category="{scene}",
-                    subcategory="table", labels={"scene": "{scene}", "figure": "metrics table"}),
-    params:
-        code=code("metrics"),
+        html=report(
+            "reports/{scene}/metrics.html",
+            caption="../report/metrics.rst",
+            category="{scene}",
+            subcategory="table",
+            labels={"scene": "{scene}", "figure": "metrics table"},
+        ),
     log:
         "results/{scene}/logs/metrics.log",
     benchmark:
@@ -43,5 +46,7 @@ rule metrics:
     threads: 1
     resources:
         **job_resources("table"),
+    params:
+        code=code("metrics"),
     script:
         "../scripts/metrics.py"
