@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pictune.cli import main
@@ -215,15 +216,51 @@ def test_info_shows_parameters_verdict_and_provenance(runs, capsys):
     assert "Lagrangian, 200 zones, VNR viscosity" in capsys.readouterr().out
 
 
-def test_plot_draws_runs_and_reference(runs, tmp_path, capsys):
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures `pictune plot` draws, kept as matplotlib objects (then saved as usual)."""
+    from pictune import plots
+
+    figures, save = [], plots.save
+    monkeypatch.setattr(plots, "save", lambda fig, *a, **k: (figures.append(fig), save(fig, *a, **k)))
+    return figures
+
+
+def _legend(fig):
+    return [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+
+
+def test_plot_draws_runs_and_reference(runs, tmp_path, capsys, drawn):
+    """The nearest snapshot is drawn and said so; the Lagrangian reference is drawn black whatever
+    its place on the command line, the PIC run in colour, each named in the legend; a run that
+    failed before the time drawn has no line (its values are NaN there) and its legend names it as
+    failed, with its verdict and time."""
     out = tmp_path / "fig.png"
     assert main(["plot", str(runs / "ok.nc"), str(runs / "ref.nc"), "--time", "0.06", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "no snapshot at t = 0.06" in text and "t = 0.05" in text  # the nearest snapshot, said so
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
     assert out.with_suffix(".pdf").read_bytes()[:4] == b"%PDF"
+    (fig,) = drawn
+    assert fig.axes[0].get_title() == "t = 0.05"
+    assert _legend(fig) == ["Lagrangian, 200 zones, VNR viscosity", "PIC (blend 0.5, resampled), h = 0.05, "
+                            "$\\tau$ = 0.002, ppc = 4"]  # fmt: skip
+    for ax in fig.axes:  # temperature, density, velocity, pressure: the reference black, then the run
+        ref, pic = ax.get_lines()
+        assert ref.get_color() == "k" and pic.get_color() != "k"
+        assert np.isfinite(ref.get_ydata()).all() and np.isfinite(pic.get_ydata()).all()
     # a run that failed before the time asked for is drawn as absent and named as failed
-    assert main(["plot", str(runs / "bad.nc"), "--out", str(tmp_path / "bad.png")]) == 0
+    bad = read(runs / "bad.nc").attrs
+    assert bad["status"] == "nonphysical" and bad["failure_time"] < 0.1  # failed before the last snapshot
+    assert main(["plot", str(runs / "ok.nc"), str(runs / "bad.nc"), "--out", str(tmp_path / "bad.png")]) == 0
+    fig = drawn[1]
+    assert fig.axes[0].get_title() == "t = 0.1"
+    ok_label, bad_label = _legend(fig)
+    assert ok_label == _legend(drawn[0])[1]  # the stable run is not named as failed
+    assert bad_label.endswith(f" (nonphysical at t = {bad['failure_time']:.3g})"), bad_label
+    for ax in fig.axes:
+        ok_line, bad_line = ax.get_lines()
+        assert np.isfinite(ok_line.get_ydata()).all() and np.isnan(bad_line.get_ydata()).all()
 
 
 @pytest.mark.parametrize(
