@@ -70,7 +70,14 @@ def test_a_pic_run_row_has_the_cavitys_entropy_and_noise(paper, h, tau, ppc, noi
     row = evaluate(ds, scene, ref, ["cavity", "noise"], {})
     for key in ("central_entropy", "central_entropy_err", "velocity_noise", "density_noise"):
         assert np.isfinite(row[key]), key
-    assert row["central_entropy_err"] == pytest.approx(abs(row["central_entropy"] / ref["central_entropy"] - 1))
+    # The error is relative to the reference, whichever side the run is on: against references at
+    # 1, 2 and 1/4 times the run's own value it must be 0, |1 - 2| / 2 = 0.5 and |1 - 1/4| / (1/4) = 3
+    # (worked by hand), and a reference without the value gives NaN, not 0.
+    value = row["central_entropy"]
+    for scale, want in ((1.0, 0.0), (2.0, 0.5), (0.25, 3.0)):
+        moved = evaluate(ds, scene, {**ref, "central_entropy": scale * value}, ["cavity"], {})
+        assert moved["central_entropy"] == value and moved["central_entropy_err"] == pytest.approx(want, rel=1e-12)
+    assert math.isnan(evaluate(ds, scene, {**ref, "central_entropy": math.nan}, ["cavity"], {})["central_entropy_err"])
     # PIC's transfer mixes the hot core with colder gas: the central entropy falls below the
     # reference's (measured 10.6 and 14.5 against 15.8; in 358 of 359 stable runs of the studies).
     assert row["central_entropy"] < ref["central_entropy"]

@@ -58,8 +58,12 @@ def test_sod_against_the_exact_solution():
 
 
 def test_sedov_shock_radius_follows_the_similarity_law():
-    """Shock radius within 2% of R = 1.15167 (E t^2 / rho0)^(1/5) at t = 0.1 and 0.3 with 400
-    zones (measured 0.26% and 0.16%), and the density jump approaches (gamma+1)/(gamma-1) = 4."""
+    """Shock radius within 0.4% of R = 1.15167 (E t^2 / rho0)^(1/5) at t = 0.1 and 0.3 with 400
+    zones, and the density jump approaches (gamma+1)/(gamma-1) = 4. Measured +0.257% (t = 0.1) and
+    +0.162% (t = 0.3) at this commit (the solver is deterministic); 0.4% is 1.5 times the larger,
+    room for a change of the viscosity or the detector smaller than the resolution error itself
+    (0.34% at 200 zones, docs/verification.md), while the old 2% let a solver ten times less
+    accurate pass."""
     scene = get_scene("sedov")
     ds = run(scene, "lagrangian", cells=400)
     assert ds.attrs["status"] == "ok"
@@ -67,7 +71,7 @@ def test_sedov_shock_radius_follows_the_similarity_law():
     for t in (0.1, 0.3):
         j = int(np.argmin(np.abs(ds["time"].values - t)))
         r_exact = exact.sedov_shock_radius(t, scene.params["energy"], scene.params["rho0"])
-        assert ts["shock_radius"][j] == pytest.approx(r_exact, rel=0.02)
+        assert ts["shock_radius"][j] == pytest.approx(r_exact, rel=4e-3)  # measured 2.6e-3, 1.6e-3
     # Peak density at 400 zones: 4.01; the viscous shock of finite width limits it, so 5% is the
     # resolution's allowance, not a fit.
     x, f = profile(ds, 0.3)

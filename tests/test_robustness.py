@@ -27,8 +27,10 @@ SNAKEMAKE = Path(sys.executable).parent / "snakemake"
 @pytest.mark.parametrize("amplitude, t_end", [(1e2, 0.18), (1e3, 0.08), (1e4, 0.03)])
 def test_lagrangian_reference_is_robust_on_stiff_explosions(amplitude, t_end):
     """A = 1e2 to 1e4 (central density falls to 0.05 .. 0.02, T to 2e1 .. 1e3 T0): the reference
-    finishes, conserves energy to round-off, and its shock radius changes by less than 1% from
-    500 to 1000 zones (measured: below 0.2%)."""
+    finishes, conserves energy to round-off, and its shock radius changes by less than 0.1% from
+    500 to 1000 zones. Measured 0.021%, 0.041% and 0.026% for A = 1e2, 1e3, 1e4 at this commit
+    (deterministic runs); 0.1% is 2.4 times the largest: a reference that has not converged at 500
+    zones (the 1% allowed before, 24 times what it does) fails."""
     scene = get_scene("stiff", A=amplitude, t_end=t_end, snapshots=[t_end])
     shock = {}
     for n in (500, 1000):
@@ -37,7 +39,7 @@ def test_lagrangian_reference_is_robust_on_stiff_explosions(amplitude, t_end):
         e = ds["total_energy"].values
         assert abs(e[-1] / e[0] - 1) < 1e-12
         shock[n] = metrics.time_series(ds, scene)["shock_radius"][-1]
-    assert shock[1000] == pytest.approx(shock[500], rel=0.01)
+    assert shock[1000] == pytest.approx(shock[500], rel=1e-3)  # measured at most 4.1e-4
 
 
 def test_pic_on_the_strongest_explosion_ends_with_a_verdict():
