@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from pictune.study import resources
+from pictune.study.boundary import find_tau_max
 from pictune.study.config import BISECTIONS_PER_JOB, plan
 from pictune.study.schema import validate
 
@@ -98,9 +99,7 @@ def test_batch_size_still_caps_a_batch_of_cheap_points():
 
 def test_the_expected_cost_of_a_run_follows_the_particle_steps():
     """Twice the particles and steps, four times the cost on a large grid (where a step's fixed
-    work is small beside its particles'); an adaptive
-    run is expected to take the steps its fastest signal needs to cross the domain twice, not the
-    far larger count of the initial state's speed (the bound the scheduler is asked for)."""
+    work is small beside its particles')."""
     sp = plan(_config())["paper"]
     scene = sp.scene()
     speeds = scene.max_signal_speed(), scene.length, scene.t_end
@@ -111,26 +110,45 @@ def test_the_expected_cost_of_a_run_follows_the_particle_steps():
     )
     fixed = resources.EXPECTED_SECONDS_PER_RUN
     assert doubled - fixed > 3.0 * (base - fixed)
-    adaptive = type(p)(0.01, 0.0, 0.3, 8, (("timestep", "adaptive"),), "adaptive")
-    steps = resources.EXPECTED_ADAPTIVE_CROSSINGS * scene.length / (0.3 * 0.01)
-    expected = steps * (
-        100 * 8 * resources.EXPECTED_NS_PER_PARTICLE_STEP * 1e-9 + resources.EXPECTED_US_PER_STEP * 1e-6
-    )
-    assert resources.expected_seconds(adaptive, *speeds, {}) == pytest.approx(expected + fixed, rel=0.02)
-    # capped by the run's wall-time limit
-    assert resources.expected_seconds(p, *speeds, {"max_wall_seconds": 1e-9}) == pytest.approx(fixed, abs=1e-6)
 
 
-def test_each_batch_is_expected_to_cost_no_more_than_the_scheduler_is_asked_for():
-    """The expectation sizes batches; the plan's runtime request (an upper bound, with margins)
-    must never be below it, or the limits would refuse what the batching planned."""
-    sp = plan(_config(batch_seconds=10.0))["paper"]
-    for k, batch in sp.batches.items():
-        expected = sum(_expected(sp, p) for p in batch)
-        assert 60.0 * resources.batch(sp, k)["runtime"] > expected
-        assert all(
-            resources.point_seconds(sp, p) > _expected(sp, p) - resources.EXPECTED_SECONDS_PER_RUN for p in batch
-        )
+def test_the_expected_cost_of_small_runs_worked_by_hand():
+    """The expected cost on a scene given by hand (max(c + |v|) = 50, length 1, t_end = 0.1), worked
+    out with the fitted figures of pictune.study.resources (7 ns a particle-step, 5 us a step, 0.04 s
+    a run, an adaptive step crossing the domain twice): a refit of those figures must change these
+    numbers, which is the point (they are the model's, written out, not its code run again).
+    h = 0.01 and ppc 100: 100 cells, 1e4 particles, 1e4 x 7 ns + 5 us = 75 us a step."""
+    point = type(plan(_config())["paper"].points[0])
+    speeds = (50.0, 1.0, 0.1)
+    fixed = point(0.01, 1e-4, 0.0, 100, (), "pic")  # 0.1 / 1e-4 = 1000 steps: 75 ms, + 0.04 s
+    assert resources.expected_seconds(fixed, *speeds, {}) == pytest.approx(0.115, rel=1e-9)
+    # sigma 0.5: the initial state's speed would give 0.1 x 50 / (0.5 x 0.01) = 1000 steps; two
+    # crossings of the domain give 2 / (0.5 x 0.01) = 400 steps: 30 ms, + 0.04 s
+    adaptive = point(0.01, 0.0, 0.5, 100, (("timestep", "adaptive"),), "adaptive")
+    assert resources.expected_seconds(adaptive, *speeds, {}) == pytest.approx(0.070, rel=1e-9)
+    # on a scene that cools no faster than its initial state allows (t_end 0.01: 100 steps < 400)
+    assert resources.expected_seconds(adaptive, 50.0, 1.0, 0.01, {}) == pytest.approx(0.0475, rel=1e-9)
+    # capped by the run's wall-time limit (10 ms of solver), and by its step limit (200 steps: 15 ms)
+    assert resources.expected_seconds(fixed, *speeds, {"max_wall_seconds": 0.01}) == pytest.approx(0.05, rel=1e-9)
+    assert resources.expected_seconds(fixed, *speeds, {"max_steps": 200}) == pytest.approx(0.055, rel=1e-9)
+
+
+def test_the_bound_a_batch_asks_for_is_above_the_expected_cost_where_its_margin_is_smallest():
+    """The expectation sizes batches, the bound (point_seconds, 100 ns a particle-step and 0.5 s a
+    run) is what a job asks for and what a batch refuses points by, so every point's bound must be
+    at least its expected cost. The bound has no per-step term, so its margin is smallest where a
+    step's fixed work (5 us) outweighs its particles: few particles, many steps. This sweep spans
+    the shipped studies' corners, down to h = 0.1 with one particle per cell (10 particles: a bound
+    of 1 us a step against 5.07 us expected) and sigma = 0.01 (config/test.yaml's extremes scene).
+    Measured: the smallest ratio is 6.4, at h = 0.005, sigma = 0.01, ppc 1 (200 particles, 35000
+    steps: 0.73 s against 0.115 s); a point of 10 particles and more than 1.1e5 steps would fail.
+    No floor takes part (the 60 s a job, the one minute of a request)."""
+    cfg = _config()
+    cfg["scenes"]["paper"]["sweep"] = {"h": [0.1, 0.05, 0.02, 0.005, 0.000625], "sigma": [0.01, 0.2, 2.0],
+                                       "ppc": [1, 4, 64]}  # fmt: skip
+    sp = plan(validate(cfg, root=ROOT))["paper"]
+    ratios = [resources.point_seconds(sp, p) / _expected(sp, p) for p in sp.points]
+    assert len(ratios) == 2 * 5 * 3 * 3 and min(ratios) > 1.0, min(ratios)
 
 
 # Runs of the paper scene measured in the default study (make study at 98e70a9, this machine;
@@ -191,25 +209,71 @@ def test_bisection_jobs_hold_every_pair_once_in_order_and_keep_to_their_budget(s
         ]  # fmt: skip
 
 
-def test_a_bisection_costs_its_probes_and_its_job_asks_for_each_bisection_s_worst_case():
-    """The expected cost of a bisection is its expected probes, each a run at the first probe's step
-    (the CFL step); the job's runtime request covers every bisection's worst case (the bracketing
-    down to 2^-10 of that step), so it is above the sum of the expectations and grows with each
-    pair added to a job."""
+def _probes(tolerance, threshold):
+    """The probes (tau, stable) the bisection itself makes from tau = 1 when every tau below
+    ``threshold`` is stable (pictune.study.boundary.find_tau_max, the code that bisects)."""
+    return find_tau_max(lambda tau: tau < threshold, 1.0, tolerance)[2]
+
+
+@pytest.mark.parametrize("tolerance, bisections", [(0.3, 2), (0.05, 4), (0.02, 6)])
+def test_the_bisection_makes_the_probes_counted_by_hand(tolerance, bisections):
+    """After the bracketing, tau_hi / tau_lo = 2 and each probe takes its square root, so n probes
+    leave 2^(1 / 2^n): for 0.3, 2^(1/4) = 1.19 <= 1.3 < 2^(1/2) = 1.41 (2 probes); for 0.05,
+    2^(1/16) = 1.044 <= 1.05 < 2^(1/8) (4); for 0.02, 2^(1/64) = 1.011 <= 1.02 < 2^(1/32) = 1.022
+    (6). The least bracketing takes two probes (the start and its double, or its half), wherever
+    the boundary lies in that octave; the most, eleven (ten halvings, _MAX_BRACKET_STEPS)."""
+    for threshold in (1.001, 1.3, 1.999, 0.51, 0.99):
+        assert len(_probes(tolerance, threshold)) == 2 + bisections, threshold
+    assert len(_probes(tolerance, 1.01 * 2.0**-10)) == 11 + bisections
+
+
+def test_a_bisection_is_expected_to_cost_its_probes_at_the_cfl_step_worked_by_hand():
+    """The expected cost of one bisection of (pic, h = 1/800, ppc 16) at tolerance 0.05 on the paper
+    scene, by hand: its first probe is the CFL step h / max(c + |v|), max(c + |v|) = c0 sqrt(1 + A)
+    = (5/3) sqrt(10) = 5.2705 at the hot centre, tau = 2.3717e-4, ceil(0.35 / tau) = 1476 steps of
+    800 x 16 = 12800 particles: 1476 x (12800 x 7 ns + 5 us) + 0.04 s = 0.17963 s a probe. The
+    model counts its probes as 2 + 4 + 1: one more than the bisection makes with the least
+    bracketing (6, by find_tau_max above; resources' docstring: 6 measured, 7 expected), so the
+    expectation is 7 probes at that cost, between 6 and 7 bisections' worth by the bisection's own
+    count."""
+    cfg = _config(batch_seconds=1e6)
+    cfg["scenes"]["paper"]["boundary"] = {"enabled": True, "tolerance": 0.05}
+    cfg["scenes"]["paper"]["sweep"] = {"h": [0.00125], "sigma": [0.1], "ppc": [16]}
+    sp = plan(validate(cfg, root=ROOT))["paper"]
+    (q,) = [q for q in sp.boundary_pairs.values() if q.variant == "pic"]
+    probe = 1476 * (12800 * 7e-9 + 5e-6) + 0.04
+    least = len(_probes(0.05, 1.5))
+    expected = resources.expected_bisection_seconds(sp, q)
+    assert least * probe <= expected + 1e-9 and expected <= (least + 1) * probe + 1e-9
+    assert expected == pytest.approx(7 * probe, rel=1e-6)
+
+
+def test_a_bisection_job_asks_for_the_worst_case_of_the_probes_the_bisection_makes():
+    """The runtime a bisection job asks for must cover the worst bisection: the boundary just above
+    2^-10 of the CFL step, found after ten halvings. Its probes are those find_tau_max makes; each
+    costs at most its particle-steps at 100 ns (NS_PER_PARTICLE_STEP) capped at max_wall_seconds
+    (900 s), plus 0.5 s (SECONDS_PER_RUN), summed here probe by probe (the model sums a geometric
+    series instead): 6373 s for (pic, h = 1/800, ppc 16), where six of 15 probes reach the cap. The
+    request must be at least that and, with the margin of 2 (a slower node), at most 2.5 times it:
+    a tenfold error either way fails. Measured: 213 minutes, 2.005 times 6373 s."""
+    cfg = _config(batch_seconds=1e6)
+    cfg["scenes"]["paper"]["boundary"] = {"enabled": True, "tolerance": 0.05}
+    cfg["scenes"]["paper"]["sweep"] = {"h": [0.00125], "sigma": [0.1], "ppc": [16]}
+    sp = plan(validate(cfg, root=ROOT))["paper"]
+    (job,) = [j for j, pairs in sp.boundary_batches.items() if sp.boundary_pairs[pairs[0]].variant == "pic"]
+    start = 0.00125 / (5 / 3 * math.sqrt(10))  # the CFL step, as in the test above
+    worst = 0.0
+    for scale, _ in _probes(0.05, 1.01 * 2.0**-10):
+        particle_steps = 800 * 16 * math.ceil(0.35 / (scale * start))
+        worst += min(particle_steps * 100e-9, 900.0) + 0.5
+    asked = 60.0 * resources.boundary_batch(sp, job)["runtime"]
+    assert worst == pytest.approx(6373, rel=1e-3)
+    assert worst <= asked <= 2.5 * worst, (asked, worst)
+
+
+def test_a_job_of_more_bisections_asks_for_more():
+    """A job's request grows with each pair added: never below that of any one of its pairs alone."""
     sp = _bisected(batch_seconds=1e6)
-    scene = sp.scene()
-    cmax = scene.max_signal_speed()
-    for job, pairs in sp.boundary_batches.items():
-        expected = 0.0
-        for q in (sp.boundary_pairs[i] for i in pairs):
-            point = next(p for p in sp.points if (p.variant, p.h, p.ppc) == (q.variant, q.h, q.ppc))
-            first = type(point)(q.h, q.h / cmax, cmax * (q.h / cmax) / q.h, q.ppc, point.extra, q.variant)
-            probes = 2 + math.ceil(math.log2(math.log(2.0) / math.log1p(sp.boundary["tolerance"]))) + 1
-            one = resources.expected_bisection_seconds(sp, q)
-            assert one == pytest.approx(probes * _expected(sp, first))
-            expected += one
-        asked = 60.0 * resources.boundary_batch(sp, job)["runtime"]
-        assert asked > expected
     one_pair = _bisected(batch_seconds=1e-9)
     for job, pairs in sp.boundary_batches.items():
         alone = [j for j, ps in one_pair.boundary_batches.items() if ps[0] in pairs]
