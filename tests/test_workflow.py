@@ -148,12 +148,17 @@ def test_the_metrics_cube_holds_the_table(study, scene, axis):
     """results/{scene}/metrics.nc: dims (variant, h, step axis, ppc), every table value in its cell,
     units and long names on every variable, the verdict as a variable, provenance as attributes."""
     import numpy as np
-    import xarray as xr
+
+    from pictune.study.cube import open_cube
 
     df = pd.read_csv(study / "results" / scene / "metrics.csv")
-    with xr.open_dataset(study / "results" / scene / "metrics.nc") as ds:
+    with open_cube(study / "results" / scene / "metrics.nc") as ds:
         assert list(ds["status"].dims) == ["variant", "h", axis, "ppc"]
-        assert all("units" in ds[v].attrs and ds[v].attrs["long_name"] for v in [*ds.data_vars, *ds.coords])
+        # string variables (status, reasons, names) have no units under CF (pictune.cf)
+        assert all(
+            ("units" in ds[v].attrs or ds[v].dtype.kind in "OUS") and ds[v].attrs["long_name"]
+            for v in [*ds.data_vars, *ds.coords]
+        )
         assert ds.attrs["scene"] == scene and ds.attrs["git_commit"] and ds.attrs["code_hash"]
         assert int((ds["status"] != "").sum()) == len(df)  # every run in one cell, no cell twice
         for _, row in df.iterrows():

@@ -9,12 +9,15 @@ A run is an ``xarray.Dataset`` with dims ``time`` (the scene's snapshot times) a
 
 Variables: ``density``, ``velocity``, ``pressure``, ``specific_internal_energy``, ``temperature``
 (time, r); ``total_mass``, ``total_energy`` and ``time_actual`` (time); every variable has
-``units`` and ``long_name``. Snapshots after a failure are NaN. Attributes hold the scene, the
-method, every resolved parameter, the package version, git commit and ``code_hash`` (of the
-solver sources, :func:`pictune.provenance.solver_hash`), ``wall_seconds``, ``steps``,
-``particles``, ``status``, ``failure_time`` and ``failure_reason``; PIC runs also ``cells``,
-``particles_final`` (after resampling), ``particles_per_cell_min`` (fewest particles in a cell that
-holds mass at the end: the rarefied cavity's count) and ``splits`` and ``merges`` (by resampling).
+``units`` and ``long_name`` following CF (:mod:`pictune.cf`: ``units`` is ``"1"``, the problems
+being nondimensional, and ``scene_units`` gives the quantity's dimension in the scene's units, e.g.
+``"mass / length^3"``). Snapshots after a failure are NaN. Attributes hold ``Conventions``,
+``title``, ``history``, the scene, the method, every resolved parameter, the package version, git
+commit and ``code_hash`` (of the solver sources, :func:`pictune.provenance.solver_hash`),
+``wall_seconds``, ``steps``, ``particles``, ``status``, ``failure_time`` and ``failure_reason``;
+PIC runs also ``cells``, ``particles_final`` (after resampling), ``particles_per_cell_min`` (fewest
+particles in a cell that holds mass at the end: the rarefied cavity's count) and ``splits`` and
+``merges`` (by resampling).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import __version__
+from . import __version__, cf
 from .atomic import atomic_write
 from .provenance import git_commit, solver_hash
 
@@ -54,29 +57,26 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
     """Assemble a run's Dataset. ``fields`` maps each name of :data:`FIELDS` to a (time, r) array."""
     data = {}
     for name, (units, long_name) in FIELDS.items():
-        data[name] = (("time", "r"), fields[name], {"units": units, "long_name": long_name})
-    data["total_mass"] = ("time", total_mass, {"units": "mass", "long_name": "total mass"})
-    data["total_energy"] = (
-        "time",
-        total_energy,
-        {"units": "mass length^2 / time^2", "long_name": "total energy (kinetic + internal)"},
-    )
-    data["time_actual"] = (
-        "time",
-        time_actual,
-        {"units": "time", "long_name": "time the snapshot was taken (nearest step)"},
-    )
+        data[name] = (("time", "r"), fields[name], cf.attrs(units, long_name))
+    data["total_mass"] = ("time", total_mass, cf.attrs("mass", "total mass"))
+    energy = cf.attrs("mass length^2 / time^2", "total energy (kinetic + internal)")
+    data["total_energy"] = ("time", total_energy, energy)
+    data["time_actual"] = ("time", time_actual, cf.attrs("time", "time the snapshot was taken (nearest step)"))
     if position is not None:
-        data["position"] = (("time", "r"), position, {"units": "length", "long_name": "zone centre position"})
+        data["position"] = (("time", "r"), position, cf.attrs("length", "zone centre position"))
     coords = {
-        "time": ("time", np.asarray(times, float), {"units": "time", "long_name": "snapshot time"}),
-        "r": (
-            "r",
-            np.asarray(r, float),
-            {"units": "length", "long_name": "cell centre (PIC) or initial zone centre (Lagrangian)"},
-        ),
+        "time": ("time", np.asarray(times, float), cf.attrs("time", "snapshot time")),
+        "r": ("r", np.asarray(r, float), cf.attrs("length", "cell centre (PIC) or initial zone centre (Lagrangian)")),
     }
-    full = {"package_version": __version__, "git_commit": git_commit(), "code_hash": solver_hash()}
+    commit = git_commit()
+    full = {
+        "Conventions": cf.CONVENTIONS,
+        "title": f"pictune {attrs.get('method', '')} run of scene {attrs.get('scene', '')}",
+        "history": f"written by pictune {__version__} (git commit {commit or 'unknown'})",
+        "package_version": __version__,
+        "git_commit": commit,
+        "code_hash": solver_hash(),
+    }
     full.update(attrs)
     return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
 
@@ -86,7 +86,7 @@ def write(ds: xr.Dataset, path) -> Path:
     point leaves either the old file or the new one, never a half-written file."""
     # zlib level 1: 24 against 28 ms a run file of the default study's paper scene (36 snapshots of
     # 1600 cells), 549 against 534 kB (uncompressed: 12 ms, 2030 kB); a study writes thousands.
-    encoding = {name: {"zlib": True, "complevel": 1} for name in ds.data_vars}
+    encoding = {name: {"zlib": True, "complevel": 1} for name in ds.data_vars} | cf.coordinate_encoding(ds)
     try:
         return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding))
     except FileNotFoundError as exc:

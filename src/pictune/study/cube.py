@@ -2,13 +2,18 @@
 
 Dimensions ``variant``, ``h``, the sweep's step axis (``sigma`` or ``tau``, whichever the config
 gives; the other is a coordinate over (h, axis)) and ``ppc``. Every metric is a variable with
-``units`` and ``long_name`` (from :data:`pictune.study.columns.COLUMNS`); the verdict is the string
-variable ``status``; the variant's options are variables along ``variant``; the study's provenance
-(scene, problem, reference, metrics, package version, git commit, solver code hash) are attributes.
-The CSV stays for spreadsheets. For example::
+``long_name`` and, unless it is a string, ``units`` (from :data:`pictune.study.columns.COLUMNS`, as
+CF has them, :mod:`pictune.cf`: ``"1"`` with the scene's unit in ``scene_units``); the verdict is
+the string variable ``status``; the variant's options are variables along ``variant``; the study's
+provenance (scene, problem, reference, metrics, package version, git commit, solver code hash) are
+attributes. The CSV stays for spreadsheets.
 
-    import xarray as xr
-    ds = xr.open_dataset("results/paper/metrics.nc")
+On disk (:func:`write_cube`) the file follows CF: a coordinate variable is numeric, so the variants'
+names are the label variable ``variant_name(variant)`` (CF 6.1), and :func:`open_cube` reads the
+file back with ``variant`` indexed by name again. For example::
+
+    from pictune.study.cube import open_cube
+    ds = open_cube("results/paper/metrics.nc")
     ds.shock_radius_err.sel(variant="pic", ppc=8).plot()       # an accuracy map over (h, sigma)
     (ds.status == "ok").sum(["h", "sigma"])                      # stable runs per variant and ppc
 """
@@ -16,11 +21,13 @@ The CSV stays for spreadsheets. For example::
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import xarray as xr
 
-from .. import __version__
+from .. import __version__, cf
 from ..atomic import atomic_write
 from ..params import PIC, resolve
 from ..provenance import git_commit, solver_hash
@@ -63,11 +70,13 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
         cube[name] = ("variant", np.array(["" if c is None else c for c in column] if PIC[name].kind is str else
                                           [np.nan if c is None else c for c in column]))  # fmt: skip
     for name in [*cube.data_vars, *cube.coords]:
-        units, long_name = describe(name)
-        cube[name].attrs.update(units=units, long_name=long_name)
+        cube[name].attrs.update(cf.attrs(*describe(name)))
+    commit = git_commit()
     cube.attrs.update(
         {
+            "Conventions": cf.CONVENTIONS,
             "title": f"pictune metrics of scene {plan.name}",
+            "history": f"written by pictune {__version__} (git commit {commit or 'unknown'})",
             "scene": plan.name,
             "problem": plan.problem,
             "overrides": json.dumps(plan.overrides, sort_keys=True),
@@ -76,7 +85,7 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
             "variants": json.dumps({k: dict(v) for k, v in plan.variants.items()}, sort_keys=True),
             "step_axis": axis,
             "package_version": __version__,
-            "git_commit": git_commit(),
+            "git_commit": commit,
             "code_hash": solver_hash(),
             "plan_fingerprint": plan.fingerprint(),
         }
@@ -96,10 +105,22 @@ def _variant_columns(plan: ScenePlan) -> set:
 
 
 def write_cube(plan: ScenePlan, metrics_csv, out_nc):
-    """Write :func:`metrics_cube` to ``out_nc`` atomically (netCDF4)."""
+    """Write :func:`metrics_cube` to ``out_nc`` atomically (netCDF4), the variants' names as the CF
+    label variable ``variant_name`` (see the module docstring)."""
     cube = metrics_cube(plan, metrics_csv)
+    cube = cube.rename_vars(variant="variant_name").drop_indexes("variant_name")
     encoding = {n: {"zlib": True, "complevel": 4} for n, v in cube.data_vars.items() if v.dtype.kind == "f"}
+    encoding |= cf.coordinate_encoding(cube)
     return atomic_write(out_nc, lambda tmp: cube.to_netcdf(tmp, engine="netcdf4", encoding=encoding), make_folder=True)
 
 
-__all__ = ["metrics_cube", "write_cube"]
+def open_cube(path) -> xr.Dataset:
+    """A metrics cube written by :func:`write_cube`, loaded, with ``variant`` indexed by the variants'
+    names as :func:`metrics_cube` returns it (so ``ds.sel(variant="pic")`` works)."""
+    with xr.open_dataset(Path(path), engine="netcdf4") as ds:
+        ds = ds.load()
+    names = ds["variant_name"]
+    return ds.drop_vars("variant_name").assign_coords(variant=("variant", names.values, names.attrs))
+
+
+__all__ = ["metrics_cube", "open_cube", "write_cube"]
