@@ -7,12 +7,14 @@ Two layers:
   ``--list-changes`` and ``--delete-all-output`` see every run file, and Snakemake removes the
   folder before the job runs again. :meth:`RunStore.get` puts each run there.
 - **A content-addressed cache** beneath them, ``results/.run-cache/{key}.nc``, where ``key`` hashes
-  the scene (with its snapshot times), the method, the exact parameters and limits, and the solver
-  code (:func:`pictune.provenance.solver_hash`). A rerun job finds the runs it already made there
-  (after a kill, or when a sweep change regroups its points) and links them into its fresh folder
-  (a hard link: no copy, same file) instead of solving again. A key can only match a run made by the
-  same code with the same inputs, so the cache can never serve a stale run; deleting it only costs
-  time (``make clean`` does).
+  the scene (with its snapshot times), the method, the exact parameters and limits, the solver
+  code (:func:`pictune.provenance.solver_hash`) and what else changes a run's numbers
+  (:func:`environment`: the versions of numba, llvmlite and numpy, the C library, and the CPU the
+  kernels are compiled for). A rerun job finds the runs it already made there (after a kill, or
+  when a sweep change regroups its points) and links them into its fresh folder (a hard link: no
+  copy, same file) instead of solving again. A key matches only a run made by the same code with the
+  same inputs and libraries on the same kind of CPU, so a lock bump solves again; deleting the cache
+  only costs time (``make clean`` does).
 
 Every file is written atomically (:mod:`pictune.atomic`); temporary files a killed job left are
 removed when a job opens the store. A run whose file no longer reads back completely is solved
@@ -27,7 +29,10 @@ import hashlib
 import json
 import logging
 import os
+import platform
 import shutil
+from functools import lru_cache
+from importlib.metadata import version
 from pathlib import Path
 
 from ..atomic import remove_leftovers
@@ -40,11 +45,51 @@ CACHE = Path("results") / ".run-cache"
 STAMP_COLUMNS = ("run_file", "run_bytes", "run_mtime_ns")
 
 
+# The libraries whose version can change a run's numbers: numba and llvmlite compile the kernels
+# (code generation, and with fastmath's reassociation the order of sums), numpy makes the initial
+# state and runs the drivers' array arithmetic. xarray and netCDF4 only store the float64 arrays
+# (exactly); pandas, matplotlib and the rest come after the run (metrics, tables, figures), and a
+# change there reruns its job through the code and params triggers, not through this cache.
+LIBRARIES = ("numba", "llvmlite", "numpy")
+
+
+@lru_cache(maxsize=1)
+def environment() -> dict:
+    """What besides the code and the inputs changes a run's numbers, for :func:`run_key`: the
+    versions of :data:`LIBRARIES`, the C library (numba's math calls go to its libm), and the CPU
+    the kernels are compiled for. Kernels with fastmath reassociation vectorise their sums to the
+    width of the CPU's vector units, and numpy picks SIMD loops by the CPU's features, so one CPU's
+    last bits are not another's: ``NUMBA_CPU_NAME`` and ``NUMBA_CPU_FEATURES`` when set (numba
+    compiles for them), else the model and feature flags of /proc/cpuinfo (read, not imported:
+    importing llvmlite to ask costs 0.14 to 0.35 s, measured with python -X importtime on this
+    machine, which a job whose runs all come from the cache would pay), else the machine's name."""
+    env = {name: version(name) for name in LIBRARIES}
+    env["libc"] = "-".join(platform.libc_ver())
+    if os.environ.get("NUMBA_CPU_NAME"):
+        env["cpu"] = f"{os.environ['NUMBA_CPU_NAME']} {os.environ.get('NUMBA_CPU_FEATURES', '')}".strip()
+    else:
+        env["cpu"] = _cpuinfo() or f"{platform.machine()} {platform.processor()}".strip()
+    return env
+
+
+def _cpuinfo() -> str:
+    """The first processor's model name and feature flags of /proc/cpuinfo, hashed ('' elsewhere)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return ""
+    first = text.split("\n\n")[0]
+    keep = [line for line in first.splitlines() if line.split(":")[0].strip() in ("model name", "flags", "Features")]
+    return hashlib.sha256("\n".join(keep).encode()).hexdigest()[:16] if keep else ""
+
+
 def run_key(scene, method: str, params: dict) -> str:
     """Hash of everything a run's numbers depend on: the scene with its snapshot times, the
-    method, the exact parameters (floats by ``repr``) and the solver code."""
+    method, the exact parameters (floats by ``repr``), the solver code and :func:`environment`."""
     blob = json.dumps(
-        [scene.resolved(), list(scene.snapshots), method, params, solver_hash()], sort_keys=True, default=repr
+        [scene.resolved(), list(scene.snapshots), method, params, solver_hash(), environment()],
+        sort_keys=True,
+        default=repr,
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
@@ -147,4 +192,14 @@ def damaged(manifest, root=".") -> list[str]:
     return bad
 
 
-__all__ = ["RunStore", "run_key", "stamp", "manifest_frame", "damaged", "CACHE", "STAMP_COLUMNS"]
+__all__ = [
+    "RunStore",
+    "run_key",
+    "environment",
+    "LIBRARIES",
+    "stamp",
+    "manifest_frame",
+    "damaged",
+    "CACHE",
+    "STAMP_COLUMNS",
+]
