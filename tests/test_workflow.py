@@ -289,7 +289,9 @@ def test_every_job_asks_for_resources_that_cover_what_it_used(study):
     """Each job's mem_mb, runtime and cpus_per_task come from the plan (pictune.study.resources);
     in the test study every job's measured wall time and peak memory (Snakemake's benchmark files)
     are below what it asks for (memory: the script's peak; on a cluster Snakemake's own process
-    comes on top, which BASE_MB allows for)."""
+    comes on top, which BASE_MB allows for). The test study's jobs are small, so their requests are
+    mostly the floors (60 s a job, the base memory): this checks coverage, not the cost model's
+    figures, which the next test checks by hand on jobs large enough to show them."""
     from pictune.study import resources
     from pictune.study.config import plan
     from pictune.study.schema import validate
@@ -311,3 +313,51 @@ def test_every_job_asks_for_resources_that_cover_what_it_used(study):
             assert res["cpus_per_task"] == 1
             checked += 1
     assert checked >= 20
+
+
+def test_the_requests_of_large_jobs_are_the_cost_model_s_worked_by_hand():
+    """Each job's request, worked out by hand from the cost model's stated figures
+    (pictune.study.resources: 100 ns a particle-step or zone-step, 0.5 s a run, 60 s a job, a
+    margin of 2, 144 bytes a particle and 64 a cell and snapshot, a base of 512 MB for solver jobs
+    and figures and 320 MB for tables; 0.05 s of tables or 0.2 s of figures and 0.05 MB a row), on
+    jobs large enough that the one-minute and base floors do not decide the result: a tenfold
+    error in any of the per-particle, per-zone or per-row figures changes every number below (by
+    hand, e.g. the batch: 100 ns -> 10 ns gives 3 minutes, -> 1 us 33 minutes). The test study's
+    jobs (test above) are too small for that: their requests are the floors."""
+    from pictune.study import resources
+
+    many = {"h": [0.02, 0.01, 0.005, 0.004, 0.0025], "sigma": [0.01 * (i + 1) for i in range(20)],
+            "ppc": list(range(1, 21))}  # fmt: skip
+    cfg = {
+        "batch_seconds": 1e6,
+        "scenes": {
+            "big": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 20000},
+                "metrics": ["shock_radius"],
+                "snapshots": [0.0, 0.35],
+                "sweep": {"variants": ["pic"], "h": [0.000625], "sigma": [0.02], "ppc": [32]},
+            },
+            "many": {"problem": "paper", "metrics": ["shock_radius"], "sweep": {"variants": ["pic"], **many}},
+        },
+    }
+    plans = plan(validate(cfg, root=ROOT), root=ROOT)
+    big = plans["big"]
+    (batch,) = big.batches
+    # The sweep batch: one point, 1600 cells of 32 particles (51200), tau = sigma h / c0 = 0.02 x
+    # 0.000625 / (5/3) = 7.5e-6, ceil(0.35 / 7.5e-6) = 46667 steps: 2.3894e9 particle-steps, 238.94 s
+    # (below max_wall_seconds, 900), + 0.5 s a run + 60 s a job = 299.44 s, x 2 = 598.9 s: 10 minutes.
+    # Memory: 51200 x 144 B = 7.3728 MB and 1600 x 2 snapshots x 64 B = 0.2048 MB, x 2 = 15.16 MB
+    # above 512: 528 MB.
+    assert resources.batch(big, batch) == {"runtime": 10, "mem_mb": 528, "cpus_per_task": 1}
+    # The reference: 20000 zones, steps 2 x t_end x max(c + |v|) x zones / (cfl x length) = 2 x 0.35
+    # x 5.2705 x 20000 / 0.4 = 184466 (max(c + |v|) = c0 sqrt(1 + A) = (5/3) sqrt(10) at the hot
+    # centre): 3.689e9 zone-steps, 368.9 s, + 60 s = 428.9 s, x 2 = 857.9 s: 15 minutes. Memory: 20000
+    # zones x 2 snapshots x 64 B x 2 (the copy), x 2 = 10.24 MB above 512: 523 MB.
+    assert resources.reference(big) == {"runtime": 15, "mem_mb": 523, "cpus_per_task": 1}
+    # The tables and figures of 5 x 20 x 20 = 2000 rows: 60 + 0.05 x 2000 = 160 s, x 2 = 320 s: 6
+    # minutes, 320 + 100 MB; figures 60 + 0.2 x 2000 = 460 s, x 2 = 920 s: 16 minutes, 512 + 100 MB.
+    rows = plans["many"]
+    assert len(rows.points) == 2000
+    assert resources.table(rows) == {"runtime": 6, "mem_mb": 420, "cpus_per_task": 1}
+    assert resources.table(rows, figures=True) == {"runtime": 16, "mem_mb": 612, "cpus_per_task": 1}
