@@ -1,4 +1,5 @@
-"""The maps' log axes: labels in plain text (no mathtext to parse), at the ticks matplotlib chooses."""
+"""The maps: log axes labelled in plain text (no mathtext to parse) at the ticks matplotlib chooses,
+and what the stability and accuracy maps show, read back from matplotlib against the table."""
 
 import matplotlib
 
@@ -29,3 +30,118 @@ def test_log_axes_label_their_decades_in_plain_text():
     plt.close(fig)
     assert labels and not any("$" in t for t in labels)  # no mathtext
     assert "10\u207b\u00b2" in labels and "10\u207b\u00b3" in labels
+
+
+# ---------------------------------------------------------------- what the maps show
+def _table(tmp_path):
+    """A metrics table of two variants x two ppc x two h x two tau, with a failed run of each kind
+    and an error that is NaN (a stable run whose metric could not be taken): its values are known."""
+    import numpy as np
+    import pandas as pd
+
+    rows = []
+    for v, variant in enumerate(("pic", "blend")):
+        for p, ppc in enumerate((4, 8)):
+            for i, h in enumerate((0.02, 0.01)):
+                for j, tau in enumerate((1e-4, 1e-3)):
+                    status = "ok"
+                    if (v, p, i, j) == (0, 0, 1, 1):
+                        status = "unstable"
+                    if (v, p, i, j) == (1, 1, 0, 1):
+                        status = "nonphysical"
+                    value = 10.0 ** -(1 + v + p + 0.5 * i + 0.25 * j)  # every cell its own value
+                    if (v, p, i, j) == (1, 0, 0, 0):
+                        value = np.nan
+                    rows.append(dict(scene="paper", variant=variant, method="pic", h=h, tau=tau, sigma=tau * 5 / 3 / h,
+                                     ppc=ppc, status=status, shock_radius_err=value if status == "ok" else np.nan,
+                                     run_file=f"{variant}-{ppc}-{h}-{tau}.nc"))  # fmt: skip
+    df = pd.DataFrame(rows)
+    path = tmp_path / "metrics.csv"
+    df.to_csv(path, index=False)
+    return df, path
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the study's figure functions draw, kept as matplotlib objects (nothing saved)."""
+    from pictune.study import figures
+
+    kept = []
+    monkeypatch.setattr(figures, "save", lambda fig, *a, **k: kept.append(fig))
+    return kept
+
+
+def _points(collection):
+    return sorted(map(tuple, collection.get_offsets().data.tolist()))
+
+
+def test_the_accuracy_map_draws_each_stable_run_in_its_cell_with_its_value(tmp_path, drawn):
+    """Read back from matplotlib's objects: in each panel (variant by row, ppc by column) the
+    coloured squares sit at the (h, tau) of exactly that panel's stable runs with a finite error,
+    and each square's colour is the colour map at the table's value on the log scale spanning the
+    table's smallest and largest error; failed runs are grey crosses at their own cells; a run with
+    a NaN error is not drawn."""
+    import numpy as np
+    from matplotlib import colormaps
+
+    from pictune.scenes import get_scene
+    from pictune.study.figures import accuracy_map
+
+    df, path = _table(tmp_path)
+    accuracy_map(path, get_scene("paper"), "shock_radius_err", tmp_path / "map.png")
+    (fig,) = drawn
+    fig.canvas.draw()
+    panels = [ax for ax in fig.axes if ax.get_title().endswith("particles per cell")]
+    assert [ax.get_title() for ax in panels] == [
+        "pic: 4 particles per cell", "pic: 8 particles per cell",
+        "blend: 4 particles per cell", "blend: 8 particles per cell",
+    ]  # fmt: skip
+    good = df[(df["status"] == "ok") & np.isfinite(df["shock_radius_err"])]
+    lo, hi = good["shock_radius_err"].min(), good["shock_radius_err"].max()
+    drawn_cells = 0
+    for ax in panels:
+        variant, ppc = ax.get_title().split(": ")[0], int(ax.get_title().split(": ")[1].split()[0])
+        rows = df[(df["variant"] == variant) & (df["ppc"] == ppc)]
+        squares = [c for c in ax.collections if c.get_array() is not None]
+        crosses = [c for c in ax.collections if c.get_array() is None]
+        (sq,) = squares
+        want = rows[(rows["status"] == "ok") & np.isfinite(rows["shock_radius_err"])]
+        assert _points(sq) == sorted(zip(want["h"], want["tau"]))
+        by_cell = dict(zip(zip(want["h"], want["tau"]), want["shock_radius_err"]))
+        for (h, tau), value, colour in zip(sq.get_offsets().data.tolist(), sq.get_array(), sq.get_facecolors()):
+            assert value == by_cell[(h, tau)]
+            expected = colormaps["viridis"]((np.log10(value) - np.log10(lo)) / (np.log10(hi) - np.log10(lo)))
+            assert np.allclose(colour, expected, atol=1 / 255), (variant, ppc, h, tau)
+            drawn_cells += 1
+        failed = rows[rows["status"] != "ok"]
+        assert sorted(p for c in crosses for p in _points(c)) == sorted(zip(failed["h"], failed["tau"]))
+    assert drawn_cells == len(good) == 13  # 16 runs, 2 failed, 1 without a value
+    (bar,) = [ax for ax in fig.axes if ax not in panels]
+    assert bar.get_ylabel() == "shock radius, max relative error"
+
+
+def test_the_stability_map_marks_each_run_with_its_verdict(tmp_path, drawn):
+    """Each panel marks exactly its runs, each at its (h, tau) with its verdict's marker, and the
+    legend counts each verdict over all panels; the CFL line is tau = h / max(c + |v|)."""
+    import numpy as np
+
+    from pictune.scenes import get_scene
+    from pictune.study.figures import STATUS_STYLE, stability_map
+
+    df, path = _table(tmp_path)
+    scene = get_scene("paper")
+    stability_map(path, scene, tmp_path / "map.png")
+    (fig,) = drawn
+    panels = [ax for ax in fig.axes if ax.get_title().endswith("particles per cell")]
+    assert len(panels) == 4
+    for ax in panels:
+        variant, ppc = ax.get_title().split(": ")[0], int(ax.get_title().split(": ")[1].split()[0])
+        rows = df[(df["variant"] == variant) & (df["ppc"] == ppc)]
+        for status, style in STATUS_STYLE.items():
+            marks = [c for c in ax.collections if c.get_label().startswith(style["label"] + " (")]
+            want = rows[rows["status"] == status]
+            assert sorted(p for c in marks for p in _points(c)) == sorted(zip(want["h"], want["tau"])), status
+            for c in marks:
+                assert c.get_label() == f"{style['label']} ({int((df['status'] == status).sum())} in all panels)"
+        (cfl,) = [line for line in ax.get_lines() if line.get_label().startswith("CFL")]
+        assert np.allclose(cfl.get_ydata(), cfl.get_xdata() / scene.max_signal_speed())
