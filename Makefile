@@ -49,10 +49,14 @@ test-cluster: $(STAMP)
 	bash tests/cluster/run.sh
 
 # The same checks run inside `make test` (tests/test_lint.py); this target shows them plainly.
+# workflow/lint.py runs `snakemake --lint` and fails on any lint but the accepted ones, each with
+# its reason there (no conda environment per rule: the software is the pinned .venv), and on a
+# workflow that does not load.
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/snakemake --lint --configfile config/test.yaml
+	$(BIN)/snakefmt --check Snakefile workflow/rules/*.smk
+	$(BIN)/python workflow/lint.py --configfile config/test.yaml
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
