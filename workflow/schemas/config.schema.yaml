@@ -1,7 +1,9 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >
-  Configuration of a pictune study. Every key has a description and a default; unknown keys are
-  refused. Checks a schema cannot express (h divides the domain, a metric makes sense for its
+  Configuration of a pictune study. Every key has a description; every key has a default except
+  the required ones (`scenes`; a scene's `problem` and `sweep`; a sweep's `h`, `ppc`, and `tau` or
+  `sigma`), which must be given. Unknown keys are refused.
+  Checks a schema cannot express (h divides the domain, a metric makes sense for its
   scene and reference) are made by pictune.study.config.plan before any job runs.
 type: object
 additionalProperties: false
@@ -227,14 +229,12 @@ $defs:
         type: object
         additionalProperties: false
         required: [h, ppc]
-        default: {}
         properties:
           h:
-            description: Cell sizes; each must divide the domain length.
+            description: Cell sizes; each must divide the domain length. Required.
             type: array
             minItems: 1
             items: {type: number, exclusiveMinimum: 0}
-            default: [0.01]
           tau:
             description: Time steps (give tau or sigma, not both).
             type: [array, "null"]
@@ -248,11 +248,10 @@ $defs:
             items: {type: number, exclusiveMinimum: 0}
             default: null
           ppc:
-            description: Particles per cell.
+            description: Particles per cell. Required.
             type: array
             minItems: 1
             items: {type: integer, minimum: 1}
-            default: [8]
           variants:
             description: The study's variants (top-level key variants) this scene sweeps; empty = all of them.
             type: array

@@ -20,8 +20,8 @@ NS_PER_PARTICLE_STEP = 100.0
 # Cost of one zone-step of the Lagrangian reference: measured 15 ns (2000 zones, 4660 steps, 0.14 s).
 NS_PER_ZONE_STEP = 100.0
 # Per run: result file, metrics (measured 0.02 to 0.05 s); per job: Python start-up, imports, the
-# plan and the numba cache (measured 1.5 to 3 s a job locally; a cluster job pays it twice, sbatch
-# then srun: ../shared/CLUSTER.md).
+# plan and the numba cache (its measured median is the README's performance table, "fixed cost of
+# a batch job", from make bench; a cluster job pays it twice, sbatch then srun: ../shared/CLUSTER.md).
 SECONDS_PER_RUN = 0.5
 SECONDS_PER_JOB = 60.0
 MARGIN = 2.0
