@@ -4,7 +4,7 @@
 include: "workflow/rules/common.smk"
 
 
-# Batch ids (sweep and bisection jobs) are exact ids (pictune.study.config.exact_id); the scene
+# Batch ids (sweep and bisection jobs) are exact ids (pictune.study.ids.exact_id); the scene
 # must be a planned one.
 wildcard_constraints:
     scene="|".join(PLANS),

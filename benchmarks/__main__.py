@@ -295,7 +295,7 @@ def bench_memory():
 
 # the fixed-cost lines of the jobs' logs (pictune.study.jobs)
 READY = re.compile(r"ready for the first solve after ([0-9.]+) s")
-WROTE = re.compile(r"wrote (\d+) figures \(PNG and PDF\) in ([0-9.]+) s")
+WROTE = re.compile(r"wrote (\d+) figures \(([A-Za-z ]+)\) in ([0-9.]+) s")
 
 
 def solver_seconds(results: Path) -> tuple[float, int]:
@@ -362,11 +362,12 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
         logs = work / "results"
         ready = [float(m) for f in logs.glob("*/logs/batch-*.log") for m in READY.findall(f.read_text())]
         wrote = [m for f in logs.glob("*/logs/figures.log") for m in WROTE.findall(f.read_text())]
-        per_figure = [float(t) / int(n) for n, t in wrote]
+        per_figure = [float(t) / int(n) for n, _, t in wrote]
         return {
             "batch_fixed_seconds": float(np.median(ready)) if ready else float("nan"),
             "batch_fixed_seconds_max": max(ready, default=float("nan")),
             "figure_seconds": float(np.median(per_figure)) if per_figure else float("nan"),
+            "figure_formats": wrote[0][1] if wrote else "",
             "batch_jobs": len(ready),
             "figures": len(per_figure),
             "study_wall_seconds": wall,

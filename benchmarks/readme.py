@@ -73,7 +73,7 @@ def render(bench: dict) -> str:
         ("core utilisation", _num(bench["core_utilisation"]), _target(bench, "core_utilisation")),
         ("fixed cost of a batch job, process start to first solve (s, median)", _num(bench["batch_fixed_seconds"]),
          ""),
-        ("one figure, PNG and PDF (s, median)", _num(bench["figure_seconds"]), ""),
+        (f"one figure, {study.get('figure_formats') or 'PNG and PDF'} (s, median)", _num(bench["figure_seconds"]), ""),
     ]  # fmt: skip
     lines = [
         f"Measured by `make bench` at commit {_commit(bench)} on {bench.get('date', '?')}, "

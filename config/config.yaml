@@ -6,11 +6,13 @@
 # (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, and 8 Lagrangian reference runs;
 # 61 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
-# pictune.study.config.plan per scene; recount after changing a sweep. What it found, and how long
+# pictune.study.plan.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
 # Each sweep job is expected to take about 10 s (pictune.study.resources.expected_seconds): the
 # cheap scenes run in one job each, the paper scene's finest h in several.
 batch_seconds: 10
+# Figures as PNG only (what the report shows); config/paper.yaml also writes PDFs for papers.
+figure_formats: [png]
 # The paper's PIC (always a variant) and one half-FLIP blend, compared on the paper scene; the
 # other scenes run the paper's PIC only. config/paper.yaml compares the whole family.
 variants:

@@ -47,16 +47,21 @@ PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity",
 COLOURS = ("k", "tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 
-def save(fig, out_png, out_pdf=None):
-    """Write PNG and PDF (the PDF next to the PNG unless given) without timestamps."""
+def save(fig, out_png, out_pdf=None, tight=True):
+    """Write PNG and PDF without timestamps: the PDF next to the PNG unless given, none when
+    ``out_pdf`` is False. ``tight``: crop to the drawn content (one layout pass more); a figure
+    laid out with fixed margins saves without it."""
     out_png = Path(out_png)
-    out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    # The tight bounding box once for both files (bbox_inches="tight" would lay the figure out again
-    # for each), padded as savefig pads it.
-    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+    bbox = None
+    if tight:
+        # The tight bounding box once for both files (bbox_inches="tight" would lay the figure out
+        # again for each), padded as savefig pads it.
+        bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     fig.savefig(out_png, metadata={"Software": None}, bbox_inches=bbox)
-    fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches=bbox)
+    if out_pdf is not False:
+        out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
+        fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches=bbox)
     plt.close(fig)
 
 

@@ -129,8 +129,8 @@ def source_hash(*names: str) -> str:
 def function_imports(module: str, function: str) -> tuple[str, ...]:
     """Package modules that function ``function`` of ``module`` can execute: the module's own
     top-level imports, the imports inside the function, and those of the module's functions it
-    calls by name (followed recursively). Used for the workflow's job entry points
-    (:mod:`pictune.study.jobs`), whose functions import only what their job needs."""
+    calls by name (followed recursively). For entry points whose functions import only what they
+    need (the workflow's jobs, :mod:`pictune.study.jobs`)."""
     tree = ast.parse(module_file(module).read_text())
     functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
     if function not in functions:
@@ -152,34 +152,23 @@ def function_imports(module: str, function: str) -> tuple[str, ...]:
     return tuple(sorted(found))
 
 
-def job_modules(function: str, module: str = "pictune.study.jobs") -> tuple[str, ...]:
-    """Every package module the workflow job whose script calls ``module.function`` can execute:
-    ``module`` itself and the closure of what that function imports (not of the module's other
-    functions)."""
+def entry_modules(module: str, function: str) -> tuple[str, ...]:
+    """Every package module that calling ``module.function`` can execute: ``module`` itself and the
+    closure of what that function imports (not of the module's other functions)."""
     used = tuple(m for m in function_imports(module, function) if m != module)
     return tuple(sorted({module, *_parents(module), *closure(*used)}))
 
 
 @functools.cache
-def job_hash(function: str, module: str = "pictune.study.jobs") -> str:
-    """Code hash of the workflow job whose script calls ``module.function``."""
-    return _hash(job_modules(function, module))
+def entry_hash(module: str, function: str) -> str:
+    """Code hash of the entry point ``module.function`` (:func:`entry_modules`)."""
+    return _hash(entry_modules(module, function))
 
 
-def script_job(script) -> str:
-    """The name of the :mod:`pictune.study.jobs` function that a workflow script calls."""
-    tree = ast.parse(Path(script).read_text())
-    calls = [
-        n.func.attr
-        for n in ast.walk(tree)
-        if isinstance(n, ast.Call)
-        and isinstance(n.func, ast.Attribute)
-        and isinstance(n.func.value, ast.Name)
-        and n.func.value.id == "jobs"
-    ]
-    if len(calls) != 1:
-        raise ValueError(f"{script}: expected one call of a pictune.study.jobs function, found {calls}")
-    return calls[0]
+def job_modules(function: str, module: str = "pictune.study.jobs") -> tuple[str, ...]:
+    """Transitional alias of :func:`entry_modules` for tests/test_integrity.py, until it calls
+    :func:`pictune.study.jobs.modules`; remove then (nothing in the package calls it)."""
+    return entry_modules(module, function)
 
 
 def solver_hash() -> str:
@@ -202,9 +191,8 @@ __all__ = [
     "closure",
     "source_hash",
     "function_imports",
-    "job_modules",
-    "job_hash",
-    "script_job",
+    "entry_modules",
+    "entry_hash",
     "solver_hash",
     "git_commit",
     "module_file",

@@ -3,7 +3,7 @@
 
 rule boundary_batch:
     """Bisect for tau_max, the largest tau whose run is stable, at each (h, ppc) of one bisection job
-    (pictune.study.config: a variant's pairs, grouped by planned cost). Output: a row per pair (with
+    (pictune.study.batching: a variant's pairs, grouped by planned cost). Output: a row per pair (with
     the metrics of the run at tau_max) and the runs of every probe."""
     input:
         unpack(reference_input),
@@ -57,7 +57,7 @@ rule claim:
             subcategory="the paper's claim",
             labels={"scene": "{scene}", "figure": "error vs tau / tau_max"},
         ),
-        pdf="reports/{scene}/error_vs_tau_ratio.pdf",
+        pdf=pdf("reports/{scene}/error_vs_tau_ratio"),
     log:
         "results/{scene}/logs/claim.log",
     benchmark:
@@ -153,7 +153,7 @@ rule fig1:
             subcategory="the paper's figures",
             labels={"scene": "{scene}", "figure": "Fig. 1"},
         ),
-        pdf="reports/{scene}/fig1_initial.pdf",
+        pdf=pdf("reports/{scene}/fig1_initial"),
     log:
         "results/{scene}/logs/fig1.log",
     benchmark:
@@ -181,7 +181,7 @@ rule fig2:
             subcategory="the paper's figures",
             labels={"scene": "{scene}", "figure": "Fig. 2"},
         ),
-        fig2_pdf="reports/{scene}/fig2_t{stamp}.pdf",
+        fig2_pdf=pdf("reports/{scene}/fig2_t{stamp}"),
         series_png=report(
             "reports/{scene}/time_series_t{stamp}.png",
             caption="../report/time_series.rst",
@@ -189,7 +189,7 @@ rule fig2:
             subcategory="the paper's figures",
             labels={"scene": "{scene}", "figure": "radii against time"},
         ),
-        series_pdf="reports/{scene}/time_series_t{stamp}.pdf",
+        series_pdf=pdf("reports/{scene}/time_series_t{stamp}"),
     log:
         "results/{scene}/logs/fig2-t{stamp}.log",
     benchmark:

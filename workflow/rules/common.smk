@@ -1,37 +1,51 @@
 # Config loading and checks, the plan, rerun triggers, and the input functions shared by the rules.
+import os
 from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 from snakemake.logging import logger
 from snakemake.utils import min_version
 
-from pictune.provenance import job_hash, script_job
 from pictune.study import resources as _resources
-from pictune.study.config import ConfigError, job_key, load, plan
+from pictune.study import jobs as _jobs
+from pictune.study import planfile
+from pictune.study.configfile import study_config
+from pictune.study.errors import ConfigError
+from pictune.study.ids import job_key
+from pictune.study.plan import plan
 from pictune.study.schema import validate
+from pictune.study.snakemake_api import given_resource
 
 min_version("9.0")
 
 # No `configfile:` directive: Snakemake merges --configfile into it key by key, so a study given
 # with --configfile would still contain the default study's scenes. The default applies only when
 # no study is given; keys given with --config (e.g. batch_seconds=60) then apply on top of it.
-if "scenes" not in config:
-    _given = dict(config)
-    config.update(load(Path(workflow.basedir) / "config" / "config.yaml"))
-    config.update(_given)
+study_config(config, Path(workflow.basedir) / "config" / "config.yaml")
+# The study is planned once, by the main process, which writes the plan to a file (one per config
+# and planning code; pictune.study.planfile) and names it to its jobs in their environment: a job
+# reads its own entry there, and a cluster job's Snakemake reads the plan instead of planning again.
 try:
     validate(config, root=workflow.basedir)
-    PLANS = plan(config, root=Path.cwd())
+    _PLAN_FILE = planfile.of(config) if workflow.remote_exec else None
+    if _PLAN_FILE:
+        PLANS = planfile.read(_PLAN_FILE)
+    else:
+        PLANS = plan(config, root=Path.cwd())
+        _PLAN_FILE = planfile.path_for(config)
+        if not _PLAN_FILE.is_file():
+            planfile.write(PLANS, config, _PLAN_FILE)
+    os.environ[planfile.ENV] = str(_PLAN_FILE.resolve())
 except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}") from None
 
 
-def code(script):
-    """Rerun trigger of the step whose script is workflow/scripts/<script>.py: a hash of every
-    package module the pictune.study.jobs function that script calls can execute
-    (pictune.provenance), so any edit of one of them reruns the rule. (Snakemake's own code trigger
-    sees the one-line script only.)"""
-    return job_hash(script_job(Path(workflow.basedir) / "workflow" / "scripts" / f"{script}.py"))
+def code(job):
+    """Rerun trigger of a rule whose script calls pictune.study.jobs.<job>: a hash of every package
+    module that function can execute (pictune.study.jobs.code_hash), so any edit of one of them
+    reruns the rule. (Snakemake's own code trigger sees the one-line script only; tests/test_jobs.py
+    checks that each rule names the function its script calls.)"""
+    return _jobs.code_hash(job)
 
 
 def job_resources(kind, scene=None):
@@ -52,14 +66,13 @@ def job_resources(kind, scene=None):
 def batch_limit(resource):
     """A batch's ``resource`` (runtime in minutes, mem_mb): what --set-resources gives for
     sweep_batch, else the plan's. A param of the batch, so that a rerun with another limit reruns it
-    (Snakemake does not compare params computed from resources)."""
+    (Snakemake does not compare params computed from resources). Read through Snakemake's private
+    settings, which pictune.study.snakemake_api checks (an error, not a silent fallback, if they
+    change)."""
 
     def limit(wildcards):
-        given = workflow.resource_settings.overwrite_resources.get("sweep_batch", {}).get(resource)
-        given = getattr(given, "value", given)
-        if isinstance(given, (int, float)):
-            return given
-        return _resources.batch(PLANS[wildcards.scene], wildcards.batch)[resource]
+        given = given_resource(workflow, "sweep_batch", resource)
+        return given if given is not None else _resources.batch(PLANS[wildcards.scene], wildcards.batch)[resource]
 
     return limit
 
@@ -77,6 +90,11 @@ if not workflow.remote_exec:
             f"{', '.join(_bad)}: changed or missing since {_manifest} recorded it; its job must "
             f"rerun: `make study`, or add `--forcerun {_manifest}`"
         )
+
+
+def pdf(stem):
+    """A figure's PDF, [stem.pdf], where the study asks for PDFs (config key figure_formats), else []."""
+    return [f"{stem}.pdf"] if "pdf" in config["figure_formats"] else []
 
 
 def needs_reference(scene):
@@ -126,12 +144,12 @@ def all_outputs():
         out += expand(
             "reports/{scene}/{fig}.{ext}",
             scene=name,
-            ext=("png", "pdf"),
+            ext=config["figure_formats"],
             fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns],
         )
         if p.boundary:
             out.append(f"results/{name}/boundary.csv")
-            out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=("png", "pdf"))
+            out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=config["figure_formats"])
             if p.tuning:
                 out.append(f"reports/{name}/summary.md")
         if p.tuning:
@@ -141,7 +159,7 @@ def all_outputs():
             out += expand(
                 "reports/{scene}/{fig}.{ext}",
                 scene=name,
-                ext=("png", "pdf"),
+                ext=config["figure_formats"],
                 fig=["fig1_initial", f"fig2_t{stamp}", f"time_series_t{stamp}"],
             )
     return out

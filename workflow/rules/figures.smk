@@ -37,7 +37,7 @@ for _scene, _plan in PLANS.items():
                 )
                 for m in _maps
             ],
-            pdf=[f"reports/{_scene}/{f}.pdf" for f in ["stability_map", "error_vs_runtime", *_maps]],
+            pdf=[p for f in ["stability_map", "error_vs_runtime", *_maps] for p in pdf(f"reports/{_scene}/{f}")],
         log:
             f"results/{_scene}/logs/figures.log",
         benchmark:

@@ -15,7 +15,7 @@ rule sweep_batch:
         **job_resources("sweep_batch"),
     params:
         key=lambda w: job_key(PLANS[w.scene].fingerprint(), [p.id for p in PLANS[w.scene].batches[w.batch]]),
-        code=code("sweep_batch"),
+        code=code("batch"),
         # under a scheduler the batch keeps within its runtime and memory (points that would not
         # fit are recorded as not_run); a rerun with more of either must rerun it
         runtime=batch_limit("runtime"),

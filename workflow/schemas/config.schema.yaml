@@ -4,7 +4,7 @@ description: >
   the required ones (`scenes`; a scene's `problem` and `sweep`; a sweep's `h`, `ppc`, and `tau` or
   `sigma`), which must be given. Unknown keys are refused.
   Checks a schema cannot express (h divides the domain, a metric makes sense for its
-  scene and reference) are made by pictune.study.config.plan before any job runs.
+  scene and reference) are made by pictune.study.plan.plan before any job runs.
 type: object
 additionalProperties: false
 properties:
@@ -27,6 +27,15 @@ properties:
     type: integer
     minimum: 1
     default: 200
+  figure_formats:
+    description: >
+      The files each figure is written as: PNG (always: the report shows it) and, when listed,
+      PDF (vector, for papers). A format not asked for is not drawn.
+    type: array
+    items: {type: string, enum: [png, pdf]}
+    uniqueItems: true
+    contains: {const: png}
+    default: [png, pdf]
   limits:
     description: >
       Limits applied to every run (PIC points and references): energy_tol, max_steps,
@@ -39,9 +48,9 @@ properties:
   variants:
     description: >
       The PIC variants of the study, by name (letters, digits, '_' and '-'): each a set of PIC
-      options (transfer, flip_fraction, energy_carrier, gradient, jitter, seed; their descriptions
-      and ranges come from pictune.params.PIC). 'pic', the paper's method with no options, is always
-      a variant. A scene sweeps the variants its sweep.variants names (default: all of them).
+      options, any of pictune.params.PIC but the sweep's axes and the limits (the list, their
+      descriptions and ranges are filled in from there: pictune.study.variants.VARIANT_OPTIONS).
+      'pic', the paper's method with no options, is always a variant. A scene sweeps the variants its sweep.variants names (default: all of them).
     type: object
     default: {}
     propertyNames:
@@ -259,7 +268,7 @@ $defs:
             default: []
           pic:
             description: >
-              Other PIC parameters fixed for the whole sweep (jitter, seed, gradient); their
-              descriptions, defaults and ranges come from pictune.params.PIC.
+              Other PIC parameters fixed for the whole sweep (e.g. jitter, seed, gradient): the
+              options a variant may set, with their descriptions and ranges from pictune.params.PIC.
             type: object
             default: {}

@@ -3,13 +3,13 @@ and the summary. Everything here reads results tables only (metrics.csv, boundar
 
 from __future__ import annotations
 
-import html
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .config import ScenePlan
+from .columns import METRIC_QUANTITIES, NOISE_COLUMNS
+from .model import ScenePlan
 from .tables import html_page, write_csv
 
 
@@ -43,7 +43,7 @@ def pareto_front(cost: np.ndarray, err: np.ndarray) -> np.ndarray:
 
 def combined_error(df: pd.DataFrame, columns) -> pd.Series:
     """Root mean square of the relative errors in ``columns`` (NaN if any is missing). The default
-    columns (a scene's :attr:`~pictune.study.config.ScenePlan.error_columns`) include the central
+    columns (a scene's :attr:`~pictune.study.model.ScenePlan.error_columns`) include the central
     density, temperature and entropy errors and the noise columns where the scene measures them; a
     noise of 0.1 (RMS v / c or delta rho / rho) weighs like a 10% relative error."""
     return np.sqrt((df[list(columns)] ** 2).mean(axis=1, skipna=False))
@@ -112,37 +112,30 @@ def claim(plan: ScenePlan, metrics_csv, boundary_csv, out_csv) -> pd.DataFrame:
     return out
 
 
-def _md_table(df: pd.DataFrame, fmt="{:.3g}") -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        cells = [
-            fmt.format(v)
-            if isinstance(v, (float, np.floating)) and np.isfinite(v)
-            else ("" if isinstance(v, float) else str(v))
-            for v in r
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+def _table(df: pd.DataFrame, fmt="{:.3g}") -> pd.DataFrame:
+    """``df`` as the summary shows it: finite floats to 3 digits, missing values empty, the rest as
+    text (the same cells in the Markdown and the HTML)."""
+
+    def cell(v):
+        if isinstance(v, (float, np.floating)):
+            return fmt.format(v) if np.isfinite(v) else ""
+        return str(v)
+
+    return df.map(cell)
 
 
 PAPER_METHOD = "the paper's method"
 
 # The quantities of "agreement in detail": each within the tuning's `agreement` of the reference.
-AGREEMENT = (
-    "shock_radius_err",
-    "front_speed_err",
-    "cavity_radius_err",
-    "central_density_err",
-    "central_temperature_err",
-    "central_entropy_err",
-)
+AGREEMENT = tuple(f"{q}_err" for m in ("shock_radius", "front_speed", "cavity") for q in METRIC_QUANTITIES[m])
 
 
-def _noisy(df: pd.DataFrame) -> pd.Series:
-    """The ``noisy`` flag as booleans (the CSV holds text). A scene that does not measure noise has
-    no ``noisy`` column and no noisy run; a run whose flag is missing (too few cells in the cavity to
-    measure it) counts as noisy, so it never passes for clean."""
+def noisy_flags(df: pd.DataFrame) -> pd.Series:
+    """The ``noisy`` flag as booleans (the CSV holds text), the one reading of it (the summary's
+    agreement and the front page's counts). A scene that does not measure noise has no ``noisy``
+    column and no noisy run; a run whose flag is missing (its noise could not be measured, e.g. too
+    few cells in the cavity: :func:`pictune.metrics.is_noisy` gives NaN) counts as noisy, so it never
+    passes for clean."""
     if "noisy" not in df:
         return pd.Series(False, index=df.index)
     return df["noisy"].map(lambda v: str(v).strip().lower() not in ("false", "0", "0.0"))
@@ -166,8 +159,8 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
     criteria = [c for c in AGREEMENT if c in plan.error_columns]
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, columns)
-    df["noisy_flag"] = _noisy(df)
-    noise = [c for c in ("velocity_noise", "density_noise") if c in df]
+    df["noisy_flag"] = noisy_flags(df)
+    noise = [c for c in NOISE_COLUMNS if c in df]
     b = pd.read_csv(boundary_csv) if boundary_csv else None
     rows = []
     for variant in plan.variants:
@@ -239,9 +232,7 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "with an adaptive step is bisected in its Courant number (sigma_max = courant_max), its tau columns "
         "the nominal steps sigma h / c0.",
         "",
-        _md_table(
-            b[["variant", "h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]
-        ),
+        _table(b[["variant", "h", "ppc", "tau_max", "sigma_max", "courant_max", "tau_cfl", "tau_von_neumann", "runs"]]),
         "",
     ]
     r_cfl = b["tau_max"] / b["tau_cfl"]
@@ -292,7 +283,7 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
             )
             .reset_index()
         )
-        lines += [_md_table(agg), ""]
+        lines += [_table(agg), ""]
         better = int(agg["boundary_better"].sum())
         total = int(agg["pairs"].sum())
         lines += [
@@ -309,7 +300,7 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         f"{', '.join(c for c in AGREEMENT if c in plan.error_columns)} each within {100 * tol:g}% of the "
         "reference and not noisy. Where none does, the run closest to it and what it fails.",
         "",
-        _md_table(v),
+        _table(v),
         "",
     ]
     lines += [
@@ -319,7 +310,7 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "and ppc; "
         f"cheapest_*: the cheapest run whose {plan.tuning['budget_metric']} is within the budget.",
         "",
-        _md_table(t.drop(columns=["run_file"], errors="ignore")),
+        _table(t.drop(columns=["run_file"], errors="ignore")),
         "",
     ]
     lines += [
@@ -330,44 +321,46 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         + " (PNG and PDF, beside this file).",
         "",
     ]
-    text = "\n".join(lines)
+    text = _markdown(lines)
     Path(out_md).write_text(text)
-    Path(out_html).write_text(markdown_to_html(text))
+    Path(out_html).write_text(summary_html(lines))
     return text
 
 
-def markdown_to_html(text: str) -> str:
-    """The small subset of Markdown that :func:`summary` writes: headings, paragraphs, bold, tables."""
-    out, table = [], []
+def _markdown(blocks) -> str:
+    """The summary's blocks (lines of text, '# ' and '## ' headings, tables) as Markdown."""
 
-    def inline(s):
-        s = html.escape(s)
-        parts = s.split("**")
-        return "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
+    def table(df):  # a '|' inside a cell would end it
+        return df.map(lambda v: v.replace("|", "\\|")).to_markdown(index=False, disable_numparse=True)
 
-    def flush():
-        if table:
-            rows = [r for r in table if not set(r.replace("|", "").strip()) <= {"-"}]
-            cells = [[inline(x.strip()) for x in r.strip().strip("|").split("|")] for r in rows]
-            out.append(
-                "<table><tr>"
-                + "".join(f"<th>{x}</th>" for x in cells[0])
-                + "</tr>"
-                + "".join("<tr>" + "".join(f"<td>{x}</td>" for x in r) + "</tr>" for r in cells[1:])
-                + "</table>"
-            )
-            table.clear()
+    return "\n".join(table(b) if isinstance(b, pd.DataFrame) else b for b in blocks)
 
-    for line in text.splitlines():
-        if line.startswith("|"):
-            table.append(line)
-            continue
-        flush()
-        if line.startswith("## "):
-            out.append(f"<h3>{inline(line[3:])}</h3>")
-        elif line.startswith("# "):
-            out.append(f"<h2>{inline(line[2:])}</h2>")
-        elif line.strip():
-            out.append(f"<p>{inline(line)}</p>")
-    flush()
-    return html_page("".join(out))
+
+_RST_SPECIAL = str.maketrans({c: "\\" + c for c in "\\*`_|[]<>"})
+
+
+def _rst_text(line: str) -> str:
+    """A line of the summary as reStructuredText: its ``**bold**`` kept, every other markup
+    character escaped."""
+    return "**".join(part.translate(_RST_SPECIAL) for part in line.split("**"))
+
+
+def summary_html(blocks) -> str:
+    """The summary's blocks as an HTML page, rendered by docutils from reStructuredText."""
+    from docutils.core import publish_parts
+
+    rst = []
+    for b in blocks:
+        if isinstance(b, pd.DataFrame):
+            rst += ["", b.map(_rst_text).to_markdown(index=False, tablefmt="grid", disable_numparse=True), ""]
+        elif b.startswith("# ") or b.startswith("## "):
+            title = _rst_text(b.lstrip("#").strip())
+            rst += ["", title, ("=" if b.startswith("# ") else "-") * len(title), ""]
+        else:
+            rst.append(_rst_text(b))
+    body = publish_parts(
+        "\n".join(rst),
+        writer="html5",
+        settings_overrides={"report_level": 2, "halt_level": 2, "doctitle_xform": False, "output_encoding": "unicode"},
+    )["body"]
+    return html_page(body)

@@ -15,74 +15,17 @@ boundary are in the metrics too.
 from __future__ import annotations
 
 import logging
-import math
-from collections.abc import Callable
 
 import pandas as pd
 
 from ..stability import variant_sigma_max
-from .config import Point, ScenePlan
+from .bisection import find_tau_max
 from .evaluate import evaluate, reference_values
+from .model import Point, ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 
 log = logging.getLogger("pictune.study")
-
-# Doublings / halvings allowed while bracketing: 2^10 either way of the CFL step.
-_MAX_BRACKET_STEPS = 10
-
-
-def find_tau_max(
-    stable: Callable[[float], bool], tau_start: float, tolerance: float
-) -> tuple[float, float, list[tuple[float, bool]]]:
-    """Bisect for the largest tau with ``stable(tau)`` true.
-
-    Parameters
-    ----------
-    stable : callable(float) -> bool
-    tau_start : first probe.
-    tolerance : stop when tau_hi / tau_lo <= 1 + tolerance.
-
-    Returns
-    -------
-    (tau_lo, tau_hi, probes)
-        The largest stable and the smallest unstable tau found (NaN if none), and every probe as
-        (tau, stable) in order.
-    """
-    probes = []
-
-    def probe(tau):
-        ok = bool(stable(tau))
-        probes.append((tau, ok))
-        return ok
-
-    lo = hi = math.nan
-    tau = tau_start
-    if probe(tau):
-        lo = tau
-        for _ in range(_MAX_BRACKET_STEPS):
-            tau *= 2.0
-            if not probe(tau):
-                hi = tau
-                break
-            lo = tau
-    else:
-        hi = tau
-        for _ in range(_MAX_BRACKET_STEPS):
-            tau /= 2.0
-            if probe(tau):
-                lo = tau
-                break
-            hi = tau
-    if math.isnan(lo) or math.isnan(hi):
-        return lo, hi, probes
-    while hi / lo > 1.0 + tolerance:
-        mid = math.sqrt(lo * hi)
-        if probe(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo, hi, probes
 
 
 def boundary_batch(plan: ScenePlan, pairs, out_csv, runs_dir, reference_file=None, cache=None) -> pd.DataFrame:
@@ -106,7 +49,7 @@ def boundary_batch(plan: ScenePlan, pairs, out_csv, runs_dir, reference_file=Non
 def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
     """The boundary row of the pair ``q`` (:func:`boundary_batch`)."""
     h, ppc = q.h, q.ppc
-    extra = next(p.extra for p in plan.points if p.variant == q.variant)
+    extra = plan.extra_of(q.variant)
     options = dict(extra)
     adaptive = options.get("timestep") == "adaptive"
     cmax = scene.max_signal_speed()

@@ -1,5 +1,6 @@
-"""Units and long names of the metrics table's columns: one home for what each column is (the
-measured quantities themselves are defined in :mod:`pictune.metrics` and docs/metrics.md).
+"""Units, long names and axis labels of the metrics table's columns, and which columns each metric
+writes: one home for what each column is (the measured quantities themselves are defined in
+:mod:`pictune.metrics` and docs/metrics.md).
 
 Lengths, times and densities are in the scene's units (the paper's problem is dimensionless);
 errors are relative (dimensionless, "1")."""
@@ -50,3 +51,56 @@ def describe(name: str) -> tuple[str, str]:
     if name in PIC:
         return ("1" if PIC[name].kind in (int, float) else ""), f"PIC option {name}: {PIC[name].description}"
     return "", name
+
+
+# The quantities each metric of the config writes (pictune.problems.METRICS), each with its relative
+# error X_err, except the noise columns, which are errors as they stand: the run's grid-scale noise,
+# relative and dimensionless, against references whose own is below 5e-5 (2000 zones and more;
+# docs/metrics.md). 'profiles' writes l1_<field> for the fields its reference provides.
+METRIC_QUANTITIES = {
+    "shock_radius": ("shock_radius",),
+    "front_speed": ("front_speed",),
+    "cavity": ("cavity_radius", "central_density", "central_temperature", "central_entropy"),
+    "density_jump": ("density_jump",),
+}
+NOISE_COLUMNS = ("velocity_noise", "density_noise")
+
+
+def metric_columns(metric: str, problem: str, reference_method: str) -> list:
+    """The error columns that ``metric`` writes in a scene of ``problem`` judged against a
+    reference of ``reference_method`` (each gets an accuracy map)."""
+    if metric == "profiles":
+        from ..problems import PROBLEMS
+
+        return [f"l1_{f}" for f in PROBLEMS[problem].profile_fields(reference_method)]
+    if metric == "noise":
+        return list(NOISE_COLUMNS)
+    return [f"{q}_err" for q in METRIC_QUANTITIES.get(metric, (metric,))]
+
+
+def error_columns(metrics, problem: str, reference_method: str) -> list:
+    """The error columns of a scene's ``metrics``, in order (:func:`metric_columns`)."""
+    return [c for m in metrics for c in metric_columns(m, problem, reference_method)]
+
+
+# Axis and colour-bar labels of the error columns (the figures').
+LABELS = {
+    "shock_radius_err": "shock radius, max relative error",
+    "front_speed_err": "front speed, relative error",
+    "cavity_radius_err": "cavity radius, relative error",
+    "central_density_err": "central density, relative error",
+    "central_temperature_err": "central temperature, relative error",
+    "central_entropy_err": r"central entropy $P/\rho^\gamma$, relative error",
+    "velocity_noise": "velocity noise in the cavity, RMS / c",
+    "density_noise": "density noise in the cavity, relative RMS",
+    "density_jump_err": "density jump, relative error",
+    "l1_density": "density, relative L1 error",
+    "l1_velocity": "velocity, relative L1 error",
+    "l1_pressure": "pressure, relative L1 error",
+    "energy_err": "total energy, relative change",
+}
+
+
+def label(column: str) -> str:
+    """The axis label of a metrics-table column (its name where it has none)."""
+    return LABELS.get(column, column)

@@ -16,6 +16,7 @@ import numpy as np
 from .. import metrics
 from ..problems import PROBLEMS, PROFILE_FIELDS, exact_reference
 from ..results import profile, read
+from .columns import METRIC_QUANTITIES, NOISE_COLUMNS
 
 
 def _rel(value, ref):
@@ -100,7 +101,7 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
             )
             row["front_speed"], row["front_speed_err"] = val, _rel(val, ref["front_speed"])
         elif name == "cavity":
-            for key in ("cavity_radius", "central_density", "central_temperature", "central_entropy"):
+            for key in METRIC_QUANTITIES["cavity"]:
                 val = float(ts[key][-1]) if ok else np.nan
                 row[key], row[f"{key}_err"] = val, _rel(val, ref[key])
         elif name == "noise":
@@ -108,7 +109,7 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
                 x, f = profile(ds, scene.t_end)
                 out = metrics.noise(x, f["velocity"], f["density"], f["temperature"], scene.gamma, ref["cavity_radius"])
             else:
-                out = {"velocity_noise": np.nan, "density_noise": np.nan}
+                out = dict.fromkeys(NOISE_COLUMNS, np.nan)
             row.update(out)
             row["noisy"] = metrics.is_noisy(out["velocity_noise"], out["density_noise"], opt["noise_threshold"])
         elif name == "profiles":

@@ -18,27 +18,13 @@ from matplotlib.ticker import FixedLocator, FuncFormatter, LogFormatterSciNotati
 
 from ..plots import STYLE, save  # noqa: E402
 from .analysis import pareto_front  # noqa: E402
+from .columns import label as column_label  # noqa: E402
 
 STATUS_STYLE = {
     "ok": dict(marker="o", color="tab:green", label="ok"),
     "unstable": dict(marker="x", color="tab:red", label="unstable"),
     "nonphysical": dict(marker="^", color="tab:orange", label="nonphysical"),
     "not_run": dict(marker="s", color="0.6", label="not run (job's time limit)"),
-}
-LABELS = {
-    "shock_radius_err": "shock radius, max relative error",
-    "front_speed_err": "front speed, relative error",
-    "cavity_radius_err": "cavity radius, relative error",
-    "central_density_err": "central density, relative error",
-    "central_temperature_err": "central temperature, relative error",
-    "central_entropy_err": r"central entropy $P/\rho^\gamma$, relative error",
-    "velocity_noise": "velocity noise in the cavity, RMS / c",
-    "density_noise": "density noise in the cavity, relative RMS",
-    "density_jump_err": "density jump, relative error",
-    "l1_density": "density, relative L1 error",
-    "l1_velocity": "velocity, relative L1 error",
-    "l1_pressure": "pressure, relative L1 error",
-    "energy_err": "total energy, relative change",
 }
 
 
@@ -93,28 +79,41 @@ def variant_order(df) -> list:
     return sorted(set(df["variant"]), key=lambda v: (v != "pic", v)) if "variant" in df else ["pic"]
 
 
-def _panels(df, width=3.2, height=2.8):
-    """A grid of panels: one row per variant, one column per ppc (shared axes).
+# Fixed margins (inches) of a grid of panels, so that a figure is saved without the tight bounding
+# box (a layout pass of its own, a quarter of a figure's time): room for the panel titles and the
+# figure's title above, the rotated h ticks, the axis label and the legend below, the tau ticks
+# and label on the left, and on the right the colour bar's ticks and label where there is one.
+MARGINS = {"left": 0.8, "right": 0.25, "top": 0.75, "bottom": 1.45}
+COLORBAR_MARGIN = 1.0
+
+
+def _panels(df, width=3.2, height=2.8, colorbar=False):
+    """A grid of panels: one row per variant, one column per ppc (shared axes), with fixed margins
+    (:data:`MARGINS`).
 
     Returns (fig, panels) with panels a list of (ax, variant, ppc, sub) in row order, ``sub`` the rows
     of ``df`` of that panel."""
     variants = variant_order(df)
     ppcs = sorted(df["ppc"].unique())
+    right = MARGINS["right"] + (COLORBAR_MARGIN if colorbar else 0.0)
+    w = width * len(ppcs) + MARGINS["left"] + right
+    h = height * len(variants) + MARGINS["top"] + MARGINS["bottom"]
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(
-            len(variants),
-            len(ppcs),
-            figsize=(width * len(ppcs), height * len(variants)),
-            squeeze=False,
-            sharex=True,
-            sharey=True,
-        )
+        fig, axes = plt.subplots(len(variants), len(ppcs), figsize=(w, h), squeeze=False, sharex=True, sharey=True)
+    fig.subplots_adjust(
+        left=MARGINS["left"] / w, right=1 - right / w, top=1 - MARGINS["top"] / h, bottom=MARGINS["bottom"] / h
+    )
     panels = []
     for i, variant in enumerate(variants):
         for j, ppc in enumerate(ppcs):
             sub = df[(df["ppc"] == ppc) & ((df["variant"] == variant) if "variant" in df else True)]
             panels.append((axes[i, j], variant, ppc, sub))
     return fig, panels
+
+
+def _title(fig, text, x=0.5):
+    """The figure's title, in its top margin."""
+    fig.suptitle(text, x=x, y=1 - 0.12 / fig.get_figheight(), va="top")
 
 
 def _cfl_line(ax, df, cmax, boundary=None, ppc=None, variant="pic"):
@@ -134,7 +133,12 @@ def _legend_below(fig, axes):
             seen.setdefault(label.split(" (")[0], (handle, label))
     handles, labels = zip(*seen.values()) if seen else ((), ())
     fig.legend(
-        handles, labels, loc="upper center", bbox_to_anchor=(0.45, -0.1), ncol=min(len(labels), 4), frameon=False
+        handles,
+        labels,
+        loc="lower center",
+        bbox_to_anchor=(0.45, 0.04 / fig.get_figheight()),
+        ncol=min(len(labels), 4),
+        frameon=False,
     )
 
 
@@ -180,8 +184,8 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None, 
             _cfl_line(ax, df, cmax, boundary, ppc, variant)
             _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
         _legend_below(fig, axes)
-        fig.suptitle(f"{title or scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)", y=1.03)
-    save(fig, out_png, out_pdf)
+        _title(fig, f"{title or scene.name}: stability of PIC runs (max c + |v| = {cmax:.3g} at t = 0)")
+    save(fig, out_png, out_pdf, tight=False)
 
 
 def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv=None, title=None):
@@ -196,7 +200,7 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
         vmin, vmax = vmin / 2, vmax * 2
     norm = LogNorm(vmin=vmin, vmax=vmax)
     cmax = scene.max_signal_speed()
-    fig, panels = _panels(df)
+    fig, panels = _panels(df, colorbar=True)
     axes = [p[0] for p in panels]
     named = "variant" in df and df["variant"].nunique() > 1
     last = panels[-1][1]
@@ -224,10 +228,10 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
             _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
         _legend_below(fig, axes)
         cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
-        cb.set_label(LABELS.get(column, column))
+        cb.set_label(column_label(column))
         few_minor_ticks(cb.ax)
-        fig.suptitle(f"{title or scene.name}: {LABELS.get(column, column)}", x=0.45, y=1.03)
-    save(fig, out_png, out_pdf)
+        _title(fig, f"{title or scene.name}: {column_label(column)}", x=0.45)
+    save(fig, out_png, out_pdf, tight=False)
 
 
 def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, reference_seconds=None, title=None):
@@ -247,7 +251,20 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
     ncol = min(n, 3)
     nrow = int(np.ceil(n / ncol))
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.7 * nrow), squeeze=False)
+        # fixed margins (inches) instead of tight_layout and a tight bounding box (see MARGINS)
+        left, right, top, bottom, gap_w, gap_h = 0.75, 0.15, 0.6, 0.55, 0.85, 0.65
+        width, height = 3.2 * ncol, 2.7 * nrow
+        fig, axes = plt.subplots(nrow, ncol, figsize=(width, height), squeeze=False)
+        panel_w = (width - left - right - (ncol - 1) * gap_w) / ncol
+        panel_h = (height - top - bottom - (nrow - 1) * gap_h) / nrow
+        fig.subplots_adjust(
+            left=left / width,
+            right=1 - right / width,
+            top=1 - top / height,
+            bottom=bottom / height,
+            wspace=gap_w / panel_w,
+            hspace=gap_h / panel_h,
+        )
         for ax, col in zip(axes.flat, columns):
             sub = ok[np.isfinite(ok[col]) & (ok[col] > 0)]
             for g in groups:
@@ -272,10 +289,9 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
             log_or_empty(ax, len(sub))
             few_minor_ticks(ax)
             ax.set_xlabel("wall time per run (s)")
-            ax.set_ylabel(LABELS.get(col, col))
+            ax.set_ylabel(column_label(col))
         for ax in axes.flat[n:]:
             ax.set_visible(False)
         axes.flat[0].legend(loc="best")
-        fig.suptitle(f"{title or scene.name}: error against run time ({len(ok)} stable of {len(df)} runs)")
-        fig.tight_layout()
-    save(fig, out_png, out_pdf)
+        _title(fig, f"{title or scene.name}: error against run time ({len(ok)} stable of {len(df)} runs)")
+    save(fig, out_png, out_pdf, tight=False)

@@ -18,15 +18,18 @@ Exit status: Snakemake's, or 75 (EX_TEMPFAIL) when another study holds the folde
 
 from __future__ import annotations
 
+import argparse
 import fcntl
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import psutil
 import yaml
 
-from .config import ConfigError
+from .configfile import load, merge, study_config
+from .errors import ConfigError
 
 LOCK = Path(".snakemake") / "pictune-study.lock"
 BUSY = 75
@@ -38,18 +41,13 @@ def live_snakemake(folder=".") -> list[int]:
     folder = Path(folder).resolve()
     mine = {os.getpid(), os.getppid()}
     pids = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit() or int(proc.name) in mine:
+    for proc in psutil.process_iter(["pid", "cmdline", "cwd"]):  # a field it may not read is None
+        pid, cmd, cwd = proc.info["pid"], proc.info["cmdline"] or [], proc.info["cwd"]
+        # `snakemake ...`, `python .../snakemake ...` and `python -m snakemake ...` alike
+        if pid in mine or not cwd or not any(Path(a).name == "snakemake" for a in cmd):
             continue
-        try:
-            cmd = (proc / "cmdline").read_bytes().split(b"\0")
-            # `snakemake ...`, `python .../snakemake ...` and `python -m snakemake ...` alike
-            if not any(Path(a.decode(errors="replace")).name == "snakemake" for a in cmd):
-                continue
-            if Path(os.readlink(proc / "cwd")).resolve() == folder:
-                pids.append(int(proc.name))
-        except OSError:  # gone meanwhile, or not ours to read
-            continue
+        if Path(cwd).resolve() == folder:
+            pids.append(pid)
     return pids
 
 
@@ -60,7 +58,7 @@ def stale_lock(folder=".") -> bool:
 
 
 def damaged_jobs(plans: dict, folder=".") -> dict:
-    """{manifest: [changed run files]} of the study ``plans`` (:func:`pictune.study.config.plan`)
+    """{manifest: [changed run files]} of the study ``plans`` (:func:`pictune.study.plan.plan`)
     in ``folder``."""
     from .store import damaged
 
@@ -75,21 +73,26 @@ def damaged_jobs(plans: dict, folder=".") -> dict:
     return out
 
 
-def _plans(config_file) -> dict:
-    from .config import load, plan
+def _plans(config: dict, folder) -> dict:
+    from .plan import plan
     from .schema import validate
 
-    config = validate(load(config_file), root=Path(__file__).resolve().parents[3])
-    return plan(config, root=Path.cwd())
+    root = Path(__file__).resolve().parents[3]
+    return plan(validate(study_config(config, root / "config" / "config.yaml"), root=root), root=folder)
 
 
-def _config_file(args) -> str | None:
-    for i, a in enumerate(args):
-        if a in ("--configfile", "--configfiles") and i + 1 < len(args):
-            return args[i + 1]
-        if a.startswith("--configfile="):
-            return a.split("=", 1)[1]
-    return None
+def snakemake_study(args) -> tuple[dict, Path]:
+    """The study config and the study folder that Snakemake's arguments ``args`` give: every
+    ``--configfile`` (or ``--configfiles``; each may name several files, each may be repeated)
+    merged in order as Snakemake merges them, and ``--directory`` (``-d``, else the current folder)."""
+    ap = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    ap.add_argument("--configfile", "--configfiles", dest="files", nargs="+", action="extend", default=[])
+    ap.add_argument("--directory", "-d", default=".")
+    known, _ = ap.parse_known_args(args)
+    config: dict = {}
+    for f in known.files:
+        merge(config, load(f))  # relative to this folder, as Snakemake reads them
+    return config, Path(known.directory)
 
 
 def main(argv=None) -> int:
@@ -115,9 +118,9 @@ def main(argv=None) -> int:
     if stale_lock():
         print("pictune: removing Snakemake's lock left by a study that no longer runs", file=sys.stderr)
         subprocess.run([snakemake, *args, "--unlock"], check=False, capture_output=True)
-    config_file = _config_file(args)
     try:
-        force = damaged_jobs(_plans(config_file)) if config_file else {}
+        config, folder = snakemake_study(args)
+        force = damaged_jobs(_plans(config, folder), folder)
     except (ConfigError, OSError, yaml.YAMLError):  # an invalid or unreadable config: Snakemake reports it
         force = {}
     for manifest, bad in force.items():

@@ -13,13 +13,13 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import atomic_write
-from .analysis import combined_error
-from .config import ScenePlan
+from .analysis import combined_error, noisy_flags
+from .model import ScenePlan
 
 
 def _counts(m: pd.DataFrame) -> str:
     ok = m["status"] == "ok"
-    noisy = int((ok & m["noisy"].astype(str).eq("True")).sum()) if "noisy" in m else 0
+    noisy = int((ok & noisy_flags(m)).sum())
     parts = [f"{int(ok.sum())} ok" + (f" ({noisy} noisy)" if "noisy" in m else "")]
     parts += [f"{n} {s}" for s, n in sorted(m.loc[~ok, "status"].value_counts().items())]
     return f"{len(m)} PIC runs: " + ", ".join(parts)

@@ -1,5 +1,5 @@
 """Entry points of the workflow's scripts: each takes Snakemake's ``snakemake`` object, sets up
-logging to the job's log file, rebuilds the plan from the config, and calls one function.
+logging to the job's log file, looks its scene's plan up, and calls one function.
 """
 
 from __future__ import annotations
@@ -8,12 +8,28 @@ import atexit
 import logging
 import os
 import sys
+import time
 
-from .config import plan
+from . import planfile
 
 # Each function imports only what its job needs (a batch job does not pay for matplotlib, a table
-# job not for the solvers); pictune.provenance.job_hash reads these imports to derive each rule's
+# job not for the solvers); code_hash reads these imports (pictune.provenance) to derive each rule's
 # code hash, so a change in any module a job can execute reruns that job.
+
+
+def modules(job: str) -> tuple[str, ...]:
+    """Every package module the job function ``job`` of this module can execute."""
+    from ..provenance import entry_modules
+
+    return entry_modules(__name__, job)
+
+
+def code_hash(job: str) -> str:
+    """The rerun trigger of the rules whose script calls the job function ``job``: a hash of the
+    source of :func:`modules` (``job``)."""
+    from ..provenance import entry_hash
+
+    return entry_hash(__name__, job)
 
 
 def configure_logging(path=None):
@@ -34,20 +50,26 @@ def _log_modules(path):
         fh.write(f"modules loaded: {' '.join(used)}\n")
 
 
+def _log_failure(kind, value, tb):
+    """The job's uncaught exception, traceback and all, into its log (and to stderr, once): the log
+    that Snakemake names when a job fails holds its error."""
+    logging.getLogger(__name__).critical("the job failed", exc_info=(kind, value, tb))
+
+
 def _logging(smk):
-    """The job's log file, ending with the modules the job loaded."""
+    """The job's log file, ending with the modules the job loaded, and holding the job's traceback
+    if it fails."""
     configure_logging(smk.log[0] if smk.log else None)
+    sys.excepthook = _log_failure
     if smk.log:
         atexit.register(_log_modules, smk.log[0])
 
 
 def process_seconds() -> float:
-    """Seconds since this process started (Linux's /proc), interpreter start-up included."""
-    with open("/proc/self/stat") as fh:
-        start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
-    with open("/proc/uptime") as fh:
-        uptime = float(fh.read().split()[0])
-    return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+    """Seconds since this process started, interpreter start-up included."""
+    import psutil
+
+    return time.time() - psutil.Process().create_time()
 
 
 def _ready(first: str):
@@ -56,10 +78,29 @@ def _ready(first: str):
     logging.getLogger(__name__).info("ready for the first %s after %.2f s", first, process_seconds())
 
 
+def _plans(smk, scene=None):
+    """The study's plan: read from the plan file the workflow wrote (:mod:`pictune.study.planfile`;
+    only ``scene``'s settings, its batches on demand), or, for a job run without one, planned again
+    from the config."""
+    path = planfile.of(dict(smk.config))
+    if path is not None:
+        return {scene: planfile.read_scene(path, scene)} if scene else planfile.read(path)
+    from .plan import plan
+
+    plans = plan(dict(smk.config))
+    return {scene: plans[scene]} if scene else plans
+
+
 def _setup(smk):
     _logging(smk)
     scene = smk.params.scene if "scene" in smk.params.keys() else smk.wildcards.scene
-    return plan(dict(smk.config))[scene]
+    return _plans(smk, scene)[scene]
+
+
+def _pdf(paths):
+    """The PDF a figure rule declares (a list of one or none: config key figure_formats), or False
+    for none (pictune.plots.save)."""
+    return paths[0] if len(paths) else False
 
 
 def warm_up(*methods):
@@ -109,17 +150,22 @@ def figures(smk):
     scene = p.scene()
     boundary_csv = smk.input.get("boundary")
     title = p.name if p.name == p.problem else f"{p.name} ({p.problem})"  # the study's scene, then its problem
+    # the PDFs the rule declares (config key figure_formats), in the order of its figures, or none
+    count = 2 + len(smk.output.maps)
+    stability_pdf, cost_pdf, *map_pdfs = list(smk.output.pdf) or [False] * count
     _ready("figure")
     start = process_seconds()
-    fig.stability_map(smk.input.metrics, scene, smk.output.stability, boundary_csv=boundary_csv, title=title)
-    for column, png in zip(smk.params.columns, smk.output.maps):
-        fig.accuracy_map(smk.input.metrics, scene, column, png, boundary_csv=boundary_csv, title=title)
+    fig.stability_map(
+        smk.input.metrics, scene, smk.output.stability, stability_pdf, boundary_csv=boundary_csv, title=title
+    )
+    for column, png, pdf in zip(smk.params.columns, smk.output.maps, map_pdfs):
+        fig.accuracy_map(smk.input.metrics, scene, column, png, pdf, boundary_csv=boundary_csv, title=title)
     ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
     fig.error_vs_runtime(
-        smk.input.metrics, scene, p.error_columns, smk.output.cost, reference_seconds=ref_seconds, title=title
+        smk.input.metrics, scene, p.error_columns, smk.output.cost, cost_pdf, reference_seconds=ref_seconds, title=title
     )
-    count = 2 + len(smk.output.maps)
-    logging.getLogger(__name__).info("wrote %d figures (PNG and PDF) in %.2f s", count, process_seconds() - start)
+    formats = "PNG and PDF" if smk.output.pdf else "PNG"
+    logging.getLogger(__name__).info("wrote %d figures (%s) in %.2f s", count, formats, process_seconds() - start)
 
 
 def boundary_batch(smk):
@@ -143,7 +189,7 @@ def claim(smk):
 
     p = _setup(smk)
     analysis.claim(p, smk.input.metrics, smk.input.boundary, smk.output.csv)
-    paper_figures.error_vs_tau_ratio(p, smk.input.metrics, smk.input.boundary, smk.output.png, smk.output.pdf)
+    paper_figures.error_vs_tau_ratio(p, smk.input.metrics, smk.input.boundary, smk.output.png, _pdf(smk.output.pdf))
 
 
 def tuning(smk):
@@ -167,7 +213,7 @@ def headline(smk):
     from . import headline as front
 
     _logging(smk)
-    plans = plan(dict(smk.config))
+    plans = _plans(smk)
     front.headline(plans, front.tables(plans), smk.output[0])
 
 
@@ -175,7 +221,7 @@ def fig1(smk):
     from . import paper_figures
 
     p = _setup(smk)
-    paper_figures.fig1_initial(smk.input.reference, p.scene(), smk.output.png, smk.output.pdf)
+    paper_figures.fig1_initial(smk.input.reference, p.scene(), smk.output.png, _pdf(smk.output.pdf))
 
 
 def fig2(smk):
@@ -184,7 +230,9 @@ def fig2(smk):
     p = _setup(smk)
     scene = p.scene()
     best = paper_figures.tuned_run(smk.input.tuning)
-    paper_figures.fig2_final(best["run_file"], smk.input.reference, scene, smk.output.fig2_png, smk.output.fig2_pdf)
+    paper_figures.fig2_final(
+        best["run_file"], smk.input.reference, scene, smk.output.fig2_png, _pdf(smk.output.fig2_pdf)
+    )
     paper_figures.time_series(
-        best["run_file"], smk.input.reference, scene, smk.output.series_png, smk.output.series_pdf, p.options
+        best["run_file"], smk.input.reference, scene, smk.output.series_png, _pdf(smk.output.series_pdf), p.options
     )

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 
-from .config import Point, ScenePlan
+from .bisection import MAX_BRACKET_STEPS, bisection_probes
+from .model import Point, ScenePlan
 
 # Cost of one particle-step of the PIC step: measured 6 to 45 ns over the variants at (20000, 32)
 # and (200, 4) (make bench, keys pic and variants); 100 ns bounds them on a slower node.
@@ -36,8 +37,6 @@ BASE_MB = {"solver": 512, "table": 320}  # solver jobs and figures; jobs that on
 # derived fields), with room for copies.
 BYTES_PER_PARTICLE = 2 * 9 * 8
 BYTES_PER_CELL_SNAPSHOT = 8 * 8
-# Bisection probes at most: the bracketing (doublings or halvings) and the bisection to the tolerance.
-_MAX_BRACKET_STEPS = 10
 
 
 def _minutes(seconds: float) -> int:
@@ -112,18 +111,19 @@ def batch(plan: ScenePlan, batch_id: str) -> dict:
 
 
 def _bisections(plan: ScenePlan) -> int:
-    """Probes of a bisection after its bracketing, at the plan's tolerance (pictune.study.boundary)."""
-    return math.ceil(math.log2(math.log(2.0) / math.log1p(plan.boundary["tolerance"]))) + 1
+    """Probes of a bisection after its bracketing, at the plan's tolerance (pictune.study.bisection)."""
+    return bisection_probes(plan.boundary["tolerance"])
 
 
 def _first_probe(plan: ScenePlan, q, scale: float = 1.0) -> Point:
     """The pair's probe at ``scale`` times the bisection's first step (pictune.study.boundary): the
     CFL step h / max(c + |v|) of the initial state, or Courant number 1 for an adaptive step."""
-    point = next(p for p in plan.points if p.variant == q.variant and p.h == q.h and p.ppc == q.ppc)
+    extra = plan.extra_of(q.variant)
+    adaptive = dict(extra).get("timestep") == "adaptive"
     cmax, _, _, _ = _speeds(plan)
-    start = scale * (1.0 if point.adaptive else q.h / cmax)
-    tau, sigma = (start * q.h / cmax, start) if point.adaptive else (start, cmax * start / q.h)
-    return Point(q.h, tau, sigma, q.ppc, point.extra, q.variant)
+    start = scale * (1.0 if adaptive else q.h / cmax)
+    tau, sigma = (start * q.h / cmax, start) if adaptive else (start, cmax * start / q.h)
+    return Point(q.h, tau, sigma, q.ppc, extra, q.variant)
 
 
 def expected_bisection_seconds(plan: ScenePlan, q) -> float:
@@ -140,8 +140,8 @@ def _bisection_seconds(plan: ScenePlan, q) -> float:
     """One bisection in the worst case: the bracketing halves the step down to the smallest it can
     reach (2^-10 of the start), costing less than two runs at that step, then the bisection's
     probes, each no longer than that run (or its wall-time limit)."""
-    probes = _MAX_BRACKET_STEPS + 1 + _bisections(plan)
-    smallest = _first_probe(plan, q, 2.0**-_MAX_BRACKET_STEPS)
+    probes = MAX_BRACKET_STEPS + 1 + _bisections(plan)
+    smallest = _first_probe(plan, q, 2.0**-MAX_BRACKET_STEPS)
     # the bracketing's probes cost a geometric series below twice the smallest step's run
     return (2 + _bisections(plan)) * point_seconds(plan, smallest) + probes * SECONDS_PER_RUN
 
@@ -171,7 +171,7 @@ def table(plan: ScenePlan | None = None, figures: bool = False) -> dict:
     """Resources of a job that reads tables (and, with ``figures``, draws them; no solver): measured
     on the default study, the paper scene's metrics job (288 rows) 0.7 s and 85 MB, its figures job
     34 s and 192 MB; per row 0.05 s of tables or 0.2 s of figures bounds both."""
-    rows = len(plan.points) if plan else 0
+    rows = plan.point_count if plan else 0
     seconds = SECONDS_PER_JOB + (0.2 if figures else 0.05) * rows
     mb = BASE_MB["solver" if figures else "table"] + math.ceil(0.05 * rows)
     return {"runtime": _minutes(seconds), "mem_mb": mb, "cpus_per_task": 1}

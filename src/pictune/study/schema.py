@@ -6,7 +6,8 @@ are not written there a second time; :func:`complete` fills them in when the sch
 - the list of problems and of metrics (:mod:`pictune.problems`),
 - the run limits' defaults and ranges (:data:`pictune.params.LIMITS`),
 - the defaults and ranges of the Lagrangian reference's options (:data:`pictune.params.LAGRANGIAN`)
-  and the ranges of the sweep's fixed PIC options (:data:`pictune.params.PIC`).
+  and the names and ranges of the PIC options a variant or a sweep's ``pic:`` may set
+  (:data:`pictune.study.variants.VARIANT_OPTIONS`, from :data:`pictune.params.PIC`).
 
 :func:`validate` checks a config against the completed schema and fills in the defaults; an error
 names the key, the value and what is valid.
@@ -22,7 +23,8 @@ import yaml
 
 from .. import params
 from ..problems import METRICS, PROBLEMS
-from .config import ConfigError
+from .errors import ConfigError
+from .variants import VARIANT_OPTIONS
 
 SCHEMA_FILE = Path("workflow") / "schemas" / "config.schema.yaml"
 
@@ -54,9 +56,8 @@ def complete(schema: dict) -> dict:
     for name, p in params.LAGRANGIAN.items():
         if name not in params.LIMITS:
             ref[name] = {**_param_schema(p), **ref.get(name, {})}  # the study's own default (cells) wins
-    fixed = {k: p for k, p in params.PIC.items() if k not in ("h", "tau", "ppc") and k not in params.LIMITS}
     # No defaults here: a sweep's fixed options are only those it names (the solver fills the rest).
-    options = {k: {n: v for n, v in _param_schema(p).items() if n != "default"} for k, p in fixed.items()}
+    options = {k: {n: v for n, v in _param_schema(params.PIC[k]).items() if n != "default"} for k in VARIANT_OPTIONS}
     scene["sweep"]["properties"]["pic"].update(properties=options, additionalProperties=False)
     s["properties"]["variants"]["additionalProperties"].update(properties=options, additionalProperties=False)
     return s

@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 
 from ..results import ResultError, read, write
-from .config import ScenePlan
 from .evaluate import evaluate, reference_values
+from .model import ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 

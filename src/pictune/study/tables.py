@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..atomic import atomic_write
-from .config import ScenePlan
+from .model import ScenePlan
 from .store import STAMP_COLUMNS
 
 # Sort order of every metrics table: by variant, ppc, coarse to fine, small to large steps.

@@ -1,0 +1,122 @@
+"""The checks of a study config that its JSON schema cannot express, scene by scene: the reference
+and the metrics must fit the problem, snapshots and shock_from must lie inside the run, the sweep
+must give exactly one step axis and cell sizes that divide the domain. Each returns what it
+checked, in the form the plan keeps; each raises :class:`~pictune.study.errors.ConfigError`
+naming the key, the value and what is valid.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..grid import GridError, cell_count
+from ..params import ParameterError, resolve
+from ..problems import METRICS, PROBLEMS, SERIES_METRICS
+from .errors import ConfigError, invalid
+
+
+def reference(key: str, sc: dict, root) -> dict:
+    """The scene's reference, {method: exact}, {method: file, path} (a project file) or
+    {method: lagrangian, options...} (options checked), by default the problem's."""
+    entry = PROBLEMS[sc["problem"]]
+    ref = dict(sc.get("reference") or {"method": entry.default_reference})
+    if ref.get("method", "lagrangian") == "exact":
+        if entry.exact is None:
+            with_exact = [n for n, p in PROBLEMS.items() if p.exact]
+            raise invalid(
+                f"{key}.reference",
+                {"method": "exact"},
+                f"a Lagrangian reference ({sc['problem']!r} has no exact solution; "
+                f"exact solutions exist for {', '.join(with_exact)})",
+            )
+        return {"method": "exact"}
+    if ref.get("method") == "file":
+        return {"method": "file", "path": str(project_file(f"{key}.reference.path", ref.get("path"), root))}
+    ref = {"method": "lagrangian", **{k: v for k, v in ref.items() if k not in ("method", "path")}}
+    try:
+        resolve("lagrangian", {k: v for k, v in ref.items() if k != "method"})
+    except ParameterError as exc:
+        raise ConfigError(f"config key '{key}.reference.{exc.key}': {exc}") from None
+    return ref
+
+
+def metrics(key: str, sc: dict, method: str) -> list:
+    """The scene's metrics (by default those its problem and reference support), each one the
+    problem has and its reference provides."""
+    problem = sc["problem"]
+    entry = PROBLEMS[problem]
+    usable = entry.metrics_with(method)
+    out = list(dict.fromkeys(sc.get("metrics") or [m for m in entry.default_metrics if m in usable]))
+    for m in out:
+        if m not in METRICS:
+            raise invalid(f"{key}.metrics", m, ", ".join(METRICS))
+        if m not in entry.metrics_with("lagrangian"):
+            raise invalid(f"{key}.metrics", m, f"a metric of a scene with a shock ({problem!r} has none)")
+    if method == "exact":
+        missing = [m for m in out if m not in entry.exact_metrics]
+        if missing:
+            raise invalid(
+                f"{key}.metrics",
+                missing[0],
+                f"with the exact reference of {problem!r}: {', '.join(sorted(entry.exact_metrics))}",
+            )
+    return out
+
+
+def snapshots(key: str, sc: dict, t_end: float, wanted: list) -> tuple:
+    """The snapshot times: the given ones, or every ``snapshot_dt`` where a time-series metric reads
+    them, else t = 0 and the end time only; always with 0 and t_end."""
+    if sc.get("snapshots"):
+        bad = [t for t in sc["snapshots"] if not 0 <= t <= t_end]
+        if bad:
+            raise invalid(f"{key}.snapshots", bad[0], f"times in [0, t_end = {t_end}]")
+        return tuple(sorted({0.0, t_end, *map(float, sc["snapshots"])}))
+    if not any(m in SERIES_METRICS for m in wanted):
+        return (0.0, t_end)
+    dt = sc.get("snapshot_dt", 0.01)
+    n = int(math.floor(t_end / dt + 1e-9))
+    return tuple(sorted({round(k * dt, 12) for k in range(n + 1)} | {t_end}))
+
+
+def metric_options(key: str, config: dict, sc: dict, t_end: float) -> dict:
+    """The study's metric options with the scene's on top; shock_from inside the run."""
+    options = {**config.get("metric_options", {}), **sc.get("metric_options", {})}
+    if options.get("shock_from", 0.0) > t_end:
+        raise invalid(f"{key}.metric_options.shock_from", options["shock_from"], f"a time in [0, t_end = {t_end}]")
+    return options
+
+
+def sweep(key: str, sweep: dict, length: float) -> None:
+    """Non-empty h and ppc, exactly one of tau and sigma, and cell sizes that divide ``length``
+    (:func:`pictune.grid.cell_count`)."""
+    for k in ("h", "ppc"):
+        if not sweep.get(k):
+            raise invalid(f"{key}.sweep.{k}", sweep.get(k), "a non-empty list")
+    has_tau, has_sigma = bool(sweep.get("tau")), bool(sweep.get("sigma"))
+    if has_tau == has_sigma:
+        given = "both 'tau' and 'sigma'" if has_tau else "neither 'tau' nor 'sigma'"
+        raise ConfigError(f"config key '{key}.sweep': {given} given; valid: exactly one of them, a non-empty list")
+    for h in sweep["h"]:
+        try:
+            cell_count(length, h)
+        except GridError:
+            raise invalid(
+                f"{key}.sweep.h", h, f"a positive cell size that divides the domain length {length}"
+            ) from None
+
+
+def project_file(key, path, root) -> Path:
+    """A path inside the project (relative to ``root``, the project folder) that exists."""
+    root = Path(root or ".").resolve()
+    if not path:
+        raise invalid(key, path, "the path of a pictune result file inside the project")
+    full = (root / path).resolve()
+    if not full.is_relative_to(root):
+        raise invalid(key, path, f"a path inside the project folder {root}")
+    if not full.is_file():
+        raise invalid(key, path, "an existing pictune result file (netCDF)")
+    return full.relative_to(root)
+
+
+__all__ = ["reference", "metrics", "snapshots", "metric_options", "sweep", "project_file"]
