@@ -14,7 +14,7 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: study test test-cluster lint bench install clean report
+.PHONY: study test test-cluster lint bench install clean report docs-figures
 
 install: $(STAMP)
 
@@ -60,6 +60,17 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
+
+# The figures in README.md and docs/, written from a study's results, never by hand: Snakemake
+# makes (or, when the study has run in this folder, finds up to date) the paper study's Fig. 2 of
+# its scene `paper` (the scene's tuned run against its reference at t = 0.35), then it is copied
+# to docs/img/. That needs the scene's sweep, bisections and tuning: the whole paper scene of
+# config/paper.yaml on a fresh folder. tests/test_docs.py checks that every image under docs/img/
+# is written here.
+DOCS_CONFIG ?= config/paper.yaml
+docs-figures: $(STAMP)
+	$(BIN)/snakemake reports/paper/fig2_t035.png --configfile $(DOCS_CONFIG) --cores $(CORES) --rerun-incomplete
+	cp reports/paper/fig2_t035.png docs/img/paper_study_fig2.png
 
 clean:
 	rm -rf results/* results/.run-cache reports/* .snakemake

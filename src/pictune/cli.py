@@ -51,8 +51,20 @@ def _parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="a result file's parameters, verdict and provenance in a few lines")
     i.add_argument("run", help="result file (netCDF4, from pictune run or a study)")
     p = sub.add_parser("plot", help="the profiles of one or more result files at one time (as the paper's Fig. 2)")
-    p.add_argument("runs", nargs="+", metavar="RUN", help="result files; the first is drawn in black (a reference)")
-    p.add_argument("--time", type=float, default=None, help="snapshot time (the nearest is drawn; default: the last)")
+    p.add_argument(
+        "runs",
+        nargs="+",
+        metavar="RUN",
+        help="result files, in any order: Lagrangian runs are drawn in black underneath, PIC runs in colour in the "
+        "order given (pictune.plots.profiles)",
+    )
+    p.add_argument(
+        "--time",
+        type=float,
+        default=None,
+        help="snapshot time: each run's snapshot nearest to the first file's snapshot nearest this time "
+        "(default: the first file's last snapshot)",
+    )
     p.add_argument("--out", required=True, help="figure file (.png; a .pdf is written beside it)")
     sub.add_parser("scenes", help="list the scenes and their parameters")
     return ap
