@@ -174,7 +174,7 @@ def test_particles_never_cross_the_centre_or_the_wall():
     tau = 0.5 * h / scene.max_signal_speed()
     s = initial_state(scene, h, ppc)
     n = s.rho.size
-    v_new, theta, mass, mom, etot, q_old, e_new = s.work()
+    v_new, theta, mass, mom, etot, q_old, e_new = s.work()[:7]
     k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
     steps = int(np.rint(scene.t_end / tau))
     through_centre = through_wall = disordered = 0

@@ -46,8 +46,9 @@ def _resample(arrays, count, vol, sph, kernel, internal, lo=PPC // 2, hi=2 * PPC
     cap = x.size
     work = [np.empty(cap) for _ in range(4)] + [np.empty(N) for _ in range(3)]
     code, new, splits, merges = resample(
-        x, m, up, qp, count, H, L, sph, kernel, lo, hi, internal, rho, v, eps, vol, *work, np.zeros(N, np.bool_)
-    )
+        x, m, up, qp, count, H, L, sph, kernel, lo, hi, int(internal), 5 / 3, rho, v, eps, vol, np.zeros(N),
+        np.zeros(N), *work, np.zeros(N, np.bool_),
+    )  # fmt: skip
     return code, new, splits, merges, before, (rho, v, eps)
 
 
@@ -126,8 +127,9 @@ def test_merging_moving_pairs_turns_their_relative_kinetic_energy_into_heat():
     work = [np.empty(4) for _ in range(4)] + [np.empty(N) for _ in range(3)]
     rho, v, eps = _grid(x[:2], m[:2], up[:2], qp[:2], vol, False, 0, True)
     code, new, splits, merges = resample(
-        x, m, up, qp, 2, H, L, False, 0, 0, 1, True, rho, v, eps, vol, *work, np.zeros(N, np.bool_)
-    )
+        x, m, up, qp, 2, H, L, False, 0, 0, 1, 1, 5 / 3, rho, v, eps, vol, np.zeros(N), np.zeros(N), *work,
+        np.zeros(N, np.bool_),
+    )  # fmt: skip
     assert (new, merges) == (1, 1)
     assert m[0] == 4.0 and up[0] == pytest.approx(1.0) and x[0] == pytest.approx(0.0175)
     assert qp[0] == pytest.approx(1.0 + 0.5 * 3.0 * 16.0 / 16.0)  # 1 + m1 m2 du^2 / (2 M^2) = 2.5

@@ -127,10 +127,10 @@ def test_run_files_record_the_variant():
 @pytest.mark.parametrize(
     "params, key, needle",
     [
-        ({"transfer": "vlasov"}, "transfer", "'pic', 'flip', 'blend', 'apic'"),
+        ({"transfer": "vlasov"}, "transfer", "'pic', 'flip', 'blend', 'apic', 'xpic'"),
         ({"transfer": "blend", "flip_fraction": 1.5}, "flip_fraction", "<= 1"),
         ({"transfer": "flip", "flip_fraction": 0.5}, "flip_fraction", "only with transfer = 'blend' (flip is 1)"),
-        ({"energy_carrier": "entropy"}, "energy_carrier", "'total', 'internal'"),
+        ({"energy_carrier": "adiabat"}, "energy_carrier", "'total', 'internal', 'entropy'"),
     ],
 )
 def test_bad_variant_options_are_refused_by_name(params, key, needle):

@@ -135,8 +135,18 @@ PIC = {
             "how particles take velocity and energy from the grid each step: 'pic' (Harlow, the paper: the "
             "grid's new values), 'flip' (Brackbill and Ruppel: their own values plus the grid's increments) "
             "or 'blend' (flip_fraction of FLIP, the rest PIC), or 'apic' (affine PIC, Jiang et al. 2015: PIC that "
-            "also carries the grid's velocity gradient across the projection)",
-            choices=("pic", "flip", "blend", "apic"),
+            "also carries the grid's velocity gradient across the projection), or 'xpic' (XPIC(m), Hammerquist "
+            "and Nairn 2017: the particle's own values filtered by I - (I - P)^m, m = xpic_order; m = 1 is PIC, "
+            "large m FLIP without its null-space noise)",
+            choices=("pic", "flip", "blend", "apic", "xpic"),
+        ),
+        Param(
+            "xpic_order",
+            2,
+            int,
+            "m of transfer='xpic' (m - 1 extra grid-particle sweeps a step; 1 is PIC); only with transfer='xpic'",
+            minimum=1,
+            maximum=32,
         ),
         Param(
             "flip_fraction",
@@ -179,8 +189,29 @@ PIC = {
             str,
             "specific energy the particles carry: 'total' (the paper: total energy is conserved, the kinetic "
             "energy the projection smooths away becomes heat) or 'internal' (smooth flow stays adiabatic; "
-            "that kinetic energy is lost)",
-            choices=("total", "internal"),
+            "that kinetic energy is lost), or 'entropy' (a dual-energy scheme: each particle keeps its adiabat "
+            "K = P / rho^gamma, the grid's pressure is built from the particles' adiabats and masses, and only "
+            "where the shock detector flags a cell does the total-energy scheme raise the entropy of its "
+            "particles: pictune.kernels.entropy)",
+            choices=("total", "internal", "entropy"),
+        ),
+        Param(
+            "shock_threshold",
+            0.1,
+            float,
+            "shock detector of energy_carrier='entropy': a compressing cell is flagged where the pressure "
+            "jumps across its neighbours by more than this fraction of the smaller one; only with "
+            "energy_carrier='entropy'",
+            minimum=0,
+        ),
+        Param(
+            "shock_width",
+            1,
+            int,
+            "cells each side of a detected cell that are flagged too (the smeared shock); only with "
+            "energy_carrier='entropy'",
+            minimum=0,
+            maximum=8,
         ),
         Param(
             "resampling",
@@ -254,6 +285,18 @@ def _check_resampling(given: dict, out: dict) -> None:
         out["resample_every"] = None
 
 
+def _only_with(given: dict, out: dict, names, key: str, values, what: str) -> None:
+    """Options ``names`` go with ``out[key]`` in ``values``; given otherwise they are refused, and
+    recorded as None (a run file then says they played no part)."""
+    if out[key] in values:
+        return
+    for name in names:
+        if given.get(name) is not None:
+            why = f"{name} = {given[name]!r} is given with {key} = {out[key]!r}; valid: {name} only with {what}"
+            raise ParameterError(name, why)
+        out[name] = None
+
+
 def resolve(method: str, params: dict) -> dict:
     """Complete and check the parameters of ``method``; unknown and missing keys are refused by name."""
     if method not in METHODS:
@@ -283,8 +326,18 @@ def resolve(method: str, params: dict) -> dict:
                                  "transfer = 'apic'; valid: 'tophat' or 'quadratic' with 'apic'")  # fmt: skip
     if method == "pic":
         _check_resampling(params, out)
+        _only_with(params, out, ("xpic_order",), "transfer", ("xpic",), "transfer = 'xpic'")
+        _only_with(params, out, ("shock_threshold", "shock_width"), "energy_carrier", ("entropy",),
+                   "energy_carrier = 'entropy'")  # fmt: skip
+        if out["energy_carrier"] == "entropy" and out["transfer"] == "apic":
+            raise ParameterError(
+                "transfer",
+                "transfer = 'apic' does not combine with energy_carrier = 'entropy' (the entropy carrier's "
+                "stage two, pictune.kernels.entropy, has no affine velocity deposit); valid: 'pic', 'flip', "
+                "'blend' or 'xpic' with 'entropy'",
+            )
     if method == "pic" and out["transfer"] != "blend":
-        alpha = {"pic": 0.0, "apic": 0.0, "flip": 1.0}[out["transfer"]]
+        alpha = {"pic": 0.0, "apic": 0.0, "xpic": 0.0, "flip": 1.0}[out["transfer"]]
         # A run file records the alpha in use, so a recorded (pic, 0) or (flip, 1) resolves again.
         if params.get("flip_fraction") is not None and out["flip_fraction"] != alpha:
             raise ParameterError(

@@ -14,8 +14,10 @@ import numpy as np
 
 from . import status as st
 from .gas import pressure, temperature
+from .kernels import entropy as entropy_kernels
 from .kernels import pic as k
 from .kernels import resample as resample_kernels
+from .kernels.transfer import BLOCK
 from .scenes import Scene, cell_volumes
 
 # Particle-steps per call of the kernel: about 0.1 s, so the wall-time limit is checked often
@@ -74,6 +76,7 @@ def particles(scene: Scene, edges, ppc: int, jitter: float = 0.0, seed: int = 0)
 
 
 KERNELS = {"tophat": 0, "ngp": 1, "quadratic": 2}  # the kernels' codes in pictune.kernels.pic
+CARRIERS = {"total": 0, "internal": 1, "entropy": 2}  # the energy carriers' codes in pictune.kernels.resample
 
 
 def effective_volumes(scene: Scene, edges, ppc: int, kernel: str = "tophat"):
@@ -129,14 +132,22 @@ class State:
     h: float
     length: float
     sph: bool
+    # (AUX_ROWS, n) the entropy carrier's and XPIC's grid arrays (kernels.pic.AUX_ROWS): rows A_OLD
+    # and A_NEW hold the entropy carrier's grid A before and after the shock increment
+    aux: np.ndarray
+    es: np.ndarray  # (BLOCK,) work of the entropy carrier
+    stats: np.ndarray  # (2,) the entropy carrier's shock heat and flagged cell-steps, accumulated
 
     def particles(self):
         """The particle arrays of the kernels: x, m, up, qp, cell, frac, frac2, grad, push."""
         return (self.x, self.m, self.up, self.qp, self.cell, self.frac, self.frac2, self.grad, self.push)
 
-    def work(self):
-        """The seven (n,) work arrays of :func:`pictune.kernels.pic.advance`."""
-        return [np.empty(self.rho.size) for _ in range(7)]
+    def work(self, entropy=False, shock_threshold=np.inf, shock_width=0, xpic_order=1):
+        """The arguments of :func:`pictune.kernels.pic.advance` after ``energy_tol``: its seven (n,)
+        work arrays, then the entropy carrier's and XPIC's work and options (by default neither)."""
+        grid = [np.empty(self.rho.size) for _ in range(7)]
+        return (*grid, self.es, self.aux, entropy, float(shock_threshold), int(shock_width), int(xpic_order),
+                self.stats)  # fmt: skip
 
 
 def initial_state(
@@ -149,7 +160,10 @@ def initial_state(
     kernel: str = "tophat",
 ) -> State:
     """Particles laid out on the scene's initial state, and the grid as their projection (so grid
-    and particles agree from t = 0). Each particle starts with the velocity and energy of its cell."""
+    and particles agree from t = 0). Each particle starts with the velocity and energy of its cell;
+    with the entropy carrier, with the entropic function A = P^(1/gamma) / rho of its own
+    sub-interval's state (:meth:`pictune.scenes.Scene.particle_state`), and the grid's pressure is
+    the particles' (:func:`pictune.kernels.entropy.grid_from_entropy`)."""
     sph = scene.geometry == "spherical"
     internal = energy_carrier == "internal"
     edges, centres, area, _ = mesh(scene, h)
@@ -158,14 +172,26 @@ def initial_state(
     vol_eff = effective_volumes(scene, edges, ppc, kernel)
     rho, v, eps = np.empty(n), np.empty(n), np.empty(n)
     mass, mom, etot = np.empty(n), np.empty(n), np.empty(n)
+    aux = np.zeros((k.AUX_ROWS, n))
     up = init.velocity[cell].copy()
-    qp = init.specific_internal_energy[cell] + (0.0 if internal else 0.5 * up**2)
     k.deposit(x, m, up, h, scene.length, n, sph, mass, mom, KERNELS[kernel])
-    k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
-    k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
+    if energy_carrier == "entropy":
+        own = scene.particle_state(edges, _sub_edges(edges, ppc))
+        p_own = (scene.gamma - 1.0) * own.density * own.specific_internal_energy
+        qp = p_own ** (1.0 / scene.gamma) / own.density
+        k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
+        # no shock at t = 0: an infinite detector threshold flags no cell
+        entropy_kernels.grid_from_entropy(
+            mass, mom, etot, np.zeros(n), vol_eff, area, scene.gamma, np.inf, 0, rho, v, eps, aux[k.A_OLD],
+            aux[k.A_NEW], aux[k.PRESS], aux[k.RAW], aux[k.FLAGS],
+        )  # fmt: skip
+    else:
+        qp = init.specific_internal_energy[cell] + (0.0 if internal else 0.5 * up**2)
+        k.deposit(x, m, qp, h, scene.length, n, sph, mass, etot, KERNELS[kernel])
+        k.grid_from_totals(mass, mom, etot, vol_eff, rho, v, eps, internal)
     return State(
         x, m, up, qp, np.empty(x.size, np.int64), *(np.zeros(x.size) for _ in range(4)), rho, v, eps, area, vol_eff,
-        centres, h, scene.length, sph,
+        centres, h, scene.length, sph, aux, np.empty(BLOCK), np.zeros(2),
     )  # fmt: skip
 
 
@@ -179,7 +205,7 @@ class Resampler:
     in use.
     """
 
-    def __init__(self, s: State, ppc: int, every: int, kernel: int, internal: bool):
+    def __init__(self, s: State, ppc: int, every: int, kernel: int, carrier: int, gamma: float):
         self.count = s.x.size
         self.capacity = 2 * ppc * (s.rho.size + 1)
         self.arrays = []
@@ -190,7 +216,7 @@ class Resampler:
         self.work = [np.empty(self.capacity) for _ in range(4)] + [np.empty(s.rho.size) for _ in range(3)]
         self.touched = np.zeros(s.rho.size, np.bool_)
         self.lo, self.hi = max(1, ppc // 2), 2 * ppc
-        self.every, self.kernel, self.internal = every, kernel, internal
+        self.every, self.kernel, self.carrier, self.gamma = every, kernel, carrier, gamma
         self.splits = self.merges = 0
 
     def particles(self):
@@ -204,8 +230,8 @@ class Resampler:
         if not k.sort_particles(x[:c], m[:c], up[:c], qp[:c], 64 * c):
             return k.OK  # particles scrambled: the run is blowing up, order only matters for speed
         code, self.count, splits, merges = resample_kernels.resample(
-            x, m, up, qp, c, s.h, s.length, s.sph, self.kernel, self.lo, self.hi, self.internal,
-            s.rho, s.v, s.eps, s.vol, *self.work, self.touched,
+            x, m, up, qp, c, s.h, s.length, s.sph, self.kernel, self.lo, self.hi, self.carrier, self.gamma,
+            s.rho, s.v, s.eps, s.vol, s.aux[k.A_OLD], s.aux[k.A_NEW], *self.work, self.touched,
         )  # fmt: skip
         self.splits += splits
         self.merges += merges
@@ -224,14 +250,21 @@ def solve(scene: Scene, p: dict) -> dict:
     h = p["h"]
     adaptive = p["timestep"] == "adaptive"
     s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"], p["kernel"])
-    # alpha: 0 for PIC, 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
+    # alpha: 0 for PIC (and XPIC), 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
     alpha, internal = p["flip_fraction"], p["energy_carrier"] == "internal"
+    entropy = p["energy_carrier"] == "entropy"
     rho, v, eps, vol_eff, centres = s.rho, s.v, s.eps, s.vol, s.centres
     n = centres.size
-    work = s.work()
+    work = s.work(
+        entropy,
+        p["shock_threshold"] if entropy else np.inf,
+        p["shock_width"] if entropy else 0,
+        p["xpic_order"] if p["transfer"] == "xpic" else 1,
+    )
     resampler = None
     if p["resampling"] == "split_merge":
-        resampler = Resampler(s, p["ppc"], p["resample_every"], KERNELS[p["kernel"]], internal)
+        carrier = CARRIERS[p["energy_carrier"]]
+        resampler = Resampler(s, p["ppc"], p["resample_every"], KERNELS[p["kernel"]], carrier, scene.gamma)
 
     def state():
         """The arguments every kernel call shares: particles and grid first (then the scheme's options)."""
@@ -311,5 +344,9 @@ def solve(scene: Scene, p: dict) -> dict:
         particles_per_cell_min=int(counts[rho > 0].min()) if (rho > 0).any() else 0,
         splits=resampler.splits if resampler else 0,
         merges=resampler.merges if resampler else 0,
+        # the entropy carrier's shock switch: the internal energy it added, relative to the initial
+        # total energy, and the cell-steps it flagged (0 for the other carriers)
+        shock_heat=float(s.stats[0] / e0) if e0 else 0.0,
+        shock_cell_steps=int(s.stats[1]),
         wall_seconds=_time.perf_counter() - t_start,
     )

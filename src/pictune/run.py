@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from . import lagrangian, pic
@@ -53,8 +54,11 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
     }
     if method == "pic":
         attrs["cells"] = raw["r"].size
-        for key in ("particles_final", "particles_per_cell_min", "splits", "merges"):
+        for key in ("particles_final", "particles_per_cell_min", "splits", "merges", "shock_heat", "shock_cell_steps"):
             attrs[key] = raw[key]
+    energy = raw["total_energy"]
+    # the largest relative change of the total energy over the snapshots reached (NaN after a failure)
+    attrs["energy_drift"] = float(np.nanmax(np.abs(energy / energy[0] - 1.0))) if np.isfinite(energy[0]) else np.nan
     ds = make_dataset(
         times=scene.snapshots,
         time_actual=raw["time_actual"],

@@ -156,6 +156,18 @@ class Scene:
         """Cell averages of the initial state on the mesh with the given cell edges."""
         return self.init(np.asarray(edges, dtype=float), self.geometry, self.gamma, self.params)
 
+    def particle_state(self, edges, sub_edges) -> InitialState:
+        """The initial state each particle carries, particles laid out one per sub-interval of
+        ``sub_edges`` (ppc per cell of ``edges``): its own sub-interval's average where the problem's
+        state is a function of position, its cell's where the state depends on the mesh (the point
+        blast puts its energy into whole cells)."""
+        if self.init is _point_blast:
+            cells = self.initial_state(edges)
+            per_cell = (len(sub_edges) - 1) // (len(edges) - 1)
+            take = lambda a: np.repeat(a, per_cell)  # noqa: E731
+            return InitialState(take(cells.density), take(cells.velocity), take(cells.specific_internal_energy))
+        return self.initial_state(sub_edges)
+
     @property
     def ambient_sound_speed(self) -> float:
         return float(np.sqrt(self.gamma * self.ambient["pressure"] / self.ambient["density"]))

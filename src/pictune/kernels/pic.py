@@ -18,8 +18,10 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
+from .entropy import entropy_stage_two, grid_from_entropy
 from .transfer import lagrangian_stage, lagrangian_stage3, stage_two  # noqa: F401 (the stages, also for callers)
 from .weights import _weights, _weights3, all_weights, particle_weights, particle_weights3  # noqa: F401 (re-exported)
+from .xpic import take_values
 
 
 @njit(cache=True, error_model="numpy")
@@ -283,10 +285,18 @@ def total_energy(rho, v, eps, vol):
     return s
 
 
+# Rows of the (AUX_ROWS, n) work array ``aux`` of :func:`step`: the entropy carrier's grid values
+# (pictune.kernels.entropy) and XPIC's (pictune.kernels.xpic). Rows 0 and 1 carry state from one
+# step to the next with the entropy carrier (the grid's A before and after the shock increment).
+A_OLD, A_NEW, E_OLD, E_NEW, SHADOW, PRESS, RAW, FLAGS, V_TAKE, Q_TAKE, GV, GQ, XMASS, NV, NQ = range(15)
+AUX_ROWS = 15
+
+
 @njit(cache=True)
 def step(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-    alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new,
+    alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux, entropy,
+    shock_threshold, shock_width, xpic_order, stats,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -297,21 +307,51 @@ def step(
         step; the other failures stop inside it).
     """
     n = rho.shape[0]
-    # the particles carry eps (then q_old is eps itself) or eps + v^2 / 2
+    # the particles carry eps (then q_old is eps itself) or eps + v^2 / 2; with the entropy carrier
+    # they carry A, and the full scheme's E = eps + v^2 / 2 is the shadow energy's (aux rows)
     q_before = eps if internal else q_old
+    if entropy:
+        q_before = aux[E_OLD]
+        q_new = aux[E_NEW]
     code = stage_one(rho, v, eps, area, vol, h, tau, gamma, paper_gradient, internal, v_new, theta, q_before, q_new)
     if code != OK:
         return code, False
-    code, ordered = stage_two(
-        x, m, up, qp, cell, frac, frac2, grad, push, v, v_new, theta, q_before, q_new, alpha, h, length, tau, sph,
-        kernel, mass, mom, etot, affine,
-    )  # fmt: skip
+    v_take = v_new
+    q_take = q_new
+    if xpic_order > 1:  # XPIC(m): the grid values that PIC's transfer hands the particles
+        take_values(xpic_order, m, cell, frac, frac2, kernel, v, v_new, q_before, q_new, aux[V_TAKE], aux[Q_TAKE],
+                    aux[GV], aux[GQ], aux[XMASS], aux[NV], aux[NQ])  # fmt: skip
+        v_take = aux[V_TAKE]
+        q_take = aux[Q_TAKE]
+    if entropy:
+        # the shadow the particles deposit: the grid's kinetic energy after stage one (what the
+        # velocity transfer does not return is the heat the shock switch may give)
+        shadow = aux[E_NEW]
+        for i in range(n):
+            shadow[i] = 0.5 * v_new[i] * v_new[i]
+        code, ordered = entropy_stage_two(
+            x, m, up, qp, cell, frac, frac2, push, es, v, v_take, v_new, aux[A_OLD], aux[A_NEW], shadow, alpha, h,
+            length, tau, sph, kernel, mass, mom, etot, aux[SHADOW],
+        )  # fmt: skip
+    else:
+        code, ordered = stage_two(
+            x, m, up, qp, cell, frac, frac2, grad, push, v, v_take, theta, q_before, q_take, alpha, h, length, tau,
+            sph, kernel, mass, mom, etot, affine,
+        )  # fmt: skip
     if code != OK:
         return code, False
     if not ordered:
         sort_particles(x, m, up, qp, 64 * x.shape[0])
         all_weights(x, h, length, n, sph, kernel, cell, frac, frac2)
-    code, e = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
+    if entropy:
+        code, e, heat, flagged = grid_from_entropy(
+            mass, mom, etot, aux[SHADOW], vol, area, gamma, shock_threshold, shock_width, rho, v, eps, aux[A_OLD],
+            aux[A_NEW], aux[PRESS], aux[RAW], aux[FLAGS],
+        )  # fmt: skip
+        stats[0] += heat
+        stats[1] += flagged
+    else:
+        code, e = grid_from_totals(mass, mom, etot, vol, rho, v, eps, internal)
     if code != OK:
         return code, False
     if not np.isfinite(e):
@@ -337,7 +377,8 @@ def max_signal_speed(rho, v, eps, gamma):
 @njit(cache=True)
 def advance(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
-    alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new,
+    alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux,
+    entropy, shock_threshold, shock_width, xpic_order, stats,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -363,6 +404,16 @@ def advance(
     nsteps : int
     e_ref, energy_tol : initial total energy and the relative bound on its change.
     v_new, theta, mass, mom, etot, q_old, q_new : (n,) work arrays.
+    es : (BLOCK,) work of the entropy carrier (a block's shadow energies).
+    aux : (AUX_ROWS, n) the grid arrays of the entropy carrier and of XPIC (rows A_OLD, A_NEW carry
+        the entropy carrier's grid A from one step to the next).
+    entropy : the particles carry their entropic function A (:mod:`pictune.kernels.entropy`; then
+        ``internal`` is false and q_old, q_new are unused).
+    shock_threshold, shock_width : the entropy carrier's shock detector
+        (:func:`pictune.kernels.entropy.shock_flags`).
+    xpic_order : m of XPIC(m) (:mod:`pictune.kernels.xpic`; 1 for every other transfer).
+    stats : (2,) accumulated by the entropy carrier: the internal energy its shock switch added and
+        the number of flagged cell-steps.
 
     Returns
     -------
@@ -374,7 +425,7 @@ def advance(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
         )  # fmt: skip
         if code != OK:
             return code, k + completed
@@ -385,7 +436,7 @@ def advance(
 def advance_to(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
     paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, mass, mom,
-    etot, q_old, q_new,
+    etot, q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
     (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
@@ -408,7 +459,7 @@ def advance_to(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
         )  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau

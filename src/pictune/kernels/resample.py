@@ -16,7 +16,10 @@ What is conserved, exactly (to round-off):
   momentum-weighted velocity; with the total-energy carrier the energy-weighted specific total
   energy (the kinetic energy of the pair's relative motion, m1 m2 (u1 - u2)^2 / (2 M), becomes
   heat, as in a projection); with the internal-energy carrier that kinetic energy is added to the
-  specific internal energy, so the particles' total energy is still exact.
+  specific internal energy, so the particles' total energy is still exact; with the entropy carrier
+  the mass-weighted entropic function A (so the sum of m A, from which the grid's pressure comes, is
+  exact), and the pair's relative kinetic energy is lost, as the velocity transfer's is in smooth
+  flow (it is in the run's recorded energy drift).
 
 The grid is updated where the deposit changed (the old particles' shares removed, the new ones'
 added, cell by cell with the kernel in use), so its mass, momentum and carried energy totals are
@@ -51,7 +54,7 @@ def _scatter(xp, mp, u, q, h, inv_h, length, n, sph, kernel, dm, dp, de, touched
 
 @njit(cache=True)
 def resample(
-    x, m, up, qp, count, h, length, sph, kernel, lo, hi, internal, rho, v, eps, vol,
+    x, m, up, qp, count, h, length, sph, kernel, lo, hi, carrier, gamma, rho, v, eps, vol, a_old, a_new,
     xo, mo, uo, qo, dm, dp, de, touched,
 ):  # fmt: skip
     """Split the particles of sparse cells and merge those of crowded ones (see the module
@@ -64,8 +67,11 @@ def resample(
     count : number of particles in use.
     h, length, sph, kernel : the grid and the kernel in use (0 top-hat, 1 NGP, 2 quadratic).
     lo, hi : the band: cells with fewer than lo particles are split, more than hi merged.
-    internal : the particles carry specific internal energy (else specific total energy).
+    carrier : what the particles' qp is: 0 specific total energy, 1 specific internal energy, 2 the
+        entropic function A (pictune.kernels.entropy), with gamma the ratio of specific heats.
     rho, v, eps, vol : (n,) grid state (updated in place where touched) and effective volumes.
+    a_old, a_new : (n,) the entropy carrier's grid A before and after the shock increment (updated
+        where touched, the increment kept; unused by the other carriers).
     xo, mo, uo, qo : (capacity,) work arrays; dm, dp, de : (n,) work; touched : (n,) bool work.
 
     Returns
@@ -76,6 +82,8 @@ def resample(
         exceed the arrays' capacity are skipped.
     """
     n = rho.shape[0]
+    internal = carrier == 1
+    entropy = carrier == 2
     capacity = x.shape[0]
     inv_h = 1.0 / h
     dm[:] = 0.0
@@ -147,6 +155,16 @@ def resample(
         mass = mass_old + dm[i]
         if mass <= 1e-14 * abs(mass_old) or mass <= 0.0:  # emptied (to round-off): vacuum
             rho[i] = v[i] = eps[i] = 0.0
+            if entropy:
+                a_old[i] = a_new[i] = 0.0
+            continue
+        if entropy:  # the grid's pressure from the particles' A, the shock increment kept
+            increment = a_new[i] - a_old[i]
+            a_old[i] = (mass_old * a_old[i] + de[i]) / mass
+            a_new[i] = a_old[i] + increment
+            v[i] = (mass_old * v[i] + dp[i]) / mass
+            rho[i] = mass / vol[i]
+            eps[i] = (rho[i] * a_new[i]) ** gamma / ((gamma - 1.0) * rho[i])
             continue
         q_old = eps[i] if internal else eps[i] + 0.5 * v[i] * v[i]
         mom = mass_old * v[i] + dp[i]

@@ -1,0 +1,290 @@
+"""numba kernels of the adiabat (entropy) carrier, ``energy_carrier = 'entropy'``: a dual-energy
+PIC in which each particle carries its entropic function A = P^(1/gamma) / rho = K^(1/gamma)
+(K = P / rho^gamma, the adiabat) instead of taking an energy back from the grid every step.
+
+Why: every other carrier remaps a particle's energy through the grid at every step, so a hot
+particle keeps exchanging heat with its cooler neighbours even where the flow is smooth and
+adiabatic (the scheme's heat conduction, which drains the paper's hot cavity). In smooth flow the
+entropy of a fluid element is constant; only shocks raise it. So here nothing but a shock changes a
+particle's A.
+
+The step (:func:`pictune.kernels.pic.step` with the entropy carrier):
+
+1. stage one as for the total-energy carrier (the grid's pressure is the particles', below); it
+   gives the grid's specific total energy E^{n+1} = eps^{n+1} + v^{n+1}^2 / 2 of the full scheme;
+2. stage two (:func:`entropy_stage_two`): each particle takes its velocity as the transfer says
+   (PIC, a blend, XPIC's filtered PIC), keeps its A but for the shock increment dA of its cells
+   (A_p += I[dA], exactly 0 where dA = 0), moves, and deposits its mass, momentum and m_p A_p; it
+   also deposits m_p I[E^{n+1}]_p, the total energy of the paper's conservative scheme (the
+   *shadow* energy, which no particle keeps);
+3. the grid (:func:`grid_from_entropy`): rho = mass / V, v = mom / mass, and the pressure from the
+   particles' adiabats and masses, P_i = (sum_p m_p A_p w_ip / V_i)^gamma (Hopkins 2013's
+   pressure-entropy form: a cell that holds several adiabats at one pressure reads that pressure).
+   Where the shock detector (:func:`shock_flags`) flags a cell and the shadow energy's internal
+   part e_E = E_shadow / mass - v^2 / 2 exceeds the adiabats' e_K = P_i / ((gamma - 1) rho_i), the
+   cell takes e_E (its total energy is then the conservative scheme's) and the particles in it
+   receive, at the next step's take, the entropy increment dA_i = A(rho_i, e_E) - A_i >= 0: the
+   energy equation of the full scheme decides how much entropy the shock makes, and it is never
+   taken away (dA < 0 is never applied).
+
+What it conserves: mass to round-off (the deposit); the sum of m_p A_p through the transfer where
+no cell is flagged; total energy in the flagged cells where the shock heats (there the cell's
+energy is the conservative scheme's). Elsewhere it is not conservative: the kinetic energy that the
+velocity transfer smooths away is lost (no heat where the flow is adiabatic), and stage one's
+pressure work and the particles' compression differ by truncation error. The driver records the
+drift of the total energy and the energy the shock switch added in every run file.
+
+Ryu, Ostriker, Kang and Cen, ApJ 414 (1993) 1; Bryan et al., Comput. Phys. Commun. 89 (1995) 149;
+Springel and Hernquist, MNRAS 333 (2002) 649; Hopkins, MNRAS 428 (2013) 2840.
+"""
+
+import numpy as np
+from numba import njit, uint64
+
+from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
+from .transfer import BLOCK, _descents, _move, _weigh2, _weigh3, _weigh_ngp
+
+_FAST = {"cache": True, "error_model": "numpy"}
+
+
+@njit(**_FAST)
+def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
+            flip):  # fmt: skip
+    """Take and deposit of the two-cell kernels for particles lo to hi - 1 (the take before their
+    move, the deposit after it: the caller moves and weighs them in between, see
+    :func:`entropy_stage_two`). Take: the velocity (PIC, or a blend with the FLIP fraction alpha),
+    the adiabat's increment I[a_new - a_old] and the shadow energy I[e_new] (to es[p - lo]), the
+    moving velocity to push[p - lo]; cell values read once per run of particles sharing a cell."""
+    n = v_new.shape[0]
+    beta = 1.0 - alpha
+    last = -1
+    vn0 = vn1 = vo0 = vo1 = da0 = da1 = en0 = en1 = t0 = t1 = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        k = cell[p]
+        if k != last:
+            k2 = min(k + 1, n - 1)
+            vn0, vn1, vo0, vo1 = v_new[k], v_new[k2], v_old[k], v_old[k2]
+            da0, da1 = a_new[k] - a_old[k], a_new[k2] - a_old[k2]
+            en0, en1 = e_new[k], e_new[k2]
+            t0, t1 = theta[k], theta[k2]
+            last = k
+        wl = frac[p]
+        wr = 1.0 - wl
+        vp = wl * vn0 + wr * vn1
+        if flip:
+            vp = alpha * (up[p] + vp - (wl * vo0 + wr * vo1)) + beta * vp
+        up[p] = vp
+        ap[p] += wl * da0 + wr * da1
+        es[p - lo] = wl * en0 + wr * en1
+        push[p - lo] = wl * t0 + wr * t1
+
+
+@njit(**_FAST)
+def _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot):
+    """The deposit of particles lo to hi - 1 with two-cell weights: mass, momentum, m A and the
+    shadow energy, accumulated in registers while consecutive particles share a cell."""
+    n = mass.shape[0]
+    last = cell[lo]
+    ml = mr = pl = pr = al = ar = el = er = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        k = cell[p]
+        if k != last:
+            _add2(last, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+            ml = mr = pl = pr = al = ar = el = er = 0.0
+            last = k
+        a = m[p] * frac[p]
+        b = m[p] - a
+        ml += a
+        mr += b
+        pl += a * up[p]
+        pr += b * up[p]
+        al += a * ap[p]
+        ar += b * ap[p]
+        el += a * es[p - lo]
+        er += b * es[p - lo]
+    _add2(last, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+
+
+@njit(cache=True, inline="always")
+def _add2(k, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot):
+    mass[k] += ml
+    mom[k] += pl
+    atot[k] += al
+    etot[k] += el
+    if k + 1 < n:
+        mass[k + 1] += mr
+        mom[k + 1] += pr
+        atot[k + 1] += ar
+        etot[k + 1] += er
+
+
+@njit(**_FAST)
+def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
+            flip):  # fmt: skip
+    """:func:`_block2`'s take with the three-cell weights (w0, w1, 1 - w0 - w1) at cells k, k + 1,
+    k + 2 (clipped to the last cell)."""
+    n = v_new.shape[0]
+    beta = 1.0 - alpha
+    for p in range(uint64(lo), uint64(hi)):
+        k = cell[p]
+        k1 = min(k + 1, n - 1)
+        k2 = min(k + 2, n - 1)
+        w0 = frac[p]
+        w1 = frac2[p]
+        w2 = 1.0 - w0 - w1
+        vp = w0 * v_new[k] + w1 * v_new[k1] + w2 * v_new[k2]
+        if flip:
+            vo = w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2]
+            vp = alpha * (up[p] + vp - vo) + beta * vp
+        up[p] = vp
+        ap[p] += w0 * (a_new[k] - a_old[k]) + w1 * (a_new[k1] - a_old[k1]) + w2 * (a_new[k2] - a_old[k2])
+        es[p - lo] = w0 * e_new[k] + w1 * e_new[k1] + w2 * e_new[k2]
+        push[p - lo] = w0 * theta[k] + w1 * theta[k1] + w2 * theta[k2]
+
+
+@njit(**_FAST)
+def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot):
+    """The deposit of particles lo to hi - 1 with three-cell weights (as :func:`_deposit_block2`)."""
+    n = mass.shape[0]
+    for p in range(uint64(lo), uint64(hi)):
+        k = cell[p]
+        ws = (frac[p], frac2[p], 1.0 - frac[p] - frac2[p])
+        for j in range(3):
+            c = min(k + j, n - 1)
+            a = m[p] * ws[j]
+            mass[c] += a
+            mom[c] += a * up[p]
+            atot[c] += a * ap[p]
+            etot[c] += a * es[p - lo]
+
+
+@njit(**_FAST)
+def entropy_stage_two(
+    x, m, up, ap, cell, frac, frac2, push, es, v_old, v_new, theta, a_old, a_new, e_new, alpha, h, length, tau, sph,
+    kernel, mass, mom, atot, etot,
+):  # fmt: skip
+    """Stage two of the entropy carrier, block by block (:data:`pictune.kernels.transfer.BLOCK`
+    particles: take, move, weigh and deposit while the block is in cache).
+
+    Parameters
+    ----------
+    x, m, up : (np,) positions (in place), masses and velocities (set to the deposited ones).
+    ap : (np,) the particles' entropic functions A = P^(1/gamma) / rho (in place: + I[a_new - a_old]).
+    cell, frac, frac2 : (np,) kernel weights at the positions (updated for the new positions).
+    push, es : (BLOCK,) work: a block's moving velocities and shadow energies.
+    v_old, v_new, theta : (n,) grid velocity at t^n, the velocity the particles take (t^{n+1}, or
+        XPIC's), and the time-centred velocity that moves them.
+    a_old, a_new : (n,) the grid's A before and after the shock increment (equal where no shock).
+    e_new : (n,) the full scheme's specific total energy after stage one.
+    alpha : the FLIP fraction of the velocity transfer (0: PIC).
+    kernel : 0 the top-hat, 1 NGP, 2 the quadratic B-spline.
+    mass, mom, atot, etot : (n,) output: the deposited mass, momentum, m A and shadow energy.
+
+    Returns
+    -------
+    (code, ordered) as :func:`pictune.kernels.transfer.lagrangian_stage`.
+    """
+    count = x.shape[0]
+    n = v_new.shape[0]
+    flip = alpha > 0.0
+    mass[:] = 0.0
+    mom[:] = 0.0
+    atot[:] = 0.0
+    etot[:] = 0.0
+    escaped = 0
+    down = 0
+    for lo in range(0, count, BLOCK):
+        hi = min(lo + BLOCK, count)
+        if kernel == 2:
+            _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new,
+                    alpha, flip)  # fmt: skip
+            escaped += _move(x, push, lo, hi, tau, length)
+            _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
+            _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot)
+        else:
+            _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
+                    flip)  # fmt: skip
+            escaped += _move(x, push, lo, hi, tau, length)
+            if kernel == 1:
+                _weigh_ngp(x, cell, frac, lo, hi, h, n)
+            else:
+                _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
+            _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot)
+        down += _descents(x, lo, hi)  # from the block's first against the one before it
+    return (ESCAPED if escaped else OK), down == 0
+
+
+@njit(**_FAST)
+def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags):
+    """The shock detector: cell i is flagged where the flow compresses (the divergence of the cell
+    velocity, with face velocities the mean of the two cells' and 0 at r = 0 and at the wall, is
+    negative) and the pressure jumps across its neighbours, |P_{i+1} - P_{i-1}| > threshold *
+    min(P_{i+1}, P_{i-1}) (mirror values at the ends); the flags are then widened by ``width``
+    cells each side, so that the whole smeared shock is flagged. A threshold of 0 flags every
+    compressing cell; an infinite one flags none. Returns the number of flagged cells."""
+    n = rho.shape[0]
+    for i in range(n):
+        vl = 0.5 * (v[i - 1] + v[i]) if i > 0 else 0.0
+        vr = 0.5 * (v[i] + v[i + 1]) if i + 1 < n else 0.0
+        div = area[i + 1] * vr - area[i] * vl
+        pl = p[i - 1] if i > 0 else p[i]
+        pr = p[i + 1] if i + 1 < n else p[i]
+        jump = abs(pr - pl) > threshold * min(pl, pr)
+        raw[i] = 1.0 if (div < 0.0) and jump and rho[i] > 0.0 else 0.0
+    flagged = 0
+    for i in range(n):
+        f = 0.0
+        for j in range(max(i - width, 0), min(i + width + 1, n)):
+            f = max(f, raw[j])
+        flags[i] = f
+        flagged += 1 if f > 0.0 else 0
+    return flagged
+
+
+@njit(**_FAST)
+def grid_from_entropy(mass, mom, atot, etot, vol, area, gamma, threshold, width, rho, v, eps, a_old, a_new, press,
+                      raw, flags):  # fmt: skip
+    """The grid state of the entropy carrier from the deposited totals (see the module docstring):
+    rho, v, eps, and the grid's entropic function before (a_old, the particles' mass-weighted mean)
+    and after (a_new) the shock increment; ``press``, ``raw`` and ``flags`` are (n,) work (flags:
+    1.0 in the flagged cells on return).
+
+    Returns
+    -------
+    (code, energy, heat, flagged)
+        OK (or NONFINITE, NEGATIVE_ENERGY); the grid's total energy; the internal energy the shock
+        switch added (sum over the heated cells of mass (e_E - e_K)); the number of flagged cells.
+    """
+    n = mass.shape[0]
+    g1 = gamma - 1.0
+    inv_gamma = 1.0 / gamma
+    for i in range(n):
+        mi = mass[i]
+        full = mi > 0.0
+        r = 1.0 / mi if full else 0.0
+        rho[i] = mi / vol[i] if full else 0.0
+        v[i] = mom[i] * r
+        a_old[i] = atot[i] * r
+        press[i] = (rho[i] * a_old[i]) ** gamma
+    flagged = shock_flags(rho, v, press, area, vol, threshold, width, raw, flags)
+    energy = 0.0
+    heat = 0.0
+    bad = False
+    for i in range(n):
+        mi = mass[i]
+        e_k = press[i] / (g1 * rho[i]) if mi > 0.0 else 0.0
+        e = e_k
+        a = a_old[i]
+        if flags[i] > 0.0 and mi > 0.0:
+            e_e = e_k + etot[i] / mi - 0.5 * v[i] * v[i]
+            if e_e > e_k:
+                e = e_e
+                a = (g1 * rho[i] * e_e) ** inv_gamma / rho[i]
+                heat += mi * (e_e - e_k)
+        eps[i] = e
+        a_new[i] = a
+        bad |= a_old[i] < 0.0
+        energy += mi * (0.5 * v[i] * v[i] + e)
+    if not np.isfinite(energy):
+        return NONFINITE, energy, heat, flagged
+    return (NEGATIVE_ENERGY if bad else OK), energy, heat, flagged

@@ -1,0 +1,101 @@
+"""numba kernels of XPIC(m), the extended PIC transfer of Hammerquist and Nairn, "A new method for
+material point method particle updates that reduces noise and enhances stability", Comput. Methods
+Appl. Mech. Engrg. 318 (2017) 724.
+
+Write S for the interpolation from the grid to the particles (the kernel weights w_ip), S+ for the
+mass-weighted projection back (g_i = sum_p m_p w_ip a_p / sum_p m_p w_ip), and P = S S+ for the
+particle-to-particle smoothing of one PIC round trip. PIC's update of a particle value a is
+a^{n+1} = P a^n + S dg (dg the grid's increment in stage one), FLIP's a^{n+1} = a^n + S dg.
+XPIC(m) filters the particle's own field by I - (I - P)^m instead of by P:
+
+    a^{n+1} = [I - (I - P)^m] a^n + S dg = S (g* + dg),
+    g* = sum_{k=1..m} (-1)^(k+1) C(m, k) (S+ S)^(k-1) g^n,
+
+with g^n = S+ a^n the grid's value at t^n. So m = 1 is PIC, and as m grows the filter tends to the
+projection onto what the grid can represent: FLIP with its null-space noise (the particle
+fluctuations that average out on the grid) removed at every step. g* takes m - 1 extra
+grid-particle sweeps (S+ S, at the particles' positions of t^n); the particles then take the grid
+value g* + dg = g^{n+1} + (g* - g^n) by PIC's own transfer (:func:`take_values`). The mass-weighted
+sums are conserved as by PIC: sum_p m_p S g = sum_i M_i g_i for any grid field g, and S+ S keeps
+sum_i M_i g_i.
+"""
+
+from math import comb
+
+from numba import njit, uint64
+
+_FAST = {"cache": True, "error_model": "numpy"}
+
+
+def coefficients(order: int) -> tuple:
+    """The weights (-1)^(k+1) C(m, k), k = 1..m, of g* (m = ``order``)."""
+    return tuple(float((-1) ** (k + 1) * comb(order, k)) for k in range(1, order + 1))
+
+
+@njit(**_FAST)
+def sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq):
+    """One round trip S+ S of two grid fields gv, gq at the particles' current weights: each
+    particle interpolates them and deposits them mass-weighted; nv, nq (n,) the results (0 in
+    empty cells), mass (n,) work."""
+    n = gv.shape[0]
+    mass[:] = 0.0
+    nv[:] = 0.0
+    nq[:] = 0.0
+    for p in range(uint64(m.shape[0])):
+        k = cell[p]
+        if kernel == 2:
+            w0 = frac[p]
+            w1 = frac2[p]
+        else:
+            w0 = frac[p]
+            w1 = 1.0 - w0
+        w2 = 1.0 - w0 - w1
+        k1 = min(k + 1, n - 1)
+        k2 = min(k + 2, n - 1)
+        pv = w0 * gv[k] + w1 * gv[k1] + w2 * gv[k2]
+        pq = w0 * gq[k] + w1 * gq[k1] + w2 * gq[k2]
+        a0 = m[p] * w0
+        a1 = m[p] * w1
+        a2 = m[p] * w2
+        mass[k] += a0
+        mass[k1] += a1
+        mass[k2] += a2
+        nv[k] += a0 * pv
+        nv[k1] += a1 * pv
+        nv[k2] += a2 * pv
+        nq[k] += a0 * pq
+        nq[k1] += a1 * pq
+        nq[k2] += a2 * pq
+    for i in range(n):
+        r = 1.0 / mass[i] if mass[i] > 0.0 else 0.0
+        nv[i] *= r
+        nq[i] *= r
+
+
+@njit(**_FAST)
+def take_values(order, m, cell, frac, frac2, kernel, v_old, v_new, q_old, q_new, v_take, q_take, gv, gq, mass, nv,
+                nq):  # fmt: skip
+    """The grid values the particles take by PIC's transfer under XPIC(``order``): v_take =
+    v_new + (v* - v_old) and likewise q_take (see the module docstring); gv, gq, mass, nv, nq (n,)
+    work. ``order`` 1 gives v_take = v_new exactly (PIC)."""
+    n = v_old.shape[0]
+    for i in range(n):
+        v_take[i] = v_new[i]
+        q_take[i] = q_new[i]
+        gv[i] = v_old[i]
+        gq[i] = q_old[i]
+    sign = -1.0
+    c = float(order)  # C(m, 1)
+    # v* - v_old = (m - 1) g0 + sum_{k=2..m} c_k (S+ S)^(k-1) g0, added to v_new term by term
+    for i in range(n):
+        v_take[i] += (c - 1.0) * gv[i]
+        q_take[i] += (c - 1.0) * gq[i]
+    for k in range(2, order + 1):
+        c = c * (order - k + 1) / k  # C(m, k)
+        sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq)
+        for i in range(n):
+            gv[i] = nv[i]
+            gq[i] = nq[i]
+            v_take[i] += sign * c * gv[i]
+            q_take[i] += sign * c * gq[i]
+        sign = -sign

@@ -1,0 +1,173 @@
+"""The adiabat (entropy) carrier, ``energy_carrier = 'entropy'`` (pictune.kernels.entropy), and the
+XPIC(m) transfer (pictune.kernels.xpic): what each keeps, what each conserves, and the shock's
+entropy against Rankine-Hugoniot."""
+
+import numpy as np
+import pytest
+
+from pictune import pic
+from pictune.exact import riemann_star
+from pictune.kernels import entropy as ke
+from pictune.kernels import pic as k
+from pictune.kernels import xpic
+from pictune.params import ParameterError, resolve
+from pictune.run import run
+from pictune.scenes import get_scene
+
+
+def _advance(scene, h, ppc, tau, steps, kernel="tophat", **options):
+    """An entropy-carrier state advanced ``steps`` steps of ``tau``; returns (state, code, done)."""
+    p = resolve("pic", dict(h=h, tau=tau, ppc=ppc, energy_carrier="entropy", kernel=kernel, **options))
+    s = pic.initial_state(scene, h, ppc, energy_carrier="entropy", kernel=kernel)
+    args = (*s.particles(), s.rho, s.v, s.eps, s.area, s.vol, h, scene.length)
+    scheme = (scene.gamma, s.sph, True, 0.0, False, pic.KERNELS[kernel], False)
+    e0 = k.total_energy(s.rho, s.v, s.eps, s.vol)
+    work = s.work(True, p["shock_threshold"], p["shock_width"], 1)
+    code, done = k.advance(*args, tau, *scheme, steps, e0, 1.0, *work)
+    return s, code, done
+
+
+def test_a_shock_free_run_keeps_every_particle_s_adiabat_exactly():
+    """The acoustic pulse (amplitude 1e-3 of the ambient pressure: no cell reaches the detector's
+    10% jump) for 150 steps at sigma = 0.5: no cell is flagged, so every particle's A (and K =
+    A^gamma) is the one it started with, bit for bit (the particles are re-sorted as they move, so
+    the values are compared as sorted sets)."""
+    scene = get_scene("acoustic")
+    h = 0.01
+    tau = 0.5 * h / scene.ambient_sound_speed
+    start = np.sort(pic.initial_state(scene, h, 4, energy_carrier="entropy").qp)
+    s, code, done = _advance(scene, h, 4, tau, 150)
+    assert (code, done) == (k.OK, 150)
+    assert s.stats[1] == 0  # no flagged cell-step
+    assert np.array_equal(np.sort(s.qp), start)
+    assert np.abs(s.v).max() > 1e-6  # the pulse did move the gas (measured: max |v| = 2.1e-5 at step 150)
+
+
+def test_mass_is_conserved_to_round_off_and_the_energy_drift_is_recorded():
+    """The paper scene at h = 0.02: mass to round-off (the deposit); the run file records the
+    drift of the total energy (not conserved away from shocks: module docstring) and the heat the
+    shock switch added."""
+    ds = run("paper", "pic", h=0.02, tau=0.002, ppc=4, energy_carrier="entropy", kernel="quadratic")
+    assert ds.attrs["status"] == "ok"
+    m = ds["total_mass"].values
+    assert np.max(np.abs(m / m[0] - 1.0)) < 1e-13
+    drift = np.max(np.abs(ds["total_energy"].values / ds["total_energy"].values[0] - 1.0))
+    assert ds.attrs["energy_drift"] == pytest.approx(drift)
+    assert 0.0 < ds.attrs["energy_drift"] < 0.05  # measured 3e-4 to 2e-3 on the paper scene (docs/findings.md)
+    assert ds.attrs["shock_heat"] > 0.0 and ds.attrs["shock_cell_steps"] > 0  # the shock forms by t = 0.35
+
+
+def test_a_cell_that_holds_two_adiabats_at_one_pressure_reads_that_pressure():
+    """Hopkins's pressure-entropy form: two gases at P = 2.5 with densities 1 and 0.2, their
+    masses filling a cell of volume 1 (m1 / rho1 + m2 / rho2 = 1); the deposit of m A gives P
+    exactly, from the particles' adiabats and masses alone."""
+    gamma, pressure = 5.0 / 3.0, 2.5
+    rho1, rho2, v1 = 1.0, 0.2, 0.3  # gas 1 fills 0.3 of the volume
+    m1, m2 = rho1 * v1, rho2 * (1.0 - v1)
+    a1, a2 = pressure ** (1 / gamma) / rho1, pressure ** (1 / gamma) / rho2
+    one = lambda x: np.array([x], float)  # noqa: E731
+    rho, v, eps, a_old, a_new, press, raw, flags = (np.zeros(1) for _ in range(8))
+    code, energy, heat, flagged = ke.grid_from_entropy(
+        one(m1 + m2), one(0.0), one(m1 * a1 + m2 * a2), one(0.0), one(1.0), np.array([0.0, 1.0]), gamma, 0.1, 1,
+        rho, v, eps, a_old, a_new, press, raw, flags,
+    )  # fmt: skip
+    assert code == k.OK and (heat, flagged) == (0.0, 0)
+    assert (gamma - 1.0) * rho[0] * eps[0] == pytest.approx(pressure, rel=1e-14)
+
+
+def _sod_post_shock_entropy_error(h, sigma=0.5, ppc=8):
+    """Mean K = A^gamma of the particles between the contact and the shock at t = 0.2 (the middle
+    60% of the region), relative to the exact Rankine-Hugoniot value, and its spread."""
+    scene = get_scene("sod")
+    g, p = scene.gamma, scene.params
+    left = {"density": p["rho_left"], "velocity": 0.0, "pressure": p["p_left"]}
+    right = {"density": p["rho_right"], "velocity": 0.0, "pressure": p["p_right"]}
+    p_star, u_star = riemann_star(left, right, g)
+    mu = (g - 1) / (g + 1)
+    ratio = p_star / right["pressure"]
+    rho_star = right["density"] * (ratio + mu) / (mu * ratio + 1)  # Rankine-Hugoniot
+    shock_speed = u_star / (1 - right["density"] / rho_star)  # mass conservation across the shock
+    tau = sigma * h / scene.max_signal_speed()
+    steps = int(round(scene.t_end / tau))
+    s, code, done = _advance(scene, h, ppc, tau, steps)
+    assert (code, done) == (k.OK, steps)
+    t = steps * tau
+    contact, shock = p["x0"] + u_star * t, p["x0"] + shock_speed * t
+    width = shock - contact
+    inside = (s.x > contact + 0.2 * width) & (s.x < shock - 0.2 * width)
+    kp = s.qp[inside] ** g
+    exact = p_star / rho_star**g
+    return kp.mean() / exact - 1.0, kp.std() / exact
+
+
+def test_sod_post_shock_entropy_matches_rankine_hugoniot_under_refinement():
+    """The entropy the shock switch gives (the kinetic energy the velocity transfer removes in the
+    flagged cells) against the exact post-shock adiabat, top-hat kernel, sigma = 0.5 on the largest
+    signal speed. Measured: -1.02%, -0.95%, -0.87% at h = 0.01, 0.005, 0.0025 (spread under
+    0.2%); the error falls under refinement, and each stays within 1.1% (the measured coarse value
+    and a margin of 8%). (The first design, which took the total-energy scheme's internal energy
+    wherever it exceeded the adiabats', overshot by 2.5-5% at every h: the max of a remapped energy
+    rectifies the remap's heat conduction.)"""
+    errors = [_sod_post_shock_entropy_error(h)[0] for h in (0.01, 0.005, 0.0025)]
+    assert all(abs(e) < 0.011 for e in errors), errors
+    assert abs(errors[2]) < abs(errors[1]) < abs(errors[0]), errors
+
+
+def test_options_of_the_new_members_are_refused_by_name():
+    base = {"h": 0.1, "tau": 1e-3, "ppc": 4}
+    with pytest.raises(ParameterError, match="shock_threshold = 0.2 is given with energy_carrier = 'total'"):
+        resolve("pic", {**base, "shock_threshold": 0.2})
+    with pytest.raises(ParameterError, match="transfer = 'apic' does not combine with energy_carrier = 'entropy'"):
+        resolve("pic", {**base, "transfer": "apic", "energy_carrier": "entropy"})
+    with pytest.raises(ParameterError, match="xpic_order = 3 is given with transfer = 'pic'") as e:
+        resolve("pic", {**base, "xpic_order": 3})
+    assert e.value.key == "xpic_order"
+    with pytest.raises(ParameterError, match="xpic_order = 0 is invalid; valid: an integer >= 1 and <= 32"):
+        resolve("pic", {**base, "transfer": "xpic", "xpic_order": 0})
+    out = resolve("pic", {**base, "transfer": "xpic", "xpic_order": 3, "energy_carrier": "entropy"})
+    assert (out["flip_fraction"], out["xpic_order"], out["shock_width"]) == (0.0, 3, 1)
+    assert resolve("pic", base)["xpic_order"] is None and resolve("pic", base)["shock_threshold"] is None
+
+
+def test_xpic_of_order_one_is_pic_bit_for_bit():
+    """m = 1: g* = g^n, so the particles take v^{n+1} exactly (kernels.xpic.take_values is not
+    even called for m = 1, and with m = 1 passed to it, it returns v_new itself)."""
+    a = run("paper", "pic", h=0.02, tau=0.002, ppc=4)
+    b = run("paper", "pic", h=0.02, tau=0.002, ppc=4, transfer="xpic", xpic_order=1)
+    for name in ("density", "velocity", "specific_internal_energy"):
+        assert np.array_equal(a[name].values, b[name].values)
+    rng = np.random.default_rng(0)
+    n, count = 10, 40
+    x = np.sort(rng.random(count))
+    cell, frac, frac2 = np.empty(count, np.int64), np.empty(count), np.zeros(count)
+    k.all_weights(x, 0.1, 1.0, n, False, 0, cell, frac, frac2)
+    v_old, v_new, q_old, q_new = (rng.random(n) for _ in range(4))
+    out = [np.empty(n) for _ in range(7)]
+    xpic.take_values(1, rng.random(count), cell, frac, frac2, 0, v_old, v_new, q_old, q_new, *out)
+    assert np.array_equal(out[0], v_new) and np.array_equal(out[1], q_new)
+
+
+@pytest.mark.parametrize("kernel", [0, 2])
+def test_xpic_keeps_the_mass_weighted_sums_and_tends_to_flip(kernel):
+    """For any order, sum_i M_i (g* - g^n) = 0 (each sweep S+ S keeps sum_i M_i g_i), so the
+    particles' momentum after the take is PIC's; and the coefficients (-1)^(k+1) C(m, k) sum to 1
+    (a uniform field passes unchanged). On a field the grid represents exactly on random particles
+    (uniform: S+ S g = g in every cell that holds mass), g* = g^n for every m."""
+    rng = np.random.default_rng(1)
+    n, count, h = 12, 60, 1.0 / 12
+    x = np.sort(rng.random(count))
+    m = 0.5 + rng.random(count)
+    cell, frac, frac2 = np.empty(count, np.int64), np.empty(count), np.empty(count)
+    k.all_weights(x, h, 1.0, n, False, kernel, cell, frac, frac2)
+    mass = np.zeros(n)
+    k.deposit(x, m, np.zeros(count), h, 1.0, n, False, mass, np.empty(n), kernel)
+    v_old, v_new, q_old, q_new = (rng.standard_normal(n) for _ in range(4))
+    for order in (2, 3, 5):
+        assert sum(xpic.coefficients(order)) == 1.0
+        out = [np.empty(n) for _ in range(7)]
+        xpic.take_values(order, m, cell, frac, frac2, kernel, v_old, v_new, q_old, q_new, *out)
+        assert np.dot(mass, out[0] - v_new) == pytest.approx(0.0, abs=1e-12)
+        assert np.dot(mass, out[1] - q_new) == pytest.approx(0.0, abs=1e-12)
+        uniform = np.full(n, 2.0)
+        xpic.take_values(order, m, cell, frac, frac2, kernel, uniform, uniform, uniform, uniform, *out)
+        assert np.allclose(out[0][mass > 0], 2.0, rtol=0, atol=1e-13)
