@@ -480,6 +480,11 @@ TARGETS = {
     "study_outside_solver_fraction": ("<=", 0.15),
     "core_utilisation": (">=", 0.85),
     "peak_memory_ratio": ("<", 4.0),
+    # planning (benchmarks.plan): a 100,000-point study's dry run, the plan's growth with the points,
+    # and a job's fixed cost at the smallest and the largest size (the study's size must not show)
+    "plan_dry_run_seconds": ("<", 60.0),
+    "plan_exponent": ("<=", 1.1),
+    "plan_first_solve_ratio": ("<=", 1.2),
 }
 
 
@@ -505,6 +510,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "bench.json"))
     ap.add_argument("--skip-study", action="store_true", help="do not run the default study (saves ~2 min)")
+    ap.add_argument("--skip-plan", action="store_true", help="do not time the planning of large studies (saves ~5 min)")
     ap.add_argument("--readme", default=str(ROOT / "README.md"), help="README whose table is rewritten ('' for none)")
     args = ap.parse_args(argv)
     import numba
@@ -542,6 +548,12 @@ def main(argv=None):
     print("memory ...", flush=True)
     memory = bench_memory()
     study = {} if args.skip_study else (print("the default study ...", flush=True) or bench_study())
+    planning = {}
+    if not args.skip_plan:
+        from benchmarks.plan import SIZES, bench_plan
+
+        print("planning large studies ...", flush=True)
+        planning = bench_plan(SIZES, SIZES[-1:], [SIZES[0], SIZES[-1]])
     largest = pic[-1]
     out.update(
         {
@@ -559,6 +571,9 @@ def main(argv=None):
             "cold_start_seconds": startup["cold_start_seconds"],
             "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
             "core_utilisation": study.get("core_utilisation", float("nan")),
+            "plan_dry_run_seconds": planning.get("dry_run_seconds", float("nan")),
+            "plan_exponent": planning.get("plan_exponent", float("nan")),
+            "plan_first_solve_ratio": planning.get("first_solve_ratio", float("nan")),
             "peak_memory_ratio": memory["peak_memory_ratio"],
             "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
             "max_variant_vs_pic": variants["max_variant_vs_pic"],
@@ -570,6 +585,7 @@ def main(argv=None):
             "startup": startup,
             "memory": memory,
             "study": study,
+            "planning": planning,
         }
     )
     out["targets"] = {

@@ -75,6 +75,20 @@ def render(bench: dict) -> str:
          ""),
         (f"one figure, {study.get('figure_formats') or 'PNG and PDF'} (s, median)", _num(bench["figure_seconds"]), ""),
     ]  # fmt: skip
+    plan = bench.get("planning") or {}
+    sizes = [p["points"] for p in plan.get("plan", [])]
+    jobs = plan.get("first_solve", [])
+    rows += [
+        (f"snakemake -n of a {plan.get('dry_run_points', 100000):,}-point study (s)",
+         _num(bench.get("plan_dry_run_seconds")), _target(bench, "plan_dry_run_seconds")),
+        (f"the plan's cost exponent in points (fit over {', '.join(f'{n:,}' for n in sizes) or 'several sizes'})",
+         _num(bench.get("plan_exponent")), _target(bench, "plan_exponent")),
+        ("a batch job's time to its first solve (s), "
+         + (f"{jobs[0]['points']:,}- and {jobs[-1]['points']:,}-point studies, and their ratio" if jobs
+            else "a small and a large study, and their ratio"),
+         " / ".join(_num(j["first_solve_seconds"]) for j in jobs) + (", " if jobs else "")
+         + _num(bench.get("plan_first_solve_ratio")), _target(bench, "plan_first_solve_ratio")),
+    ]  # fmt: skip
     lines = [
         f"Measured by `make bench` at commit {_commit(bench)} on {bench.get('date', '?')}, "
         f"{m['cores']} cores, Python {m['python']}, numba {bench['versions']['numba']}.",

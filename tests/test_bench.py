@@ -48,6 +48,17 @@ def _bench():
         "core_utilisation": 0.91,
         "batch_fixed_seconds": 1.75,
         "figure_seconds": float("nan"),
+        "planning": {
+            "plan": [{"points": 4000}, {"points": 100000}],
+            "dry_run_points": 100000,
+            "first_solve": [
+                {"points": 4000, "first_solve_seconds": 0.75},
+                {"points": 100000, "first_solve_seconds": 0.8},
+            ],
+        },
+        "plan_dry_run_seconds": 41.5,
+        "plan_exponent": 1.02,
+        "plan_first_solve_ratio": 1.0667,
     }
     out["targets"] = {
         key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
@@ -67,6 +78,9 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
     assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
     assert "(min, max) | 0.97, 1.04 | in [0.9, 1.1]: met |" in text
+    assert "| snakemake -n of a 100,000-point study (s) | 41.5 | < 60.0: met |" in text
+    assert "| the plan's cost exponent in points (fit over 4,000, 100,000) | 1.02 | <= 1.1: met |" in text
+    assert "4,000- and 100,000-point studies, and their ratio | 0.75 / 0.8, 1.07 | <= 1.2: met |" in text
 
 
 def test_a_row_of_two_figures_is_met_only_when_both_are():

@@ -8,8 +8,8 @@ rule boundary_batch:
     input:
         unpack(reference_input),
     output:
-        rows="results/{scene}/boundary/{batch}.csv",
-        runs=directory("results/{scene}/runs/boundary-{batch}"),
+        rows=paths.BOUNDARY_MANIFEST,
+        runs=directory(paths.BOUNDARY_RUNS),
     log:
         "results/{scene}/logs/boundary-{batch}.log",
     benchmark:
@@ -29,7 +29,7 @@ rule boundary:
     input:
         boundary_batch_files,
     output:
-        "results/{scene}/boundary.csv",
+        paths.BOUNDARY,
     log:
         "results/{scene}/logs/boundary.log",
     benchmark:
@@ -46,8 +46,8 @@ rule boundary:
 rule claim:
     """Error against tau / tau_max: the paper's claim, measured."""
     input:
-        metrics="results/{scene}/metrics.csv",
-        boundary="results/{scene}/boundary.csv",
+        metrics=paths.METRICS,
+        boundary=paths.BOUNDARY,
     output:
         csv="results/{scene}/claim.csv",
         png=report(
@@ -75,9 +75,9 @@ rule tuning:
     """Tuned parameters: the best run per ppc and the cheapest run within each error budget."""
     input:
         unpack(boundary_input),
-        metrics="results/{scene}/metrics.csv",
+        metrics=paths.METRICS,
     output:
-        "results/{scene}/tuning.csv",
+        paths.TUNING,
     log:
         "results/{scene}/logs/tuning.log",
     benchmark:
@@ -95,9 +95,9 @@ rule tuning:
 rule summary:
     """The paper's question and this run's answer, in numbers from the tables."""
     input:
-        metrics="results/{scene}/metrics.csv",
-        boundary="results/{scene}/boundary.csv",
-        tuning="results/{scene}/tuning.csv",
+        metrics=paths.METRICS,
+        boundary=paths.BOUNDARY,
+        tuning=paths.TUNING,
         claim="results/{scene}/claim.csv",
     output:
         md="reports/{scene}/summary.md",
@@ -144,7 +144,7 @@ rule headline:
 rule fig1:
     """Fig. 1: the initial profiles, from the reference run's t = 0 snapshot."""
     input:
-        reference="results/{scene}/reference.nc",
+        reference=paths.REFERENCE,
     output:
         png=report(
             "reports/{scene}/fig1_initial.png",
@@ -171,8 +171,8 @@ rule fig2:
     """Fig. 2 (the final frame, PIC at the tuned parameters against the reference) and the radius
     time series, from result files only; {stamp} is the end time, 035 for t = 0.35."""
     input:
-        reference="results/{scene}/reference.nc",
-        tuning="results/{scene}/tuning.csv",
+        reference=paths.REFERENCE,
+        tuning=paths.TUNING,
     output:
         fig2_png=report(
             "reports/{scene}/fig2_t{stamp}.png",

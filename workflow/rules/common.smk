@@ -8,7 +8,7 @@ from snakemake.utils import min_version
 
 from pictune.study import resources as _resources
 from pictune.study import jobs as _jobs
-from pictune.study import planfile
+from pictune.study import paths, planfile
 from pictune.study.configfile import study_config
 from pictune.study.errors import ConfigError
 from pictune.study.ids import job_key
@@ -102,15 +102,18 @@ def needs_reference(scene):
 
 
 def reference_input(wildcards):
-    return {"reference": f"results/{wildcards.scene}/reference.nc"} if needs_reference(wildcards.scene) else {}
+    return {"reference": paths.of(paths.REFERENCE, scene=wildcards.scene)} if needs_reference(wildcards.scene) else {}
 
 
 def boundary_input(wildcards):
-    return {"boundary": f"results/{wildcards.scene}/boundary.csv"} if PLANS[wildcards.scene].boundary else {}
+    return {"boundary": paths.of(paths.BOUNDARY, scene=wildcards.scene)} if PLANS[wildcards.scene].boundary else {}
 
 
 def boundary_batch_files(wildcards):
-    return [f"results/{wildcards.scene}/boundary/{batch}.csv" for batch in PLANS[wildcards.scene].boundary_batches]
+    return [
+        paths.of(paths.BOUNDARY_MANIFEST, scene=wildcards.scene, batch=b)
+        for b in PLANS[wildcards.scene].boundary_batches
+    ]
 
 
 def boundary_batch_pairs(wildcards):
@@ -125,7 +128,7 @@ def time_stamp(plan):
 
 
 def batch_files(wildcards):
-    return expand("results/{scene}/batches/{batch}.csv", scene=wildcards.scene, batch=PLANS[wildcards.scene].batches)
+    return [paths.of(paths.MANIFEST, scene=wildcards.scene, batch=b) for b in PLANS[wildcards.scene].batches]
 
 
 def headline_inputs(wildcards):
@@ -140,7 +143,7 @@ def all_outputs():
     boundary, the claim, the tuning, the summary and the paper's figures."""
     out = ["reports/headline.rst"]
     for name, p in PLANS.items():
-        out += [f"results/{name}/metrics.csv", f"results/{name}/metrics.nc", f"reports/{name}/metrics.html"]
+        out += [paths.of(paths.METRICS, scene=name), f"results/{name}/metrics.nc", f"reports/{name}/metrics.html"]
         out += expand(
             "reports/{scene}/{fig}.{ext}",
             scene=name,
@@ -148,12 +151,12 @@ def all_outputs():
             fig=["stability_map", "error_vs_runtime"] + [f"accuracy_{c}" for c in p.error_columns],
         )
         if p.boundary:
-            out.append(f"results/{name}/boundary.csv")
+            out.append(paths.of(paths.BOUNDARY, scene=name))
             out += expand("reports/{scene}/error_vs_tau_ratio.{ext}", scene=name, ext=config["figure_formats"])
             if p.tuning:
                 out.append(f"reports/{name}/summary.md")
         if p.tuning:
-            out.append(f"results/{name}/tuning.csv")
+            out.append(paths.of(paths.TUNING, scene=name))
         if p.paper_figures:
             stamp = time_stamp(p)
             out += expand(

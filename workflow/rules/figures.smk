@@ -11,7 +11,7 @@ for _scene, _plan in PLANS.items():
         input:
             **reference_input(SimpleNamespace(scene=_scene)),
             **boundary_input(SimpleNamespace(scene=_scene)),
-            metrics=f"results/{_scene}/metrics.csv",
+            metrics=paths.of(paths.METRICS, scene=_scene),
         output:
             stability=report(
                 f"reports/{_scene}/stability_map.png",

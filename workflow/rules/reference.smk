@@ -4,7 +4,7 @@ rule reference:
     input:
         lambda w: PLANS[w.scene].reference.get("path", []),
     output:
-        "results/{scene}/reference.nc",
+        paths.REFERENCE,
     log:
         "results/{scene}/logs/reference.log",
     benchmark:

@@ -4,8 +4,8 @@ rule sweep_batch:
     input:
         unpack(reference_input),
     output:
-        manifest="results/{scene}/batches/{batch}.csv",
-        runs=directory("results/{scene}/runs/{batch}"),
+        manifest=paths.MANIFEST,
+        runs=directory(paths.RUNS),
     log:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:
@@ -30,7 +30,7 @@ rule metrics:
     input:
         batch_files,
     output:
-        csv="results/{scene}/metrics.csv",
+        csv=paths.METRICS,
         nc="results/{scene}/metrics.nc",
         html=report(
             "reports/{scene}/metrics.html",

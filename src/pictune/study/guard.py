@@ -28,6 +28,7 @@ from pathlib import Path
 import psutil
 import yaml
 
+from . import paths
 from .configfile import load, merge, study_config
 from .errors import ConfigError
 
@@ -64,9 +65,7 @@ def damaged_jobs(plans: dict, folder=".") -> dict:
 
     out = {}
     for p in plans.values():
-        manifests = [f"results/{p.name}/batches/{b}.csv" for b in p.batches]
-        manifests += [f"results/{p.name}/boundary/{batch}.csv" for batch in p.boundary_batches]
-        for m in manifests:
+        for m in paths.manifests(p):
             bad = damaged(m, root=folder)
             if bad:
                 out[m] = bad

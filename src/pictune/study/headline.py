@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import atomic_write
+from . import paths
 from .analysis import combined_error, noisy_flags
 from .model import ScenePlan
 
@@ -67,11 +68,11 @@ def tables(plans: dict) -> dict:
     the front page reads (rule headline's inputs)."""
     out = {}
     for name, p in plans.items():
-        out[name] = {"metrics": f"results/{name}/metrics.csv"}
+        out[name] = {"metrics": paths.of(paths.METRICS, scene=name)}
         if p.boundary:
-            out[name]["boundary"] = f"results/{name}/boundary.csv"
+            out[name]["boundary"] = paths.of(paths.BOUNDARY, scene=name)
         if p.tuning:
-            out[name]["tuning"] = f"results/{name}/tuning.csv"
+            out[name]["tuning"] = paths.of(paths.TUNING, scene=name)
     return out
 
 
