@@ -35,6 +35,7 @@ def module_file(name: str) -> Path:
     raise ModuleNotFoundError(f"no source file for module {name!r} under {ROOT}")
 
 
+@functools.cache
 def _is_module(name: str) -> bool:
     try:
         module_file(name)
@@ -53,10 +54,25 @@ def _parents(name: str) -> list[str]:
     return [p for p in (".".join(parts[:i]) for i in range(1, len(parts))) if _is_module(p)]
 
 
+@functools.cache
+def _tree(name: str) -> ast.Module:
+    """The syntax tree of package module ``name`` (parsed once per process)."""
+    return ast.parse(module_file(name).read_text(), filename=str(module_file(name)))
+
+
 def imports_of(name: str, tree: ast.AST | None = None) -> set[str]:
     """Package modules that module ``name`` imports anywhere in its source (or in ``tree``)."""
     if tree is None:
-        tree = ast.parse(module_file(name).read_text(), filename=str(module_file(name)))
+        return set(_module_imports(name))
+    return _imports(name, tree)
+
+
+@functools.cache
+def _module_imports(name: str) -> frozenset:
+    return frozenset(_imports(name, _tree(name)))
+
+
+def _imports(name: str, tree: ast.AST) -> set[str]:
     found = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -131,7 +147,7 @@ def function_imports(module: str, function: str) -> tuple[str, ...]:
     top-level imports, the imports inside the function, and those of the module's functions it
     calls by name (followed recursively). For entry points whose functions import only what they
     need (the workflow's jobs, :mod:`pictune.study.jobs`)."""
-    tree = ast.parse(module_file(module).read_text())
+    tree = _tree(module)
     functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
     if function not in functions:
         raise ValueError(f"module {module!r} has no function {function!r}; it has: {', '.join(functions)}")

@@ -94,6 +94,13 @@ class ScenePlan:
         """The package scene with the overrides and only the snapshots this plan needs."""
         return get_scene(self.problem, **self.overrides, snapshots=list(self.snapshots))
 
+    @functools.cached_property
+    def speeds(self) -> tuple:
+        """(max(c + |v|) of the initial state, domain length, end time, number of snapshots) of the
+        scene: what a run's planned cost is computed from (:mod:`pictune.study.resources`)."""
+        scene = self.scene()
+        return scene.max_signal_speed(), scene.length, scene.t_end, len(self.snapshots)
+
     @property
     def points(self) -> list:
         """Every point of the sweep, batch by batch (reads every batch: for tests and small plans)."""

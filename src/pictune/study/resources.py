@@ -43,16 +43,9 @@ def _minutes(seconds: float) -> int:
     return max(1, math.ceil(MARGIN * seconds / 60.0))
 
 
-_SPEEDS: dict = {}
-
-
 def _speeds(plan: ScenePlan):
     """(max(c + |v|) of the initial state, domain length, end time, snapshots) of the plan's scene."""
-    key = plan.fingerprint()
-    if key not in _SPEEDS:
-        scene = plan.scene()
-        _SPEEDS[key] = scene.max_signal_speed(), scene.length, scene.t_end, len(plan.snapshots)
-    return _SPEEDS[key]
+    return plan.speeds
 
 
 def _steps(point: Point, cmax: float, t_end: float, limits: dict) -> int:
