@@ -112,6 +112,9 @@ def test_stage_one_and_the_carried_energy_equal_stage_one_written_out_in_numpy(b
                                q_new) == verdict, (cell, bad)  # fmt: skip
 
 
+# slow: the largest test of the suite, measured at 7.4 s and a peak resident set of 1.12 GB (/usr/bin/time
+# -v of pytest on this test alone; 0.35 GB for a small test). `make test` runs it; `-m "not slow"` does not.
+@pytest.mark.slow
 def test_stage_one_reports_a_grid_of_non_finite_energies_however_many_cells():
     """Stage one's cells flag a negative energy and a non-finite value in one reduction. When the
     flags were summed, with a non-finite cell counted as 2^40, a blown-up grid of 2^24 cells summed
