@@ -39,3 +39,5 @@ def test_a_failed_jobs_log_holds_its_traceback(tmp_path):
     assert "the job failed" in log and "Traceback (most recent call last)" in log, log[-2000:]
     assert "RuntimeError: the reference run of scene 'x' failed" in log
     assert 'pictune/study/sweep.py", line' in log  # where it was raised
+    # the job looked its plan up in the file the workflow wrote, rather than planning again
+    assert "plan read from " in log and ".snakemake/pictune-plan/" in log

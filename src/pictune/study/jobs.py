@@ -83,10 +83,13 @@ def _plans(smk, scene=None):
     only ``scene``'s settings, its batches on demand), or, for a job run without one, planned again
     from the config."""
     path = planfile.of(dict(smk.config))
+    log = logging.getLogger(__name__)
     if path is not None:
+        log.info("plan read from %s", path)
         return {scene: planfile.read_scene(path, scene)} if scene else planfile.read(path)
     from .plan import plan
 
+    log.info("no plan file of this config: planning the study again")
     plans = plan(dict(smk.config))
     return {scene: plans[scene]} if scene else plans
 
