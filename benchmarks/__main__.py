@@ -358,7 +358,7 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
             jobs += float(pd.read_csv(f, sep="\t")["s"].iloc[0])
             njobs += 1
         # fixed costs, from the jobs' own logs (pictune.study.jobs): a batch job's process start to
-        # its first solve, and one figure (PNG and PDF) of a scene's figure job
+        # its first solve, and one figure (in the study's figure_formats) of a scene's figure job
         logs = work / "results"
         ready = [float(m) for f in logs.glob("*/logs/batch-*.log") for m in READY.findall(f.read_text())]
         wrote = [m for f in logs.glob("*/logs/figures.log") for m in WROTE.findall(f.read_text())]

@@ -8,9 +8,11 @@ sizes (h = 1/20, 1/25, 1/30, ...: coarse, so that the points are cheap and batch
 times n_sigma Courant numbers in [0.02, 0.6] times 10 ppc (2 to 20). Three figures:
 
 - the plan (:func:`pictune.study.plan.plan` on the validated config, in this process) at several
-  sizes, and its cost exponent in points: the slope of log seconds against log points (target
-  at most 1.1);
-- ``snakemake -n`` of the largest study in a fresh folder (target under 60 s at 100,000 points);
+  sizes, in CPU seconds of this process (a machine shared with other work slows the wall clock,
+  not the work), and its cost exponent in points: the slope of log seconds against log points
+  (target at most 1.1);
+- ``snakemake -n`` of the largest study in a fresh folder: wall seconds (target under 60 s at
+  100,000 points) and the CPU seconds it used;
 - a sweep batch job's time from its process start to its first solve (the job's own log line,
   pictune.study.jobs), at a small and the largest size: the study's size must not show in it.
   That study is run for one batch target (its reference at 200 cells, so that it is quick), with
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -67,7 +70,7 @@ def _plan_function():
 
 
 def plan_seconds(config: dict, repeats: int = 3) -> float:
-    """Median seconds of validating and planning ``config`` in this process."""
+    """Median CPU seconds of validating and planning ``config`` in this process."""
     import copy
 
     from pictune.study.schema import validate
@@ -76,9 +79,9 @@ def plan_seconds(config: dict, repeats: int = 3) -> float:
     times = []
     for _ in range(repeats):
         c = copy.deepcopy(config)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         plan(validate(c, root=ROOT), root=ROOT)
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return float(np.median(times))
 
 
@@ -87,8 +90,11 @@ def _snakemake(config: dict, work: Path, *args: str) -> tuple[float, subprocess.
     path.write_text(yaml.safe_dump(config))
     cmd = [str(Path(sys.executable).parent / "snakemake"), "-s", str(ROOT / "Snakefile"), "-d", str(work)]
     t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run([*cmd, "--configfile", str(path), *args], capture_output=True, text=True)
     seconds = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    done.cpu_seconds = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     if done.returncode:
         raise RuntimeError(f"snakemake {' '.join(args)} failed in {work}:\n{done.stderr[-3000:]}")
     return seconds, done
@@ -100,7 +106,12 @@ def dry_run(config: dict) -> dict:
     try:
         seconds, done = _snakemake(config, work, "-n")
         jobs = re.search(r"^total\s+(\d+)", done.stdout, re.M)
-        return {"points": points_of(config), "seconds": seconds, "jobs": int(jobs.group(1)) if jobs else None}
+        return {
+            "points": points_of(config),
+            "seconds": seconds,
+            "cpu_seconds": done.cpu_seconds,
+            "jobs": int(jobs.group(1)) if jobs else None,
+        }
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -135,11 +146,15 @@ def bench_plan(sizes, dry_sizes, job_sizes) -> dict:
     for n_h, n_sigma in sizes:
         config = wide_config(n_h, n_sigma)
         plans.append({"points": points_of(config), "seconds": plan_seconds(config)})
-        print(f"  plan of {plans[-1]['points']} points: {plans[-1]['seconds']:.3f} s", flush=True)
+        print(f"  plan of {plans[-1]['points']} points: {plans[-1]['seconds']:.3f} s CPU", flush=True)
     dry = []
     for n_h, n_sigma in dry_sizes:
         dry.append(dry_run(wide_config(n_h, n_sigma)))
-        print(f"  snakemake -n of {dry[-1]['points']} points: {dry[-1]['seconds']:.1f} s, {dry[-1]['jobs']} jobs")
+        d = dry[-1]
+        print(
+            f"  snakemake -n of {d['points']} points: {d['seconds']:.1f} s "
+            f"({d['cpu_seconds']:.1f} s CPU), {d['jobs']} jobs"
+        )
     first_solve(wide_config(*job_sizes[0]))  # warms numba's cache for this checkout; not counted
     jobs = []
     for n_h, n_sigma in job_sizes:

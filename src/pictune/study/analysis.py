@@ -318,7 +318,7 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "",
         "stability_map, accuracy_<metric>, error_vs_runtime, error_vs_tau_ratio"
         + (", fig1_initial, fig2, time_series" if plan.paper_figures else "")
-        + " (PNG and PDF, beside this file).",
+        + " (beside this file, in the formats the study asks for: config key figure_formats).",
         "",
     ]
     text = _markdown(lines)
