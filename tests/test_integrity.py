@@ -69,7 +69,7 @@ EDITS = {
     "study/analysis.py": ({"tuning", "claim", "summary"}, {"reference", "sweep_batch", "boundary_batch"}),
     "study/figures.py": ({"figures_tiny", "claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_batch"}),
     "study/paper_figures.py": ({"claim", "fig1", "fig2"}, {"reference", "sweep_batch", "boundary_batch", "metrics"}),
-    "study/config.py": (ALL_RULES, set()),
+    "study/plan.py": (ALL_RULES, set()),
     "study/jobs.py": (ALL_RULES, set()),
     # The guard and the schema run before Snakemake plans; no job executes them.
     "study/guard.py": (set(), ALL_RULES),
@@ -83,7 +83,7 @@ def _env(project):
     return env
 
 
-def _snakemake(project, *args):
+def _snakemake(project, *args, timeout=600):
     cmd = [
         str(SNAKEMAKE),
         "-s",
@@ -95,7 +95,7 @@ def _snakemake(project, *args):
         str(project / "tiny.yaml"),
         *args,
     ]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env(project))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=_env(project))
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +115,9 @@ def project(tmp_path_factory):
         env=_env(proj),
     )
     assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
-    out = _snakemake(proj)
+    # The copy's kernels are new source paths to numba, so its first solver job compiles them
+    # (minutes on a loaded machine): a longer timeout than the dry runs'.
+    out = _snakemake(proj, timeout=1800)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Nothing to be done" in _snakemake(proj, "-n").stdout
     return proj
@@ -168,16 +170,33 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
 
 
 def test_snakemake_sees_every_run_file(project):
-    """The run folders are declared outputs: --summary lists them, and the files in them are the
-    ones the metrics table names."""
+    """The run folders are declared outputs: --summary lists exactly the plan's, one per sweep batch
+    and one per bisection job; a sweep batch's folder holds exactly the runs the metrics table
+    names, and a bisection job's exactly one run per probe its table counts (``runs``), the run at
+    tau_max among them (named in its table)."""
+    import pandas as pd
+
     out = _snakemake(project, "--summary")
     assert out.returncode == 0, out.stderr[-2000:]
     folders = {line.split("\t")[0] for line in out.stdout.splitlines() if "/runs/" in line}
-    metrics = (project / "work" / "results" / "tiny" / "metrics.csv").read_text()
-    assert folders and all(f.startswith("results/tiny/runs/") for f in folders)
-    for folder in folders:
-        for run in (project / "work" / folder).glob("*.nc"):
-            assert str(run.relative_to(project / "work")) in metrics or "boundary-" in folder
+    work = project / "work"
+    sp = plan(validate(yaml.safe_load((project / "tiny.yaml").read_text()), root=ROOT), root=work)["tiny"]
+    assert sp.batches and sp.boundary_batches
+    sweeps = {f"results/tiny/runs/{batch}" for batch in sp.batches}
+    bisections = {f"results/tiny/runs/boundary-{batch}": batch for batch in sp.boundary_batches}
+    assert folders == sweeps | set(bisections)
+
+    def runs(folder):
+        return {str(p.relative_to(work)) for p in (work / folder).glob("*.nc")}
+
+    named = set(pd.read_csv(work / "results" / "tiny" / "metrics.csv")["run_file"])
+    for folder in sweeps:
+        assert runs(folder) and runs(folder) <= named, folder
+    assert set().union(*map(runs, sweeps)) == named
+    for folder, batch in bisections.items():
+        rows = pd.read_csv(work / "results" / "tiny" / "boundary" / f"{batch}.csv")
+        assert len(runs(folder)) == rows["runs"].sum() > 0, folder
+        assert set(rows["run_file"].dropna()) <= runs(folder), folder
 
 
 def test_an_h_that_prints_inexactly_runs_its_bisection(tmp_path):
@@ -403,15 +422,19 @@ def test_table_code_does_not_load_the_solvers(module):
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr[-1000:]
 
 
-# Last in this file: it empties the study folder that the tests above share.
-def test_delete_all_output_removes_every_run_file(project):
+def test_delete_all_output_removes_every_run_file(project, tmp_path):
     """Snakemake owns every output, run files included: --delete-all-output leaves no result file
-    (only the run cache, which is not an output, and logs)."""
-    work = project / "work"
+    (only the run cache, which is not an output, and logs). On a copy of the finished project, so
+    that the tests sharing the study's folder see it whole, whatever order they run in."""
+    copy = tmp_path / "project"
+    shutil.copytree(project, copy)
+    work = copy / "work"
     assert list((work / "results" / "tiny" / "runs").rglob("*.nc"))
-    out = _snakemake(project, "--delete-all-output")
+    assert "Nothing to be done" in _snakemake(copy, "-n").stdout  # the copy is the finished study
+    out = _snakemake(copy, "--delete-all-output")
     assert out.returncode == 0, out.stderr[-2000:]
     left = [p for p in (work / "results" / "tiny").rglob("*") if p.is_file() and p.suffix in (".nc", ".csv")]
     assert left == []
     assert not list((work / "reports").rglob("*.png"))
     assert list((work / "results" / ".run-cache").glob("*.nc"))  # a rerun would be cheap
+    assert list((project / "work" / "results" / "tiny" / "runs").rglob("*.nc"))  # the shared study is whole
