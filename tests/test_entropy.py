@@ -171,3 +171,22 @@ def test_xpic_keeps_the_mass_weighted_sums_and_tends_to_flip(kernel):
         uniform = np.full(n, 2.0)
         xpic.take_values(order, m, cell, frac, frac2, kernel, uniform, uniform, uniform, uniform, *out)
         assert np.allclose(out[0][mass > 0], 2.0, rtol=0, atol=1e-13)
+
+
+def test_xpic_removes_the_scheme_viscosity_of_a_linear_pulse():
+    """The acoustic pulse at h = 0.004, sigma = 0.05, ppc 8, where PIC's repeated round trips slow
+    nothing but smear the front (front-speed error 24.9%, the paper's effect): XPIC(2) keeps the
+    particles' own field but its null-space part, and the error falls to 0.03% (FLIP: 0.06%; the
+    L1 pressure error 0.025 against PIC's 0.79 and FLIP's 0.045). Bound: 1%, thirty times the
+    measured value and 25 times below PIC's."""
+    from pictune.problems import exact_reference
+    from pictune.study.evaluate import evaluate
+
+    scene = get_scene("acoustic")
+    ref = exact_reference(scene, {})
+    tau = 0.05 * 0.004 / scene.ambient_sound_speed
+    errors = {}
+    for name, options in {"pic": {}, "xpic2": {"transfer": "xpic", "xpic_order": 2}}.items():
+        ds = run(scene, "pic", h=0.004, tau=tau, ppc=8, **options)
+        errors[name] = evaluate(ds, scene, ref, ["front_speed"], {})["front_speed_err"]
+    assert errors["pic"] > 0.2 and errors["xpic2"] < 0.01, errors

@@ -13,7 +13,7 @@ from pictune.kernels import pic as k
 from pictune.pic import mesh, particles
 from pictune.run import run
 from pictune.scenes import get_scene
-from pictune.stability import remap_symbol, sigma_max, smoothing_beta, variant_sigma_max
+from pictune.stability import amplification, remap_symbol, sigma_max, smoothing_beta, variant_sigma_max
 from pictune.study import boundary
 from pictune.study.boundary import find_tau_max
 from pictune.study.config import plan
@@ -161,3 +161,35 @@ def test_an_adaptive_variant_is_bisected_in_its_courant_number(tmp_path):
     scene = p.scene()
     ok = lambda courant: run(scene, "pic", h=0.01, ppc=4, timestep="adaptive", courant=courant).attrs["status"]
     assert ok(row["sigma_max"]) == "ok" and ok(row["sigma_max"] * 1.02) != "ok"
+
+
+@pytest.mark.parametrize("ppc", [4, 16])
+def test_xpic_s_symbol_is_pic_at_order_one_and_tends_to_flip(ppc):
+    """XPIC(m)'s step on the grid is the FLIP form with alpha_m = 1 - (1 - S)^(m - 1) (module
+    docstring): m = 1 is PIC's amplification exactly, and as m grows it tends to FLIP's, so long
+    waves lose their damping (sigma_max 0 from m = 2, like FLIP's: the runs last as long as that
+    growth takes to show)."""
+    theta = np.linspace(1e-3, np.pi - 1e-4, 400)
+    pic = amplification(theta, 0.5, ppc)
+    assert np.array_equal(amplification(theta, 0.5, ppc, xpic_order=1), pic)
+    flip = amplification(theta, 0.5, ppc, alpha=1.0)
+    gaps = [np.max(np.abs(amplification(theta, 0.5, ppc, xpic_order=m) - flip)) for m in (2, 4, 8, 16)]
+    assert all(b < a for a, b in zip(gaps, gaps[1:])), gaps
+    assert variant_sigma_max(ppc, {"transfer": "xpic", "xpic_order": 2}) == 0.0
+
+
+def test_the_entropy_carrier_s_kick_drift_step_outlasts_pic_s_boundary():
+    """The entropy carrier's matrix has determinant S for PIC (kick-drift: neutral, then the
+    velocity remap damps it), so its estimate lies far above PIC's (2.2 against 0.82 at ppc 8). On
+    the acoustic pulse (h = 0.005, ppc 8) it is stable at sigma = 1.2, where PIC is nonphysical
+    (measured: PIC's runs fail from 1.2, the entropy carrier's from 1.8; the estimate ignores the
+    particles' motion and the spherical terms, as for PIC)."""
+    theta = np.linspace(1e-3, np.pi - 1e-4, 400)
+    s, sigma = remap_symbol(theta, 8), 0.7
+    a, b, d = s, -1j * sigma * np.sin(theta) * s, 1 - sigma**2 * np.sin(theta) ** 2 * s
+    np.testing.assert_allclose(a * d - b * b, s, atol=1e-14)  # the determinant is S
+    assert variant_sigma_max(8, {"energy_carrier": "entropy"}) > 2.5 * variant_sigma_max(8, {})
+    scene = get_scene("acoustic")
+    tau = 1.2 * 0.005 / scene.ambient_sound_speed
+    assert run(scene, "pic", h=0.005, tau=tau, ppc=8).attrs["status"] != "ok"
+    assert run(scene, "pic", h=0.005, tau=tau, ppc=8, energy_carrier="entropy").attrs["status"] == "ok"

@@ -25,6 +25,20 @@ NGP (S = 1) and one centred particle per cell (beta = 0): nothing damps stage on
 their runs are stable only for as long as that growth takes to show. The estimate ignores the
 particles' motion (which adds smoothing), the spherical terms and the nonlinearity; it is a local
 criterion to be applied with the largest sound speed of the flow.
+
+XPIC(m) (pictune.kernels.xpic): on the grid, S+ (I - (I - P)^m) u^n = g^n - (I - R)^m g^n with R the
+grid symbol S of one round trip (S+ P = R S+), so the step is g^{n+1} = [1 - (1 - S)^m] g^n +
+S (G1 - 1) g^n: the FLIP form with alpha replaced by alpha_m(theta) = 1 - (1 - S)^(m - 1). m = 1 is
+PIC; large m keeps FLIP's undamped long waves, filtered only where S is small.
+
+The entropy carrier (pictune.kernels.entropy) remaps the velocity only, and its particles move with
+the new velocity: with the pressure response p^{n+1} = p^n - i sigma s S v* (the particles' move,
+interpolated and deposited, seen through the same symbol S), v* = v^n - i sigma s p^n (stage one's
+kick), and the velocity transfer v^{n+1} = a v^n + S v* (a = alpha_m (1 - S), or alpha (1 - S) for a
+blend), the step's matrix is [[a + S, -i sigma s S], [-i sigma s S, 1 - sigma^2 s^2 S]], with
+determinant S (a + S) + ... = S for PIC: the kick-drift stage is neutral and the velocity remap damps
+it. Its stable range reaches sigma ~ 1.9 for PIC with many particles per cell (stage one's time-centred
+push would halve it: docs/methods.md).
 """
 
 from __future__ import annotations
@@ -84,22 +98,34 @@ def remap_symbol(theta, ppc: int, kernel: str = "tophat", affine: bool = False):
 
 
 def amplification(
-    theta, sigma: float, ppc: int, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False, symbol=None
-):
+    theta, sigma: float, ppc: int, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False, symbol=None,
+    xpic_order: int = 1, entropy: bool = False,
+):  # fmt: skip
     """Largest modulus of the full step's eigenvalues, alpha (1 - S) + S lambda, for each theta
-    (``symbol``: S at these theta when the caller has it, else computed)."""
+    (``symbol``: S at these theta when the caller has it, else computed); with ``xpic_order`` m > 1
+    alpha is XPIC's alpha_m(theta) = 1 - (1 - S)^(m - 1), and with ``entropy`` the eigenvalues are
+    those of the entropy carrier's matrix (module docstring)."""
     theta = np.asarray(theta, float)
     s = np.sin(theta)
+    S = remap_symbol(theta, ppc, kernel, affine) if symbol is None else symbol
+    weight = 1.0 - (1.0 - S) ** (xpic_order - 1) if xpic_order > 1 else alpha  # the FLIP-like share
+    if entropy:
+        a = weight * (1.0 - S) + S
+        b = -1j * sigma * s * S
+        d = 1.0 - sigma**2 * s**2 * S
+        half_trace = 0.5 * (a + d)
+        root = np.sqrt(half_trace**2 - (a * d - b * b) + 0j)
+        return np.maximum(np.abs(half_trace + root), np.abs(half_trace - root))
     # eigenvalues of G1: 1 - sigma^2 s^2 / 4 +- i sigma s sqrt(1 - sigma^2 s^2 / 16)
     re = 1.0 - sigma**2 * s**2 / 4.0
     im = sigma * s * np.sqrt(np.maximum(1.0 - sigma**2 * s**2 / 16.0, 0.0) + 0j)
-    S = remap_symbol(theta, ppc, kernel, affine) if symbol is None else symbol
-    return np.maximum(*(np.abs(alpha * (1.0 - S) + S * (re + sign * 1j * im)) for sign in (1.0, -1.0)))
+    return np.maximum(*(np.abs(weight * (1.0 - S) + S * (re + sign * 1j * im)) for sign in (1.0, -1.0)))
 
 
 def sigma_max(
-    ppc: int, samples: int = 4000, *, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False
-) -> float:
+    ppc: int, samples: int = 4000, *, alpha: float = 0.0, kernel: str = "tophat", affine: bool = False,
+    xpic_order: int = 1, entropy: bool = False,
+) -> float:  # fmt: skip
     """Largest Courant number c tau / h for which no Fourier mode grows (see module doc); 0 when
     every sigma > 0 lets some mode grow (FLIP, APIC with the top-hat, NGP, one centred particle)."""
     theta = np.linspace(1e-3, np.pi - 1e-4, samples)
@@ -107,7 +133,8 @@ def sigma_max(
     symbol = remap_symbol(theta, ppc, kernel, affine)  # independent of sigma: once for the bisection
 
     def stable(sigma):
-        return bool(np.all(amplification(theta, sigma, ppc, alpha, kernel, affine, symbol) <= 1.0 + 1e-13))
+        growth = amplification(theta, sigma, ppc, alpha, kernel, affine, symbol, xpic_order, entropy)
+        return bool(np.all(growth <= 1.0 + 1e-13))
 
     if not stable(1e-3):
         return 0.0
@@ -120,11 +147,19 @@ def sigma_max(
 
 def variant_sigma_max(ppc: int, options: dict) -> float:
     """sigma_max of a PIC variant given by its options (pictune.params.PIC names: transfer,
-    flip_fraction, kernel; the energy carrier, resampling and time step do not enter the linear
-    analysis)."""
+    flip_fraction, xpic_order, kernel, energy_carrier; the total and internal carriers, resampling
+    and the time step do not enter the linear analysis)."""
     transfer = options.get("transfer", "pic")
-    alpha = {"pic": 0.0, "apic": 0.0, "flip": 1.0}.get(transfer, options.get("flip_fraction", 0.5))
-    return sigma_max(ppc, alpha=alpha, kernel=options.get("kernel", "tophat"), affine=transfer == "apic")
+    alpha = {"pic": 0.0, "apic": 0.0, "xpic": 0.0, "flip": 1.0}.get(transfer, options.get("flip_fraction", 0.5))
+    order = int(options.get("xpic_order") or 2) if transfer == "xpic" else 1
+    return sigma_max(
+        ppc,
+        alpha=alpha,
+        kernel=options.get("kernel", "tophat"),
+        affine=transfer == "apic",
+        xpic_order=order,
+        entropy=options.get("energy_carrier") == "entropy",
+    )
 
 
 def tau_max_estimate(h: float, ppc: int, max_signal_speed: float, options: dict | None = None) -> float:
