@@ -3,6 +3,7 @@ and the summary. Everything here reads results tables only (metrics.csv, boundar
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -330,8 +331,10 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
 def _markdown(blocks) -> str:
     """The summary's blocks (lines of text, '# ' and '## ' headings, tables) as Markdown."""
 
-    def table(df):  # a '|' inside a cell would end it
-        return df.map(lambda v: v.replace("|", "\\|")).to_markdown(index=False, disable_numparse=True)
+    def table(df):  # a '|' inside a cell would end it; cells unpadded, so that a value reads the same anywhere
+        md = df.map(lambda v: v.replace("|", "\\|")).to_markdown(index=False, disable_numparse=True)
+        rows = [re.split(r"(?<!\\)\|", line.strip())[1:-1] for line in md.splitlines()]
+        return "\n".join("| " + " | ".join(c.strip() for c in row) + " |" for row in rows)
 
     return "\n".join(table(b) if isinstance(b, pd.DataFrame) else b for b in blocks)
 
