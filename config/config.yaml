@@ -1,10 +1,10 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
 # that cross the stability boundary, plus the stiff and extreme cases, and Sedov and the stiff
-# explosions with both time-step policies. Planned: 543 PIC runs (paper 288 = 2 variants x 144,
+# explosions with both time-step policies. Planned: 687 PIC runs (paper 432 = 3 variants x 144,
 # acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
-# 18, extremes 12) in 23 batch jobs, 10 bisections of the adaptive step's Courant number
+# 18, extremes 12) in 28 batch jobs, 10 bisections of the adaptive step's Courant number
 # (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, and 8 Lagrangian reference runs;
-# 61 jobs in all.
+# 66 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.plan.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
@@ -17,6 +17,9 @@ figure_formats: [png]
 # other scenes run the paper's PIC only. config/paper.yaml compares the whole family.
 variants:
   blend: {transfer: blend, flip_fraction: 0.5}
+  # The most accurate member found (docs/findings.md, "The adiabat carrier"): particles that keep
+  # their adiabat, the half blend's velocity and the quadratic kernel.
+  entropy_blend: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic}
   # The paper's PIC with an adaptive step, tau = sigma h / max(c + |v|) at every step (the sweep's
   # sigma is then that Courant number): what the Sedov blast needs (scene sedov_adaptive).
   adaptive: {timestep: adaptive}
@@ -31,7 +34,7 @@ scenes:
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
     sweep:
-      variants: [pic, blend]
+      variants: [pic, blend, entropy_blend]
       # From 50 cells to 1600 (the reference has 2000 zones): the maps show convergence as well as
       # the boundary.
       h: [0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625]

@@ -1,15 +1,17 @@
 # The full study behind the paper's figures (`snakemake --configfile config/paper.yaml -c2`):
 # the paper's explosion on a fine sweep around the stability boundary, the same on finer grids with
 # and without resampling, the linear pulse, and the Sod tube against its exact solution.
-# Planned: 2380 PIC sweep runs (paper 2112 = 8 variants x 264, paper_fine 80 = 4 variants x 20,
-# acoustic 128 and sod 60 = 2 variants x 64 and 30) in 36 batch jobs of about 10 s each, two Lagrangian references
+# Planned: 4492 PIC sweep runs (paper 4224 = 16 variants x 264, paper_fine 80 = 4 variants x 20,
+# acoustic 128 and sod 60 = 2 variants x 64 and 30) in 52 batch jobs of about 10 s each, two Lagrangian references
 # (one run: the second is the same run, linked from the run cache), and a bisection of tau_max for
-# each of the 192 + 16 (variant, h, ppc) of the paper scenes (how many runs each takes depends on the
-# outcomes) in 32 bisection jobs; 90 jobs in all. What it found: docs/findings.md and docs/stability.md.
+# each of the 384 + 16 (variant, h, ppc) of the paper scenes (how many runs each takes depends on the
+# outcomes) in 56 bisection jobs; 130 jobs in all (`.venv/bin/snakemake --configfile config/paper.yaml
+# -n --quiet rules -d /tmp/x`, at commit of this comment). What it found: docs/findings.md and docs/stability.md.
 batch_seconds: 10
 # The PIC family on the paper scene (the acoustic pulse and Sod run the paper's PIC and the
 # half blend): transfer PIC (always a variant, the paper's method), FLIP, APIC and two blends, the
-# quadratic B-spline kernel, and the internal-energy carrier with PIC and a blend. Options: pictune.params.PIC (pictune run --help).
+# quadratic B-spline kernel, the internal-energy carrier with PIC and a blend, XPIC(2, 3, 5), and the
+# adiabat (entropy) carrier with PIC, two blends and XPIC(2). Options: pictune.params.PIC (pictune run --help).
 variants:
   flip: {transfer: flip}
   apic: {transfer: apic}
@@ -22,6 +24,18 @@ variants:
   # runs out of particles)
   resampled: {resampling: split_merge}
   blend90_resampled: {transfer: blend, flip_fraction: 0.9, resampling: split_merge}
+  # XPIC(m): the particle's own field filtered by I - (I - P)^m (m = 1 is PIC)
+  xpic2: {transfer: xpic, xpic_order: 2}
+  xpic3: {transfer: xpic, xpic_order: 3}
+  xpic5: {transfer: xpic, xpic_order: 5}
+  # The adiabat carrier (docs/methods.md): with the top-hat for contrast (its cavity's odd-even
+  # mode grows on fine grids), and with the quadratic kernel under PIC, the 0.9 and 0.5 blends and
+  # XPIC(2)
+  entropy: {energy_carrier: entropy}
+  entropy_quadratic: {energy_carrier: entropy, kernel: quadratic}
+  entropy_blend90: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.9, kernel: quadratic}
+  entropy_blend: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic}
+  entropy_xpic2: {energy_carrier: entropy, transfer: xpic, xpic_order: 2, kernel: quadratic}
 limits:
   max_wall_seconds: 600
 scenes:
@@ -42,7 +56,8 @@ scenes:
       budgets: [0.05, 0.02, 0.01]
     paper_figures: true
     sweep:
-      variants: [pic, flip, apic, quadratic, blend, blend90, pic_internal, blend_internal]
+      variants: [pic, flip, apic, quadratic, blend, blend90, pic_internal, blend_internal, xpic2, xpic3, xpic5,
+        entropy, entropy_quadratic, entropy_blend90, entropy_blend, entropy_xpic2]
       h: [0.02, 0.01, 0.005, 0.004, 0.0025, 0.002]
       sigma: [0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]
       ppc: [2, 4, 8, 16]
