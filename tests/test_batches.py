@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from pictune.study import resources
+from pictune.study.batching import BISECTIONS_PER_JOB
 from pictune.study.boundary import find_tau_max
-from pictune.study.config import BISECTIONS_PER_JOB, plan
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,8 +18,9 @@ from pictune.results import profile
 from pictune.run import run
 from pictune.scenes import get_scene
 from pictune.study import analysis
-from pictune.study.config import ConfigError, plan
+from pictune.study.errors import ConfigError
 from pictune.study.evaluate import evaluate, lagrangian_reference, reference_values
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]

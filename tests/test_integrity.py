@@ -19,7 +19,10 @@ from pictune import provenance
 from pictune.problems import METRICS, PROBLEMS
 from pictune.results import read
 from pictune.scenes import SCENES, get_scene
-from pictune.study.config import ConfigError, Point, exact_id, plan
+from pictune.study.errors import ConfigError
+from pictune.study.ids import exact_id
+from pictune.study.model import Point
+from pictune.study.plan import plan
 from pictune.study.schema import load_schema, validate
 from pictune.study.store import RunStore, damaged, manifest_frame, stamp
 from pictune.study.tables import write_csv

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from pictune.study import resources
-from pictune.study.config import plan
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]

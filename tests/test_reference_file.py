@@ -16,7 +16,7 @@ from helpers import planned_jobs
 from pictune import metrics
 from pictune.results import read
 from pictune.run import run
-from pictune.study.config import plan
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]

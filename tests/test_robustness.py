@@ -17,7 +17,8 @@ from pictune.kernels import lagrangian as lk
 from pictune.results import read
 from pictune.run import run
 from pictune.scenes import get_scene
-from pictune.study.config import ConfigError, plan
+from pictune.study.errors import ConfigError
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -196,7 +197,7 @@ def test_config_is_never_evaluated_as_code(tmp_path):
         timeout=300,
     )
     assert out.returncode != 0 and not marker.exists()
-    from pictune.study.config import load
+    from pictune.study.configfile import load
 
     with pytest.raises(yaml.YAMLError):
         load(evil)
@@ -341,7 +342,7 @@ def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp
     the cache and the other is still not run (on the cluster, tests/cluster, a rerun with more
     runtime solves it)."""
     from pictune.study import resources, sweep
-    from pictune.study.config import plan
+    from pictune.study.plan import plan
     from pictune.study.schema import validate
 
     # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 1.2e9 particle-steps
@@ -371,7 +372,7 @@ def test_a_batch_keeps_within_its_memory_limit_and_records_what_it_did_not_run(t
     reason, the sparser point is solved; with the plan's own memory both are solved, the sparse
     one from the cache (on the cluster, tests/cluster, the same through --set-resources)."""
     from pictune.study import resources, sweep
-    from pictune.study.config import plan
+    from pictune.study.plan import plan
     from pictune.study.schema import validate
 
     cfg = _one_batch({"h": [0.0025], "sigma": [2.0], "ppc": [2, 32]})

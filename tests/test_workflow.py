@@ -11,7 +11,8 @@ import pytest
 import yaml
 from helpers import planned_jobs
 
-from pictune.study.config import load, plan
+from pictune.study.configfile import load
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -293,7 +294,7 @@ def test_every_job_asks_for_resources_that_cover_what_it_used(study):
     mostly the floors (60 s a job, the base memory): this checks coverage, not the cost model's
     figures, which the next test checks by hand on jobs large enough to show them."""
     from pictune.study import resources
-    from pictune.study.config import plan
+    from pictune.study.plan import plan
     from pictune.study.schema import validate
 
     plans = plan(validate(load(study / "test.yaml"), root=ROOT), root=study)
