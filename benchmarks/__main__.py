@@ -65,13 +65,13 @@ def timed_advance(args, steps, work, start, what) -> float:
     return seconds
 
 
-def pic_case(cells, ppc):
+def pic_case(cells, ppc, energy_carrier="total"):
     from pictune.pic import initial_state
     from pictune.scenes import get_scene
 
     scene = get_scene("paper")
     h = scene.length / cells
-    state = initial_state(scene, h, ppc)
+    state = initial_state(scene, h, ppc, energy_carrier=energy_carrier)
     tau = 0.2 * h / scene.max_signal_speed()
     return scene, state, tau
 
@@ -398,6 +398,29 @@ VARIANTS = {
 }
 
 
+# The members of issue 21, timed beside the variants (flags as VARIANTS', then the energy carrier and
+# XPIC's order; pictune.kernels.entropy, pictune.kernels.xpic). Target: each within 1.3 times PIC.
+MEMBERS = {
+    "pic_entropy": ((0.0, False, 0, False), "entropy", 1),
+    "entropy_quadratic": ((0.0, False, 2, False), "entropy", 1),
+    "entropy_blend_quadratic": ((0.5, False, 2, False), "entropy", 1),
+    "xpic2": ((0.0, False, 0, False), "total", 2),
+    "xpic3": ((0.0, False, 0, False), "total", 3),
+}
+
+
+def member_bytes(flags, carrier, order) -> int:
+    """:func:`step_bytes` of a member of :data:`MEMBERS`: the entropy carrier reads and writes each
+    particle's A (its fused block writes the velocity, and a blend reads it too); each of XPIC's
+    m - 1 sweeps reads the mass and the kernel weights once more."""
+    alpha, internal, kernel, affine = flags
+    n = step_bytes(alpha, internal, kernel, affine)
+    if carrier == "entropy":
+        n += 2 * 8 + (2 * 8 if alpha > 0 else 8) - (4 * 8 if alpha > 0 else 0)
+    weights = 2 * 8 + (8 if kernel == 2 else 0)
+    return n + (order - 1) * (8 + weights)
+
+
 def step_bytes(alpha, internal, kernel, affine) -> int:
     """Bytes a step must move per particle, whatever the implementation: its position read and
     written, its mass read, its kernel weights read and written (left cell and fraction; the
@@ -430,16 +453,17 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
 
     cases = {}
     bandwidth = None
-    for name, flags in VARIANTS.items():
-        scene, s, tau = pic_case(cells, ppc)
+    every = {**{name: (flags, "total", 1) for name, flags in VARIANTS.items()}, **MEMBERS}
+    for name, (flags, carrier, order) in every.items():
+        scene, s, tau = pic_case(cells, ppc, carrier)
         steps = max(2, int(target_particle_steps / s.x.size))
         if bandwidth is None:
             bandwidth = streaming_bandwidth(s.x.size, steps)
-        work = s.work()
+        work = s.work(carrier == "entropy", 0.1 if carrier == "entropy" else np.inf, 1, order)
         args = pic_args(scene, s, tau, *flags)
         k.advance(*args, steps, 1.0, 1e9, *work)  # compile / load, and the first steps' transient, untimed
         cases[name] = (args, work, steps, s.x.size, [a.copy() for a in arrays_of(args)])
-    times = {name: [] for name in VARIANTS}
+    times = {name: [] for name in every}
     for _ in range(rounds):
         for name, (args, work, steps, count, start) in cases.items():
             # every round from the same state (NGP, with no stable step, blows up a few hundred
@@ -448,12 +472,13 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
             times[name].append(1e9 * seconds / (steps * count))
     out = {}
     pic = np.array(times["pic"])
-    for name, flags in VARIANTS.items():
+    for name, (flags, carrier, order) in every.items():
         ns = np.array(times[name])
-        bound = 1e9 * step_bytes(*flags) / bandwidth
+        size = member_bytes(flags, carrier, order)
+        bound = 1e9 * size / bandwidth
         out[name] = {
             "ns_per_particle_step": float(np.median(ns)),
-            "bytes": step_bytes(*flags),
+            "bytes": size,
             "bound_ns": bound,
             "vs_bound": float(np.median(ns)) / bound,
             "vs_pic": float(np.median(ns / pic)),
@@ -464,7 +489,8 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
         "rounds": rounds,
         "bandwidth_bytes_per_second": bandwidth,
         "variants": out,
-        "max_variant_vs_pic": max(r["vs_pic"] for r in out.values()),
+        "max_variant_vs_pic": max(out[name]["vs_pic"] for name in VARIANTS),
+        "max_member_vs_pic": max(out[name]["vs_pic"] for name in MEMBERS),
     }
 
 
@@ -474,6 +500,7 @@ TARGETS = {
     "pic_vs_numpy_speedup": (">=", 20.0),
     "pic_vs_numpy_speedup_min": (">=", 10.0),
     "max_variant_vs_pic": ("<=", 1.5),
+    "max_member_vs_pic": ("<=", 1.3),
     "scaling_exponent_min": ("within", (0.9, 1.1)),
     "scaling_exponent_max": ("within", (0.9, 1.1)),
     "warm_start_seconds": ("<", 2.0),
@@ -577,6 +604,7 @@ def main(argv=None):
             "peak_memory_ratio": memory["peak_memory_ratio"],
             "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
             "max_variant_vs_pic": variants["max_variant_vs_pic"],
+            "max_member_vs_pic": variants["max_member_vs_pic"],
             "variants": variants,
             "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
             "pic": pic,

@@ -57,6 +57,8 @@ def render(bench: dict) -> str:
          + ", ".join(f"({r['cells']}, {r['ppc']}): {r['pic_vs_numpy_speedup']:.1f}" for r in bench["pic"]),
          _num(bench["pic_vs_numpy_speedup_min"]), _target(bench, "pic_vs_numpy_speedup_min")),
         ("slowest variant / PIC", _num(bench["max_variant_vs_pic"]), _target(bench, "max_variant_vs_pic")),
+        ("slowest of the adiabat carrier and XPIC members / PIC", _num(bench.get("max_member_vs_pic", float("nan"))),
+         _target(bench, "max_member_vs_pic")),
         ("cost exponents in particles and steps, over every variant (min, max)",
          f"{_num(bench['scaling_exponent_min'])}, {_num(bench['scaling_exponent_max'])}",
          _target(bench, "scaling_exponent_min", "scaling_exponent_max")),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from benchmarks import readme
-from benchmarks.__main__ import TARGETS, step_bytes, verdict
+from benchmarks.__main__ import TARGETS, member_bytes, step_bytes, verdict
 
 ROOT = readme.ROOT
 
@@ -38,6 +38,7 @@ def _bench():
         "pic_vs_numpy_speedup": 23.5,
         "pic_vs_numpy_speedup_min": 11.25,
         "max_variant_vs_pic": 1.24,
+        "max_member_vs_pic": 1.28,
         "scaling_exponent_min": 0.97,
         "scaling_exponent_max": 1.04,
         "peak_memory_ratio": 1.15,
@@ -122,6 +123,12 @@ def test_the_bytes_a_step_must_move():
     assert step_bytes(0.0, False, 0, False) == step_bytes(0.0, False, 1, False) == 56
     assert step_bytes(1.0, False, 0, False) == step_bytes(0.0, False, 0, True) == 88
     assert step_bytes(0.0, False, 2, False) == 72
+    # the entropy carrier: A read and written, the velocity written (a blend reads it too: FLIP's 32);
+    # each of XPIC's extra sweeps reads the mass, the cell and the fraction (and the quadratic's second)
+    assert member_bytes((0.0, False, 0, False), "entropy", 1) == 56 + 24
+    assert member_bytes((0.5, False, 2, False), "entropy", 1) == 72 + 32
+    assert member_bytes((0.0, False, 0, False), "total", 3) == 56 + 2 * 24
+    assert member_bytes((0.0, False, 2, False), "total", 2) == 72 + 32
 
 
 def test_the_layout_experiment_compares_two_layouts_of_the_same_step():

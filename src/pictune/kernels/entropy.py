@@ -122,40 +122,77 @@ def _add2(k, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot):
 def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
             flip):  # fmt: skip
     """:func:`_block2`'s take with the three-cell weights (w0, w1, 1 - w0 - w1) at cells k, k + 1,
-    k + 2 (clipped to the last cell)."""
+    k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k."""
     n = v_new.shape[0]
     beta = 1.0 - alpha
+    last = -1
+    vn = vo = da = en = th = (0.0, 0.0, 0.0)
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
-        k1 = min(k + 1, n - 1)
-        k2 = min(k + 2, n - 1)
+        if k != last:
+            k1 = min(k + 1, n - 1)
+            k2 = min(k + 2, n - 1)
+            vn = (v_new[k], v_new[k1], v_new[k2])
+            vo = (v_old[k], v_old[k1], v_old[k2])
+            da = (a_new[k] - a_old[k], a_new[k1] - a_old[k1], a_new[k2] - a_old[k2])
+            en = (e_new[k], e_new[k1], e_new[k2])
+            th = (theta[k], theta[k1], theta[k2])
+            last = k
         w0 = frac[p]
         w1 = frac2[p]
         w2 = 1.0 - w0 - w1
-        vp = w0 * v_new[k] + w1 * v_new[k1] + w2 * v_new[k2]
+        vp = w0 * vn[0] + w1 * vn[1] + w2 * vn[2]
         if flip:
-            vo = w0 * v_old[k] + w1 * v_old[k1] + w2 * v_old[k2]
-            vp = alpha * (up[p] + vp - vo) + beta * vp
+            vp = alpha * (up[p] + vp - (w0 * vo[0] + w1 * vo[1] + w2 * vo[2])) + beta * vp
         up[p] = vp
-        ap[p] += w0 * (a_new[k] - a_old[k]) + w1 * (a_new[k1] - a_old[k1]) + w2 * (a_new[k2] - a_old[k2])
-        es[p - lo] = w0 * e_new[k] + w1 * e_new[k1] + w2 * e_new[k2]
-        push[p - lo] = w0 * theta[k] + w1 * theta[k1] + w2 * theta[k2]
+        ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
+        es[p - lo] = w0 * en[0] + w1 * en[1] + w2 * en[2]
+        push[p - lo] = w0 * th[0] + w1 * th[1] + w2 * th[2]
+
+
+@njit(cache=True, inline="always")
+def _add3(k, n, s, mass, mom, atot, etot):
+    """Add a cell triple's twelve sums to the grid, indices clipped to the last cell."""
+    for j in range(3):
+        c = min(k + j, n - 1)
+        mass[c] += s[j]
+        mom[c] += s[3 + j]
+        atot[c] += s[6 + j]
+        etot[c] += s[9 + j]
 
 
 @njit(**_FAST)
 def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot):
-    """The deposit of particles lo to hi - 1 with three-cell weights (as :func:`_deposit_block2`)."""
+    """The deposit of particles lo to hi - 1 with three-cell weights, accumulated in registers
+    while consecutive particles share a cell triple (as :func:`_deposit_block2`)."""
     n = mass.shape[0]
+    last = cell[lo]
+    m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
-        ws = (frac[p], frac2[p], 1.0 - frac[p] - frac2[p])
-        for j in range(3):
-            c = min(k + j, n - 1)
-            a = m[p] * ws[j]
-            mass[c] += a
-            mom[c] += a * up[p]
-            atot[c] += a * ap[p]
-            etot[c] += a * es[p - lo]
+        if k != last:
+            _add3(last, n, (m0, m1, m2, p0, p1, p2, a0, a1, a2, e0, e1, e2), mass, mom, atot, etot)
+            m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
+            last = k
+        w0 = m[p] * frac[p]
+        w1 = m[p] * frac2[p]
+        w2 = m[p] - w0 - w1
+        u = up[p]
+        a = ap[p]
+        e = es[p - lo]
+        m0 += w0
+        m1 += w1
+        m2 += w2
+        p0 += w0 * u
+        p1 += w1 * u
+        p2 += w2 * u
+        a0 += w0 * a
+        a1 += w1 * a
+        a2 += w2 * a
+        e0 += w0 * e
+        e1 += w1 * e
+        e2 += w2 * e
+    _add3(last, n, (m0, m1, m2, p0, p1, p2, a0, a1, a2, e0, e1, e2), mass, mom, atot, etot)
 
 
 @njit(**_FAST)

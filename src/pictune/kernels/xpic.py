@@ -33,22 +33,59 @@ def coefficients(order: int) -> tuple:
 
 
 @njit(**_FAST)
-def sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq):
-    """One round trip S+ S of two grid fields gv, gq at the particles' current weights: each
-    particle interpolates them and deposits them mass-weighted; nv, nq (n,) the results (0 in
-    empty cells), mass (n,) work."""
+def _sweep2(m, cell, frac, gv, gq, mass, nv, nq):
+    """:func:`sweep` with two-cell weights, the cells' values read and the sums accumulated once per
+    run of particles that share a cell pair."""
     n = gv.shape[0]
-    mass[:] = 0.0
-    nv[:] = 0.0
-    nq[:] = 0.0
+    count = m.shape[0]
+    if count == 0:
+        return
+    last = cell[0]
+    k2 = min(last + 1, n - 1)
+    v0, v1, q0, q1 = gv[last], gv[k2], gq[last], gq[k2]
+    ml = mr = vl = vr = ql = qr = 0.0
+    for p in range(uint64(count)):
+        k = cell[p]
+        if k != last:
+            mass[last] += ml
+            nv[last] += vl
+            nq[last] += ql
+            if last + 1 < n:
+                mass[last + 1] += mr
+                nv[last + 1] += vr
+                nq[last + 1] += qr
+            ml = mr = vl = vr = ql = qr = 0.0
+            last = k
+            k2 = min(k + 1, n - 1)
+            v0, v1, q0, q1 = gv[k], gv[k2], gq[k], gq[k2]
+        wl = frac[p]
+        pv = wl * v0 + (1.0 - wl) * v1
+        pq = wl * q0 + (1.0 - wl) * q1
+        a = m[p] * wl
+        b = m[p] - a
+        ml += a
+        mr += b
+        vl += a * pv
+        vr += b * pv
+        ql += a * pq
+        qr += b * pq
+    mass[last] += ml
+    nv[last] += vl
+    nq[last] += ql
+    if last + 1 < n:
+        mass[last + 1] += mr
+        nv[last + 1] += vr
+        nq[last + 1] += qr
+
+
+@njit(**_FAST)
+def _sweep3(m, cell, frac, frac2, gv, gq, mass, nv, nq):
+    """:func:`sweep` with three-cell weights (k, k + 1, k + 2 clipped to the last cell)."""
+    n = gv.shape[0]
     for p in range(uint64(m.shape[0])):
         k = cell[p]
-        if kernel == 2:
-            w0 = frac[p]
-            w1 = frac2[p]
-        else:
-            w0 = frac[p]
-            w1 = 1.0 - w0
+        w0 = frac[p]
+        w1 = frac2[p]
         w2 = 1.0 - w0 - w1
         k1 = min(k + 1, n - 1)
         k2 = min(k + 2, n - 1)
@@ -66,7 +103,22 @@ def sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq):
         nq[k] += a0 * pq
         nq[k1] += a1 * pq
         nq[k2] += a2 * pq
-    for i in range(n):
+
+
+@njit(**_FAST)
+def sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq):
+    """One round trip S+ S of two grid fields gv, gq at the particles' current weights: each
+    particle interpolates them and deposits them mass-weighted; nv, nq (n,) the results (0 in
+    empty cells), mass (n,) work. (kernel 2 the three-cell quadratic weights; 0 and 1 the two-cell
+    ones, NGP's right weight 0.)"""
+    mass[:] = 0.0
+    nv[:] = 0.0
+    nq[:] = 0.0
+    if kernel == 2:
+        _sweep3(m, cell, frac, frac2, gv, gq, mass, nv, nq)
+    else:
+        _sweep2(m, cell, frac, gv, gq, mass, nv, nq)
+    for i in range(gv.shape[0]):
         r = 1.0 / mass[i] if mass[i] > 0.0 else 0.0
         nv[i] *= r
         nq[i] *= r
