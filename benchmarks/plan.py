@@ -37,6 +37,9 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PPC = list(range(2, 21, 2))
+VARIANTS = (
+    8  # the first 8 of the paper scene's (pic, flip, apic, quadratic, blend, blend90, pic_internal, blend_internal)
+)
 READY = re.compile(r"ready for the first solve after ([0-9.]+) s")
 
 
@@ -46,6 +49,7 @@ def wide_config(n_h: int, n_sigma: int, **top) -> dict:
         config = yaml.safe_load(fh)
     scene = config["scenes"]["paper"]
     scene["paper_figures"] = False
+    scene["sweep"]["variants"] = scene["sweep"]["variants"][:VARIANTS]  # the sizes stay as named when it gains some
     scene["sweep"].update(
         h=[1.0 / cells for cells in range(20, 20 + 5 * n_h, 5)],
         sigma=[round(float(s), 6) for s in np.linspace(0.02, 0.6, n_sigma)],
