@@ -190,3 +190,23 @@ def test_xpic_removes_the_scheme_viscosity_of_a_linear_pulse():
         ds = run(scene, "pic", h=0.004, tau=tau, ppc=8, **options)
         errors[name] = evaluate(ds, scene, ref, ["front_speed"], {})["front_speed_err"]
     assert errors["pic"] > 0.2 and errors["xpic2"] < 0.01, errors
+
+
+def test_the_adiabat_carrier_agrees_in_detail_with_the_lagrangian_reference():
+    """The finding of docs/findings.md ("The adiabat carrier"): the entropy carrier with the half
+    blend's velocity, the quadratic kernel, an adaptive step at courant 0.6 and ppc 8, at
+    h = 0.002, against the 4000-zone Lagrangian reference at t = 0.35, with the study's own
+    detectors. Measured: shock radius 0.20%, front speed 0.96%, cavity radius 0.01%, central
+    density, temperature and entropy 0.02%, 0.02%, 0.00%, not noisy. Bound: the criterion itself
+    (each within 1%); the front speed's margin is the smallest (4%)."""
+    from pictune.study.evaluate import evaluate, lagrangian_reference
+
+    scene = get_scene("paper")
+    ref = lagrangian_reference(run(scene, "lagrangian", cells=4000), scene, {"shock_from": 0.1})
+    member = dict(energy_carrier="entropy", transfer="blend", flip_fraction=0.5, kernel="quadratic")
+    ds = run(scene, "pic", h=0.002, ppc=8, timestep="adaptive", courant=0.6, **member)
+    row = evaluate(ds, scene, ref, ["shock_radius", "front_speed", "cavity", "noise"], {"shock_from": 0.1})
+    errors = {k: row[f"{k}_err"] for k in ("shock_radius", "front_speed", "cavity_radius", "central_density",
+                                           "central_temperature", "central_entropy")}  # fmt: skip
+    assert max(errors.values()) < 0.01 and not row["noisy"], errors
+    assert errors["central_entropy"] < 1e-3  # nothing carries the cavity's heat away (PIC: 6.6% in the paper study)
