@@ -39,6 +39,12 @@ STUDY = {
 }
 
 
+def _solver_hash():
+    """The solver's code hash as a job would compute it now (a fresh process: the package caches it)."""
+    code = "from pictune.provenance import solver_hash; print(solver_hash())"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+
+
 def _snakemake(work, *args):
     env = dict(os.environ, SLURM_JOB_ID="pictune-local-test")  # the limits apply (see above)
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
@@ -47,16 +53,17 @@ def _snakemake(work, *args):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=900, env=env)
 
 
-# slow: two Snakemake runs and a solve of 6e8 particle-steps (4 s at the fitted 7 ns; measured 25.6 s
-# and 82 s for the solve, 518 s and 288 s for the test, with the machine's two cores shared at a load
-# of 8 to 14 and numba compiling the kernels afresh).
+# slow: two Snakemake runs and a solve of 6e8 particle-steps (4 s at the fitted 7 ns). Measured: 39 s
+# for the test at a load of 3 on this machine's two cores; 288 s and 518 s at a load of 8 to 14 with
+# numba compiling the kernels afresh (the solve alone 82 s and 25.6 s then).
 @pytest.mark.slow
 def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_runtime_solves_only_that(tmp_path):
     """With runtime = 1 minute the batch solves the cheap point and records the other, planned at
     60.2 s, as not_run with the reason; the study completes. Rerun with runtime = 5 (a param of the
     batch, so the batch reruns), it takes the cheap point from the run cache (the same file, and the
     job's log says stored) and solves the other. The cache key holds the solver's code hash, so the
-    tree must not change between the two runs (it does not under `make test`)."""
+    tree must not change between the two runs: the test skips, saying so, if the solver changed
+    meanwhile (in a working tree shared with others; never under `make test` on a clean tree)."""
     (tmp_path / "study.yaml").write_text(yaml.safe_dump(STUDY))
     sp = plan(validate(yaml.safe_load((tmp_path / "study.yaml").read_text()), root=ROOT), root=tmp_path)["lim"]
     (batch,) = sp.batches
@@ -64,6 +71,7 @@ def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_ru
     assert (cheap.h, dear.h) == (0.02, 0.00125)
     assert resources.point_seconds(sp, cheap) < 1.0 and 60.0 < resources.point_seconds(sp, dear) < 61.0
 
+    solver = _solver_hash()
     out = _snakemake(tmp_path, "--set-resources", "sweep_batch:runtime=1")
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "lim" / "metrics.csv").set_index("h")
@@ -79,6 +87,8 @@ def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_ru
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "lim" / "metrics.csv").set_index("h")
     assert (df["status"] == "ok").all(), df[["status", "failure_reason"]]
+    if _solver_hash() != solver:  # an edit of the solver between the runs changed every run's cache key
+        pytest.skip("the solver's code changed while this test ran (a shared working tree): cache keys differ")
     assert (tmp_path / df.loc[0.02, "run_file"]).stat().st_ino == ino  # the cached file, not a new run
     log = (tmp_path / "results" / "lim" / "logs" / f"batch-{batch}.log").read_text()
     lines = {pid: line for pid in (cheap.id, dear.id) for line in log.splitlines() if f"{pid}: " in line}
