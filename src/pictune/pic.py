@@ -14,6 +14,7 @@ import numpy as np
 
 from . import status as st
 from .gas import pressure, temperature
+from .grid import cell_count
 from .kernels import entropy as entropy_kernels
 from .kernels import pic as k
 from .kernels import resample as resample_kernels
@@ -28,16 +29,11 @@ _CHUNK_PARTICLE_STEPS = 20_000_000
 def mesh(scene: Scene, h: float):
     """Cell edges, centres, face areas and volumes of the fixed grid of spacing h.
 
-    Raises ValueError when h does not divide the domain length (h is a study parameter and is never
-    rounded behind the user's back).
+    Raises :class:`pictune.grid.GridError` (a ValueError) when h does not divide the domain length
+    (:func:`pictune.grid.cell_count`: h is a study parameter and is never rounded behind the user's
+    back).
     """
-    n = scene.length / h
-    if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
-        raise ValueError(
-            f"h = {h!r} does not divide the domain length {scene.length} (L / h = {n:.6g}); "
-            f"valid: L / n for a whole number n of cells"
-        )
-    n = int(round(n))
+    n = cell_count(scene.length, h)
     edges = np.linspace(0.0, scene.length, n + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
     area = 4.0 * np.pi * edges**2 if scene.geometry == "spherical" else np.ones(n + 1)
