@@ -32,6 +32,18 @@ def coefficients(order: int) -> tuple:
     return tuple(float((-1) ** (k + 1) * comb(order, k)) for k in range(1, order + 1))
 
 
+@njit(cache=True, inline="always")
+def _add2(k, n, ml, mr, vl, vr, ql, qr, mass, nv, nq):
+    """Add a cell pair's sums to the sweep's totals (the right cell only inside the grid)."""
+    mass[k] += ml
+    nv[k] += vl
+    nq[k] += ql
+    if k + 1 < n:
+        mass[k + 1] += mr
+        nv[k + 1] += vr
+        nq[k + 1] += qr
+
+
 @njit(**_FAST)
 def _sweep2(m, cell, frac, gv, gq, mass, nv, nq):
     """:func:`sweep` with two-cell weights, the cells' values read and the sums accumulated once per
@@ -47,13 +59,7 @@ def _sweep2(m, cell, frac, gv, gq, mass, nv, nq):
     for p in range(uint64(count)):
         k = cell[p]
         if k != last:
-            mass[last] += ml
-            nv[last] += vl
-            nq[last] += ql
-            if last + 1 < n:
-                mass[last + 1] += mr
-                nv[last + 1] += vr
-                nq[last + 1] += qr
+            _add2(last, n, ml, mr, vl, vr, ql, qr, mass, nv, nq)
             ml = mr = vl = vr = ql = qr = 0.0
             last = k
             k2 = min(k + 1, n - 1)
@@ -69,13 +75,7 @@ def _sweep2(m, cell, frac, gv, gq, mass, nv, nq):
         vr += b * pv
         ql += a * pq
         qr += b * pq
-    mass[last] += ml
-    nv[last] += vl
-    nq[last] += ql
-    if last + 1 < n:
-        mass[last + 1] += mr
-        nv[last + 1] += vr
-        nq[last + 1] += qr
+    _add2(last, n, ml, mr, vl, vr, ql, qr, mass, nv, nq)
 
 
 @njit(**_FAST)
