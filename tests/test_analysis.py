@@ -10,8 +10,8 @@ from pictune.results import write
 from pictune.run import run
 from pictune.scenes import get_scene
 from pictune.study import analysis, paper_figures
-from pictune.study.boundary import find_tau_max
-from pictune.study.config import ScenePlan
+from pictune.study.bisection import find_tau_max
+from pictune.study.model import ScenePlan
 
 
 def test_bisection_brackets_the_boundary():

@@ -15,8 +15,8 @@ from pictune.run import run
 from pictune.scenes import get_scene
 from pictune.stability import amplification, remap_symbol, sigma_max, smoothing_beta, variant_sigma_max
 from pictune.study import boundary
-from pictune.study.boundary import find_tau_max
-from pictune.study.config import plan
+from pictune.study.bisection import find_tau_max
+from pictune.study.plan import plan
 from pictune.study.schema import validate
 
 ROOT = Path(__file__).resolve().parents[1]

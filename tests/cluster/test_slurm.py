@@ -129,7 +129,8 @@ def test_the_jobs_asked_slurm_for_what_the_plan_derives(local_and_cluster):
     pictune.study.resources derives from the plan (read back from slurmctld, which keeps finished
     jobs for MinJobAge = 600 s); the sweep batches ran as job groups (the profile's groups)."""
     from pictune.study import resources
-    from pictune.study.config import load, plan
+    from pictune.study.configfile import load
+    from pictune.study.plan import plan
     from pictune.study.schema import validate
 
     _, cluster, out = local_and_cluster

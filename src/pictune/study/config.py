@@ -1,8 +1,9 @@
-"""Former home of the study's plan, kept while the tests move to the modules that now hold each
-part (remove once nothing imports it): ids (:mod:`~pictune.study.ids`), the data model
-(:mod:`~pictune.study.model`), YAML loading (:mod:`~pictune.study.configfile`), the errors
-(:mod:`~pictune.study.errors`), the plan (:mod:`~pictune.study.plan`) and the cutting into jobs
-(:mod:`~pictune.study.batching`). Nothing in the package imports it."""
+"""Former home of the study's plan, split into the modules that now hold each part: ids
+(:mod:`~pictune.study.ids`), the data model (:mod:`~pictune.study.model`), YAML loading
+(:mod:`~pictune.study.configfile`), the errors (:mod:`~pictune.study.errors`), the plan
+(:mod:`~pictune.study.plan`) and the cutting into jobs (:mod:`~pictune.study.batching`). Nothing in
+the package, the workflow or the tests imports it any more but tests/test_integrity.py's list of
+table modules that load no solver; remove it with that entry."""
 
 from .batching import BISECTIONS_PER_JOB
 from .configfile import load

@@ -32,7 +32,7 @@ from ..atomic import atomic_write
 from ..params import PIC, resolve
 from ..provenance import git_commit, solver_hash
 from .columns import describe
-from .config import ScenePlan
+from .model import ScenePlan
 
 # Columns that are the cube's coordinates or that only locate a run's file.
 _INDEX = ("variant", "h", "tau", "sigma", "ppc")
