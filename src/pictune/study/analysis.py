@@ -4,11 +4,11 @@ and the summary. Everything here reads results tables only (metrics.csv, boundar
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from . import output
 from .columns import METRIC_QUANTITIES, NOISE_COLUMNS
 from .model import ScenePlan
 from .tables import html_page, write_csv
@@ -323,8 +323,8 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         "",
     ]
     text = _markdown(lines)
-    Path(out_md).write_text(text)
-    Path(out_html).write_text(summary_html(lines))
+    output.write_text(out_md, text)
+    output.write_text(out_html, summary_html(lines))
     return text
 
 

@@ -28,9 +28,9 @@ import pandas as pd
 import xarray as xr
 
 from .. import __version__, cf
-from ..atomic import atomic_write
 from ..params import PIC, resolve
 from ..provenance import git_commit, solver_hash
+from . import output
 from .columns import describe
 from .model import ScenePlan
 
@@ -111,7 +111,7 @@ def write_cube(plan: ScenePlan, metrics_csv, out_nc):
     cube = cube.rename_vars(variant="variant_name").drop_indexes("variant_name")
     encoding = {n: {"zlib": True, "complevel": 4} for n, v in cube.data_vars.items() if v.dtype.kind == "f"}
     encoding |= cf.coordinate_encoding(cube)
-    return atomic_write(out_nc, lambda tmp: cube.to_netcdf(tmp, engine="netcdf4", encoding=encoding), make_folder=True)
+    return output.write(out_nc, lambda tmp: cube.to_netcdf(tmp, engine="netcdf4", encoding=encoding))
 
 
 def open_cube(path) -> xr.Dataset:

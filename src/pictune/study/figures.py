@@ -1,11 +1,16 @@
 """Stability and accuracy maps and error against run time, from a scene's metrics table only.
 
 Figures never run a solver: they read ``results/{scene}/metrics.csv`` (and the reference's cost
-from the reference file's attributes). Each is written as PNG (for the report) and PDF (vector, for
-papers), with the same deterministic content.
+from the reference file's attributes). Each is written as PNG (for the report) and, where asked for
+(config key figure_formats; the functions' ``out_pdf``), PDF (vector, for papers), with
+deterministic content, each file atomically (:func:`save`).
 """
 
 from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
 
 import matplotlib
 
@@ -16,9 +21,28 @@ import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, LogFormatterSciNotation, LogLocator, NullFormatter  # noqa: E402
 
-from ..plots import STYLE, save  # noqa: E402
+from .. import plots  # noqa: E402
+from ..plots import STYLE  # noqa: E402
+from . import output  # noqa: E402
 from .analysis import pareto_front  # noqa: E402
 from .columns import label as column_label  # noqa: E402
+
+
+def save(fig, out_png, out_pdf=None, tight=True) -> None:
+    """:func:`pictune.plots.save` (PNG, and PDF beside it unless ``out_pdf`` is False), each file
+    written atomically: drawn by it into a private temporary folder (it takes a file's format from
+    its suffix, which the atomic write's temporary names lack), then copied into place through
+    :func:`pictune.study.output.write`. A crash leaves each file old or new, never half-written."""
+    out_png = Path(out_png)
+    out_pdf = False if out_pdf is False else Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
+    with tempfile.TemporaryDirectory(prefix="pictune-figure-") as folder:
+        drawn = {out_png: Path(folder) / "figure.png"}
+        if out_pdf:
+            drawn[out_pdf] = Path(folder) / "figure.pdf"
+        plots.save(fig, drawn[out_png], drawn.get(out_pdf, False), tight=tight)
+        for out, src in drawn.items():
+            output.write(out, lambda tmp, src=src: shutil.copyfile(src, tmp))
+
 
 STATUS_STYLE = {
     "ok": dict(marker="o", color="tab:green", label="ok"),

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..atomic import atomic_write
-from . import paths
+from . import output, paths
 from .analysis import combined_error, noisy_flags
 from .model import ScenePlan
 
@@ -93,5 +92,5 @@ def headline(plans: dict, inputs: dict, out_rst) -> str:
         f = inputs[name]
         lines += scene_lines(plan, f["metrics"], f.get("boundary"), f.get("tuning"))
     text = "\n".join(lines) + "\n"
-    atomic_write(out_rst, lambda tmp: open(tmp, "w").write(text), make_folder=True)
+    output.write_text(out_rst, text)
     return text

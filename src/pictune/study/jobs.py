@@ -102,7 +102,7 @@ def _setup(smk):
 
 def _pdf(paths):
     """The PDF a figure rule declares (a list of one or none: config key figure_formats), or False
-    for none (pictune.plots.save)."""
+    for none (pictune.study.figures.save)."""
     return paths[0] if len(paths) else False
 
 

@@ -19,9 +19,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .. import metrics  # noqa: E402
-from ..plots import COLUMN, PANELS, STYLE, profiles, save  # noqa: E402
+from ..plots import COLUMN, PANELS, STYLE, profiles  # noqa: E402
 from ..results import profile, read  # noqa: E402
-from .figures import log_or_empty  # noqa: E402
+from .figures import log_or_empty, save  # noqa: E402
 
 
 def tuned_run(tuning_csv) -> pd.Series:

@@ -35,7 +35,7 @@ from functools import lru_cache
 from importlib.metadata import version
 from pathlib import Path
 
-from ..atomic import remove_leftovers
+from ..atomic import atomic_write, remove_leftovers
 from ..provenance import solver_hash
 from ..results import ResultError, read, write
 
@@ -140,13 +140,18 @@ class RunStore:
         return ds, reused
 
     def _link(self, cached: Path, target: Path) -> None:
-        target.unlink(missing_ok=True)
-        try:
-            os.link(cached, target)
-        except OSError:  # another file system, or no hard links: a copy does the same job
-            tmp = target.with_name(f".{target.name}.copy.tmp")
-            shutil.copyfile(cached, tmp)
-            os.replace(tmp, target)
+        """Put the cached run at ``target``: a hard link (a copy where links are impossible) made
+        under a temporary name and renamed over it (:func:`pictune.atomic.atomic_write`), so that
+        ``target`` is at every moment the old file or the new one."""
+
+        def put(tmp: Path) -> None:
+            tmp.unlink()  # the temporary name, free for the link
+            try:
+                os.link(cached, tmp)
+            except OSError:  # another file system, or no hard links: a copy does the same job
+                shutil.copyfile(cached, tmp)
+
+        atomic_write(target, put)
 
 
 def stamp(path) -> dict:

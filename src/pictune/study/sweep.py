@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..atomic import remove_leftovers
 from ..results import ResultError, read, write
 from .evaluate import evaluate, reference_values
 from .model import ScenePlan
@@ -56,6 +57,9 @@ def copy_reference(plan: ScenePlan, path, out) -> None:
             f"reference file {path} does not fit scene {plan.name!r}: it holds scene "
             f"{ds.attrs.get('scene')!r}" + (f" and lacks the snapshots {missing}" if missing else "")
         )
+    out = Path(out)
+    if out.parent.is_dir():  # the temporary file a killed copy left (pictune.results.write is atomic)
+        remove_leftovers(out.parent, out.name)
     write(ds.sel(time=list(scene.snapshots), method="nearest"), out)
 
 

@@ -1,5 +1,6 @@
-"""The study's tables: atomic CSV writing, the scene's metrics table from its batches, and HTML
-pages for the report. Table-only code: nothing here loads a solver."""
+"""The study's tables: CSV writing, the scene's metrics table from its batches, and HTML pages for
+the report, each file written atomically (:mod:`pictune.study.output`). Table-only code: nothing
+here loads a solver."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..atomic import atomic_write
+from . import output
 from .model import ScenePlan
 from .store import STAMP_COLUMNS
 
@@ -22,8 +23,8 @@ STYLE = (
 
 
 def write_csv(df: pd.DataFrame, path) -> Path:
-    """Write ``df`` to ``path`` atomically (temporary file, then rename), making the folder."""
-    return atomic_write(path, lambda tmp: df.to_csv(tmp, index=False), make_folder=True)
+    """Write ``df`` to ``path`` atomically (:func:`pictune.study.output.write`), making the folder."""
+    return output.write(path, lambda tmp: df.to_csv(tmp, index=False))
 
 
 def html_page(body: str) -> str:
@@ -53,7 +54,7 @@ def metrics_html(metrics_csv, plan: ScenePlan, out_html) -> None:
         + f". Reference: {html.escape(str(plan.reference))}. Metrics: {', '.join(plan.metrics)}.</p>"
     )
     table = df.to_html(index=False, float_format=lambda v: f"{v:.4g}", na_rep="", border=0)
-    Path(out_html).write_text(html_page(head + table))
+    output.write_text(out_html, html_page(head + table))
 
 
 __all__ = ["write_csv", "html_page", "aggregate", "metrics_html", "ORDER"]
