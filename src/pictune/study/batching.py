@@ -18,8 +18,9 @@ from .resources import expected_bisection_seconds, expected_seconds
 
 # Bisections a bisection job holds at most. A job asks a scheduler for each bisection's worst case
 # (pictune.study.resources.boundary_batch: the bracketing down to 2^-10 of the CFL step), so its
-# request grows with every pair: config/paper.yaml's bisection jobs ask for 2.7 to 9 hours (`snakemake
-# -n` lists them), where 21 pairs a job, as its cost alone would group them, asked for 13.5. Eight
+# request grows with every pair: config/paper.yaml's bisection jobs ask for 2.2 to 10.3 hours, where
+# up to 21 pairs a job, as its cost alone would group them, asked for up to 11.3 (resources.boundary_batch
+# of each job of its plan, with this cap and without it; `snakemake -n` lists the requests). Eight
 # is also what the SLURM profile grouped into one cluster job before bisections were batched.
 BISECTIONS_PER_JOB = 8
 

@@ -65,9 +65,11 @@ def find_tau_max(
 
 
 def bisection_probes(tolerance: float) -> int:
-    """Probes of a bisection after its bracketing: a bracket of a factor 2 halved (geometrically)
-    until it is within ``tolerance``, and one more."""
-    return math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))) + 1
+    """Probes :func:`find_tau_max` makes after its bracketing: each, the bracket's geometric
+    midpoint, takes the square root of its factor (2 after the bracketing), so n probes leave
+    tau_hi / tau_lo = 2^(2^-n), and it stops at the first n with 2^(2^-n) <= 1 + ``tolerance`` (4 at
+    0.05, 6 at 0.02). The bracketing's own probes (two at least, eleven at most) are not counted."""
+    return max(0, math.ceil(math.log2(math.log(2.0) / math.log1p(tolerance))))
 
 
 __all__ = ["MAX_BRACKET_STEPS", "find_tau_max", "bisection_probes"]

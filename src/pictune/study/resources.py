@@ -18,6 +18,15 @@ from .model import Point, ScenePlan
 # Cost of one particle-step of the PIC step: measured 6 to 45 ns over the variants at (20000, 32)
 # and (200, 4) (make bench, keys pic and variants); 100 ns bounds them on a slower node.
 NS_PER_PARTICLE_STEP = 100.0
+# Not in the bound yet: a run's fixed work each step, which outweighs its particles' on small grids.
+# Measured 6.4 to 22.7 us a step (medians of 3 runs; the most, 23.4 us, XPIC(5)): the paper scene on
+# 10 cells of 1 particle, 35000 steps, every variant of config/paper.yaml, the adaptive step (3130
+# steps) and the compatible gradient, at commit d4f70b6, machine load 5.3 on 2 cores, each by
+#   .venv/bin/python -c "from pictune.run import run; ds = run('paper', 'pic', h=0.1, ppc=1,
+#   tau=1e-5, **OPTIONS); print(ds.attrs['wall_seconds'] / ds.attrs['steps'])"
+# with the variant's OPTIONS. A bound of 50 us a step would raise a run of 10 particles and 35000
+# steps from 0.035 s of particle-steps to 1.8 s, and the requests tests/test_workflow.py works out
+# by hand (its batch of 46667 steps from 10 to 11 minutes), so it waits for those to be redone.
 # Cost of one zone-step of the Lagrangian reference: measured 15 ns (2000 zones, 4660 steps, 0.14 s).
 NS_PER_ZONE_STEP = 100.0
 # Per run: result file, metrics (measured 0.02 to 0.05 s); per job: Python start-up, imports, the
@@ -76,6 +85,13 @@ EXPECTED_NS_PER_PARTICLE_STEP = 7.0
 EXPECTED_US_PER_STEP = 5.0
 EXPECTED_SECONDS_PER_RUN = 0.04
 EXPECTED_ADAPTIVE_CROSSINGS = 2.0
+# Probes of a bisection's bracketing (pictune.study.bisection.find_tau_max), expected: two at least
+# (the first step, then its double or half), more where the boundary is further from the CFL step.
+# Measured: 2 in each of the default study's 10 bisections (6 probes each at tolerance 0.05, 4 of
+# them the bisection's; the docstring of expected_bisection_seconds), 2.9 on average over the paper
+# study's 192 (1709 probes at tolerance 0.02, 6 a bisection's: docs/findings.md, commit 7a4224e);
+# the larger sample's mean, rounded up.
+EXPECTED_BRACKET_PROBES = 3
 
 
 def expected_seconds(point: Point, cmax: float, length: float, t_end: float, limits: dict) -> float:
@@ -104,7 +120,8 @@ def batch(plan: ScenePlan, batch_id: str) -> dict:
 
 
 def _bisections(plan: ScenePlan) -> int:
-    """Probes of a bisection after its bracketing, at the plan's tolerance (pictune.study.bisection)."""
+    """Probes of a bisection after its bracketing, at the plan's tolerance
+    (:func:`pictune.study.bisection.bisection_probes`)."""
     return bisection_probes(plan.boundary["tolerance"])
 
 
@@ -121,22 +138,30 @@ def _first_probe(plan: ScenePlan, q, scale: float = 1.0) -> Point:
 
 def expected_bisection_seconds(plan: ScenePlan, q) -> float:
     """What a bisection of the pair ``q`` is expected to cost (not a bound): what bisection jobs are
-    sized by. Two bracketing probes and the bisection's, each a run at the first probe's step
+    sized by. The bracketing's expected probes (:data:`EXPECTED_BRACKET_PROBES`) and the
+    bisection's (:func:`_bisections`), each a run at the first probe's step
     (:func:`expected_seconds`); probes above the boundary stop early and those below cost more.
-    Probes counted: 6 in each of the default study's bisections (tolerance 0.05: 2 + 5 expected),
-    8.9 on average over the paper study's 192 (1709 runs, docs/findings.md; 0.02: 2 + 7)."""
+    Probes counted: 6 in each of the default study's bisections (tolerance 0.05: 3 + 4 expected),
+    8.9 on average over the paper study's 192 (1709 runs, docs/findings.md; 0.02: 3 + 6)."""
     cmax, length, t_end, _ = _speeds(plan)
-    return (2 + _bisections(plan)) * expected_seconds(_first_probe(plan, q), cmax, length, t_end, plan.limits)
+    probes = EXPECTED_BRACKET_PROBES + _bisections(plan)
+    return probes * expected_seconds(_first_probe(plan, q), cmax, length, t_end, plan.limits)
 
 
 def _bisection_seconds(plan: ScenePlan, q) -> float:
-    """One bisection in the worst case: the bracketing halves the step down to the smallest it can
-    reach (2^-10 of the start), costing less than two runs at that step, then the bisection's
-    probes, each no longer than that run (or its wall-time limit)."""
-    probes = MAX_BRACKET_STEPS + 1 + _bisections(plan)
-    smallest = _first_probe(plan, q, 2.0**-MAX_BRACKET_STEPS)
-    # the bracketing's probes cost a geometric series below twice the smallest step's run
-    return (2 + _bisections(plan)) * point_seconds(plan, smallest) + probes * SECONDS_PER_RUN
+    """One bisection in the worst case, each probe at its bound (:func:`point_seconds`, capped by
+    the run's max_wall_seconds), summed probe by probe: the bracketing halves the first step ten
+    times (:data:`~pictune.study.bisection.MAX_BRACKET_STEPS`), eleven probes, the last of them
+    stable; then each of the bisection's probes is unstable, so that its k-th probe, the geometric
+    midpoint of a bracket of 2^(2^-(k-1)) whose stable end is the smallest step, is 2^(2^-k) times
+    that step. Every other course of the bisection makes no more probes, none at a smaller step
+    (tests/test_bisection_cost.py runs the bisection job's code through them). Where the wall-time
+    cap binds, every probe may cost as much as the cap: a bisection whose probes all reach it costs
+    11 + n of them, which a geometric series below two runs at the smallest step does not bound."""
+    smallest = 2.0**-MAX_BRACKET_STEPS
+    scales = [2.0**-k for k in range(MAX_BRACKET_STEPS + 1)]
+    scales += [smallest * 2.0 ** (2.0**-k) for k in range(1, _bisections(plan) + 1)]
+    return sum(point_seconds(plan, _first_probe(plan, q, s)) for s in scales)
 
 
 def boundary_batch(plan: ScenePlan, batch_id: str) -> dict:
