@@ -1,6 +1,7 @@
 """Figures of result files, for a quick look without a study (``pictune plot``) and as the
-building blocks of the study's figures: the house style, a deterministic save, and the profiles
-of one or more runs at a time, as in the paper's Fig. 2.
+building blocks of the study's figures: the house style, a deterministic save, the profiles
+of one or more runs at a time, as in the paper's Fig. 2, and a multi-D run's colour map with its
+rays and their profiles (:func:`multid`).
 
     pictune plot run.nc reference.nc --time 0.35 --out fig.png
 """
@@ -121,4 +122,95 @@ def profiles(datasets, time: float | None = None, title: str | None = None, heig
         axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
         axes[0].set_title(title or f"t = {t:g}", fontsize=8)
         fig.tight_layout(h_pad=0.3)
+    return fig
+
+
+# The rays' colours on both panels of :func:`multid`; the angle average's; references black.
+RAY_COLOURS = {"axis": "tab:red", "plane": "tab:blue", "diagonal": "tab:green"}
+AVERAGE_COLOUR = "tab:purple"
+
+
+def multid(ds, field: str = "density", time: float | None = None, reference=None, title: str | None = None):
+    """A multi-D run (:mod:`pictune.views`) at the snapshot nearest ``time`` (the last when None).
+
+    Left, a colour map of ``field``: the (r, z) plane, or in the octant the z = 0 mirror plane (the
+    cell layer next to it, z = h/2, which the mirror makes the plane's value for all but the normal
+    velocity); the rays in the map's plane are drawn in their colours, and for a spherical state the
+    arc R = length where the angle average ends. Right, the field along each ray and its angle
+    average against R, the 1-D run ``reference`` (optional) in black underneath.
+
+    Parameters
+    ----------
+    ds : a multi-D run file.
+    field : any field of the run on its grid (``density``, ``pressure``, ``temperature``,
+        ``specific_internal_energy``, ``velocity_<axis>``) or ``velocity``, the radial component
+        u . R_hat; the profiles of a velocity field are the radial velocity.
+    time, reference, title : the snapshot, a 1-D run to compare with, the figure's title (default:
+        the run's label).
+
+    Returns the figure, laid out with fixed margins: save it with ``save(fig, out, tight=False)``.
+    Raises ValueError naming the valid fields for an unknown ``field`` (and
+    :class:`pictune.views.ViewError`, a ValueError, for a file that is not a multi-D run).
+    """
+    from . import views  # the study's evaluation comes with it: only for this figure
+
+    g = views.grid(ds)
+    valid = [name for name in ds.data_vars if ds[name].dims == ("time", *g.dims)] + ["velocity"]
+    if field not in valid:
+        raise ValueError(f"unknown field {field!r}; valid: {', '.join(valid)}")
+    t = snapshot_time(ds, time)
+    j = int(np.argmin(np.abs(ds["time"].values - t)))
+    values = views.radial_velocity(ds)[j] if field == "velocity" else ds[field].values[j]
+    # the map's horizontal and vertical axes (indices into the stored dims) and the values on them
+    across, up = (1, 0) if g.geometry == "rz" else (0, 1)
+    plane = values if g.geometry == "rz" else values[:, :, 0].T
+    edges = np.arange(g.n + 1) * g.h
+    one_d = "velocity" if field.startswith("velocity") else field
+    rays = views.ray_names(ds)
+    with plt.rc_context(STYLE):
+        fig = plt.figure(figsize=(7.2, 3.4))
+        ax = fig.add_axes((0.07, 0.13, 0.32, 0.66))
+        bar = fig.add_axes((0.40, 0.13, 0.012, 0.66))
+        right = fig.add_axes((0.60, 0.13, 0.38, 0.66))
+        if np.isfinite(plane).any():
+            mesh = ax.pcolormesh(edges, edges, plane, cmap="viridis", shading="flat", rasterized=True)
+            fig.colorbar(mesh, cax=bar, label=field)
+        else:
+            bar.set_axis_off()
+            ax.text(0.5, 0.5, f"no data at t = {t:g}\n({ds.attrs.get('status')})", transform=ax.transAxes,
+                    ha="center", va="center")  # fmt: skip
+        for name in rays:
+            d = np.asarray(views.RAYS[g.geometry][name])
+            if g.geometry == "xyz" and d[2] != 0:
+                continue  # out of the slice
+            ax.plot([0, g.length * d[across]], [0, g.length * d[up]], color=RAY_COLOURS[name], lw=2.0, clip_on=False)
+        if g.symmetry == "spherical":
+            phi = np.linspace(0.0, 0.5 * np.pi, 100)
+            ax.plot(g.length * np.cos(phi), g.length * np.sin(phi), "--", color="w", lw=0.8)
+        ax.set_aspect("equal")
+        ax.set_xlim(0, g.length)
+        ax.set_ylim(0, g.length)
+        ax.set_xlabel(g.dims[across])
+        ax.set_ylabel(g.dims[up])
+        ax.grid(False)
+        where = "the (r, z) plane" if g.geometry == "rz" else "slice z = 0 (mirror plane: the cell layer z = h/2)"
+        ax.set_title(f"{field} at t = {t:g}\n{where}", fontsize=8)
+        if reference is not None:
+            x, f = profile(reference, t)
+            ax_label = f"reference: {run_label(reference.attrs)}"
+            right.plot(x, f[one_d], "-", color="k", lw=1.6, label=ax_label)
+        for name, view in views.every_view(ds).items():
+            ray = name.removeprefix("ray_")
+            if name == "angle_average":
+                colour, label = AVERAGE_COLOUR, "angle average"
+            else:
+                colour, label = RAY_COLOURS[ray], views.RAY_LABELS[g.geometry][ray]
+                if g.geometry == "xyz" and views.RAYS["xyz"][ray][2] != 0:
+                    label += ", not in the slice"
+            right.plot(view["r"].values, view[one_d].values[j], "-", color=colour, lw=1.0, label=label)
+        right.set_xlabel("R" if g.symmetry == "spherical" else g.dims[g.dims.index(views.PLANAR_AXIS[g.geometry])])
+        right.set_ylabel(one_d + (" (radial)" if one_d == "velocity" else ""))
+        right.legend(loc="best", fontsize=6.5, framealpha=0.8)
+        right.set_title(f"along the rays and averaged over angle, t = {t:g}", fontsize=8)
+        fig.suptitle(title or f"{run_label(ds.attrs)} on grid {g.geometry}", fontsize=8, y=0.97)
     return fig
