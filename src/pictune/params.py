@@ -214,6 +214,23 @@ PIC = {
             maximum=8,
         ),
         Param(
+            "grid",
+            "1d",
+            str,
+            "the grid the method runs on: '1d' (the scene's own geometry, spherical or planar), 'rz' (the "
+            "axisymmetric (r, z) grid on [0, L]^2: axis and mirror plane z = 0, walls at r = L and z = L) or "
+            "'xyz' (the 3-D Cartesian octant [0, L]^3 with three mirror planes): pictune.multid",
+            choices=("1d", "rz", "xyz"),
+        ),
+        Param(
+            "threads",
+            1,
+            int,
+            "threads of one run on grid='rz' or 'xyz' (numba's parallel loops; sweeps run one thread per "
+            "run, side by side); only with a multi-D grid",
+            minimum=1,
+        ),
+        Param(
             "resampling",
             "none",
             str,
@@ -297,6 +314,26 @@ def _only_with(given: dict, out: dict, names, key: str, values, what: str) -> No
         out[name] = None
 
 
+# What the multi-D grids (pictune.multid) extend: every other value of these keys is refused there.
+MULTID = {
+    "kernel": ("tophat",),
+    "transfer": ("pic", "flip", "blend"),
+    "energy_carrier": ("total", "internal"),
+    "resampling": ("none",),
+}
+
+
+def _check_multid(out: dict) -> None:
+    """Refuse, by name, what the multi-D solver does not extend."""
+    for key, valid in MULTID.items():
+        if out[key] not in valid:
+            raise ParameterError(
+                key,
+                f"{key} = {out[key]!r} is not extended to grid = {out['grid']!r}; valid there: "
+                + ", ".join(repr(v) for v in valid),
+            )
+
+
 def resolve(method: str, params: dict) -> dict:
     """Complete and check the parameters of ``method``; unknown and missing keys are refused by name."""
     if method not in METHODS:
@@ -336,6 +373,10 @@ def resolve(method: str, params: dict) -> dict:
                 "stage two, pictune.kernels.entropy, has no affine velocity deposit); valid: 'pic', 'flip', "
                 "'blend' or 'xpic' with 'entropy'",
             )
+    if method == "pic":
+        _only_with(params, out, ("threads",), "grid", ("rz", "xyz"), "grid = 'rz' or 'xyz'")
+        if out["grid"] != "1d":
+            _check_multid(out)
     if method == "pic" and out["transfer"] != "blend":
         alpha = {"pic": 0.0, "apic": 0.0, "xpic": 0.0, "flip": 1.0}[out["transfer"]]
         # A run file records the alpha in use, so a recorded (pic, 0) or (flip, 1) resolves again.

@@ -68,8 +68,15 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
         "time": ("time", np.asarray(times, float), cf.attrs("time", "snapshot time")),
         "r": ("r", np.asarray(r, float), cf.attrs("length", "cell centre (PIC) or initial zone centre (Lagrangian)")),
     }
+    full = _provenance(attrs)
+    full.update(attrs)
+    return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
+
+
+def _provenance(attrs) -> dict:
+    """The attributes every run file starts with: conventions, title, history and provenance."""
     commit = git_commit()
-    full = {
+    return {
         "Conventions": cf.CONVENTIONS,
         "title": f"pictune {attrs.get('method', '')} run of scene {attrs.get('scene', '')}",
         "history": f"written by pictune {__version__} (git commit {commit or 'unknown'})",
@@ -77,7 +84,41 @@ def make_dataset(*, times, time_actual, r, fields, total_mass, total_energy, pos
         "git_commit": commit,
         "code_hash": solver_hash(),
     }
-    full.update(attrs)
+
+
+def field_names(ds: xr.Dataset) -> tuple:
+    """The fields a run file holds: :data:`FIELDS` in 1-D; on a multi-D grid (attribute ``grid``
+    'rz' or 'xyz') the velocity is one field per axis, ``velocity_<axis>``."""
+    grid = ds.attrs.get("grid", "1d")
+    if grid in ("", "1d"):
+        return tuple(FIELDS)
+    axes = [d for d in ds["density"].dims if d != "time"] if "density" in ds else []
+    return tuple(f for f in FIELDS if f != "velocity") + tuple(f"velocity_{a}" for a in axes)
+
+
+def make_dataset_multid(*, times, time_actual, axes, centres, cell_volume, fields, total_mass, total_energy,
+                        attrs) -> xr.Dataset:  # fmt: skip
+    """Assemble a multi-D run's Dataset (:mod:`pictune.multid`): the fields on (time, *axes) (axes
+    (z, r) on the (r, z) grid, (x, y, z) in the octant; the same cell centres on every axis),
+    ``velocity_<axis>`` for each axis instead of ``velocity``, and ``cell_volume`` on the axes: the
+    effective volume that turns a cell's mass into its density (mass = density * cell_volume)."""
+    dims = ("time", *axes)
+    data = {}
+    for name, (units, long_name) in FIELDS.items():
+        if name != "velocity":
+            data[name] = (dims, fields[name], cf.attrs(units, long_name))
+    for axis in axes:
+        velocity = cf.attrs("length / time", f"velocity along {axis}")
+        data[f"velocity_{axis}"] = (dims, fields[f"velocity_{axis}"], velocity)
+    data["cell_volume"] = (tuple(axes), cell_volume, cf.attrs("length^3", "effective cell volume (mass / density)"))
+    data["total_mass"] = ("time", total_mass, cf.attrs("mass", "total mass"))
+    energy = cf.attrs("mass length^2 / time^2", "total energy (kinetic + internal)")
+    data["total_energy"] = ("time", total_energy, energy)
+    data["time_actual"] = ("time", time_actual, cf.attrs("time", "time the snapshot was taken (nearest step)"))
+    coords = {"time": ("time", np.asarray(times, float), cf.attrs("time", "snapshot time"))}
+    for axis in axes:
+        coords[axis] = (axis, np.asarray(centres, float), cf.attrs("length", f"cell centre along {axis}"))
+    full = _provenance(attrs) | dict(attrs)
     return xr.Dataset(data, coords=coords, attrs={k: _attr(v) for k, v in full.items()})
 
 
@@ -104,7 +145,7 @@ def read(path) -> xr.Dataset:
         raise ResultError(f"result file {path} does not exist") from None
     except Exception as exc:  # netCDF4 raises OSError/RuntimeError/ValueError for damaged files
         raise ResultError(f"result file {path} is unreadable or truncated ({exc})") from None
-    missing = [v for v in (*FIELDS, "total_mass", "total_energy") if v not in ds]
+    missing = [v for v in (*field_names(ds), "total_mass", "total_energy") if v not in ds]
     if missing or "status" not in ds.attrs:
         raise ResultError(f"result file {path} is not a complete pictune result (missing {missing or 'status'})")
     return ds

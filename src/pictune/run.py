@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import lagrangian, pic
+from . import lagrangian, multid, pic
 from .params import resolve
-from .results import make_dataset, write
+from .results import make_dataset, make_dataset_multid, write
 from .scenes import Scene, get_scene
 
 SOLVERS = {"pic": pic.solve, "lagrangian": lagrangian.solve}
@@ -39,6 +39,8 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
     resolved = resolve(method, params)
     if method == "pic":
         pic.mesh(scene, resolved["h"])  # refuse an h that does not divide the domain before any work
+        if resolved["grid"] != "1d":
+            return _run_multid(scene, resolved, out)
     raw = SOLVERS[method](scene, resolved)
     verdict = raw["verdict"]
     attrs = {
@@ -67,6 +69,46 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
         total_mass=raw["total_mass"],
         total_energy=raw["total_energy"],
         position=raw.get("position"),
+        attrs=attrs,
+    )
+    if out is not None:
+        write(ds, out)
+    return ds
+
+
+def _run_multid(scene: Scene, resolved: dict, out) -> xr.Dataset:
+    """:func:`run` on the (r, z) grid or the octant (:mod:`pictune.multid`)."""
+    multid.check(scene, resolved)
+    raw = multid.solve(scene, resolved)
+    verdict = raw["verdict"]
+    attrs = {
+        "method": "pic",
+        **scene.resolved(),
+        **resolved,
+        # the grid's geometry; the scene's own 1-D geometry (what its state is a function of) as symmetry
+        "geometry": raw["grid"],
+        "symmetry": scene.geometry,
+        "wall_seconds": raw["wall_seconds"],
+        "steps": raw["steps"],
+        "particles": raw["particles"],
+        "particles_final": raw["particles"],
+        "particles_per_cell_min": raw["particles_per_cell_min"],
+        "cells": raw["cells"],
+        "status": verdict.status,
+        "failure_time": verdict.failure_time,
+        "failure_reason": verdict.reason,
+    }
+    energy = raw["total_energy"]
+    attrs["energy_drift"] = float(np.nanmax(np.abs(energy / energy[0] - 1.0))) if np.isfinite(energy[0]) else np.nan
+    ds = make_dataset_multid(
+        times=scene.snapshots,
+        time_actual=raw["time_actual"],
+        axes=raw["axes"],
+        centres=raw["centres"],
+        cell_volume=raw["cell_volume"],
+        fields=raw["fields"],
+        total_mass=raw["total_mass"],
+        total_energy=raw["total_energy"],
         attrs=attrs,
     )
     if out is not None:

@@ -83,14 +83,24 @@ class InitialState:
     specific_internal_energy: np.ndarray
 
 
+def _hot_spot_temperature(x, p):
+    """T(r) = T0 (1 + A exp(-(r / r_h)^2)) of the hot-spot scenes."""
+    return p["T0"] * (1.0 + p["A"] * np.exp(-((x / p["r_h"]) ** 2)))
+
+
 def _hot_spot(edges, geometry, gamma, p):
     """Uniform density at rest with T(r) = T0 (1 + A exp(-(r / r_h)^2))."""
-    temp = lambda x: p["T0"] * (1.0 + p["A"] * np.exp(-((x / p["r_h"]) ** 2)))
     n = len(edges) - 1
     rho = np.full(n, p["rho0"])
     # eps = T / (gamma - 1); density is uniform, so the mass-weighted average is the volume average.
-    eps = cell_average(temp, edges, geometry) / (gamma - 1.0)
+    eps = cell_average(lambda x: _hot_spot_temperature(x, p), edges, geometry) / (gamma - 1.0)
     return InitialState(rho, np.zeros(n), eps)
+
+
+def _hot_spot_point(x, gamma, p):
+    """The hot spot's state at the points x (density, velocity, specific internal energy)."""
+    x = np.asarray(x, dtype=float)
+    return InitialState(np.full(x.shape, p["rho0"]), np.zeros(x.shape), _hot_spot_temperature(x, p) / (gamma - 1.0))
 
 
 def _riemann(edges, geometry, gamma, p):
@@ -104,6 +114,15 @@ def _riemann(edges, geometry, gamma, p):
     etot = frac_left * e_left + (1 - frac_left) * e_right
     v = mom / rho
     return InitialState(rho, v, etot / rho - 0.5 * v * v)
+
+
+def _riemann_point(x, gamma, p):
+    """The two constant states at the points x (the left one up to and including x0)."""
+    x = np.asarray(x, dtype=float)
+    left = x <= p["x0"]
+    pick = lambda a, b: np.where(left, p[a], p[b])  # noqa: E731
+    rho, v = pick("rho_left", "rho_right"), pick("v_left", "v_right")
+    return InitialState(rho, v, pick("p_left", "p_right") / ((gamma - 1.0) * rho))
 
 
 def _point_blast(edges, geometry, gamma, p):
@@ -151,6 +170,8 @@ class Scene:
     params: dict
     ambient: dict
     init: Callable = field(repr=False, compare=False)
+    # the state at a point of the scene's coordinate (None where the state depends on the mesh)
+    point: Callable | None = field(default=None, repr=False, compare=False)
 
     def initial_state(self, edges) -> InitialState:
         """Cell averages of the initial state on the mesh with the given cell edges."""
@@ -167,6 +188,18 @@ class Scene:
             take = lambda a: np.repeat(a, per_cell)  # noqa: E731
             return InitialState(take(cells.density), take(cells.velocity), take(cells.specific_internal_energy))
         return self.initial_state(sub_edges)
+
+    def point_state(self, x) -> InitialState:
+        """The initial state at the points ``x`` of the scene's own coordinate (the radius R in
+        spherical geometry, x in planar): what a multi-D grid averages over its cells
+        (:mod:`pictune.multid`). Raises :class:`SceneError` for a scene whose state depends on the
+        solver's mesh (the point blast's energy fills whole cells)."""
+        if self.point is None:
+            raise SceneError(
+                f"scene {self.name!r} has no point-wise initial state (it depends on the solver's mesh); "
+                "valid on a multi-D grid: " + ", ".join(k for k, v in SCENES.items() if v["point"] is not None)
+            )
+        return self.point(x, self.gamma, self.params)
 
     @property
     def ambient_sound_speed(self) -> float:
@@ -213,6 +246,7 @@ def _hot_spot_scene(name, description, amplitude, snapshot_dt=0.01):
         gamma=MONATOMIC_GAMMA,
         params={"A": amplitude, "r_h": 0.1, "T0": t0, "rho0": 1.0},
         init=_hot_spot,
+        point=_hot_spot_point,
         ambient=lambda p: {"density": p["rho0"], "pressure": p["rho0"] * p["T0"]},
     )
 
@@ -246,6 +280,7 @@ SCENES = {
             "p_right": 0.1,
         },
         init=_riemann,
+        point=_riemann_point,
         # The leading wave (the shock) runs into the right state.
         ambient=lambda p: {"density": p["rho_right"], "pressure": p["p_right"]},
     ),
@@ -259,6 +294,7 @@ SCENES = {
         gamma=MONATOMIC_GAMMA,
         params={"energy": 1.0, "rho0": 1.0, "p0": 1e-6, "blast_cells": 3},
         init=_point_blast,
+        point=None,
         ambient=lambda p: {"density": p["rho0"], "pressure": p["p0"]},
     ),
 }
@@ -322,6 +358,7 @@ def get_scene(name: str, **overrides) -> Scene:
         params=params,
         ambient=ambient,
         init=spec["init"],
+        point=spec["point"],
     )
 
 

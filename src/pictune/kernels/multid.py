@@ -1,0 +1,590 @@
+"""numba kernels of the particle-in-cell method on a grid of two or three dimensions: the
+axisymmetric (r, z) grid and the 3-D Cartesian octant (driver: :mod:`pictune.multid`).
+
+Grid
+----
+``n`` cells of width ``h`` along each of the ``D`` axes (D = 2 or 3) on [0, L]^D. Grid fields are
+stored flat, in C order of the axes: (z, r) for the (r, z) grid (r fastest), (x, y, z) for the
+octant (z fastest); axis d has stride ``strides[d]`` and cell c has index i_d = (c // s_d) % n on it.
+Vectors (velocity) are (D, N) arrays whose row d is the component along axis d.
+
+Each axis has a *measure* per cell, ``mu[d, i]``, and a *face factor* per face, ``phi[d, f]``:
+
+- planar axis (z of (r, z), and x, y, z of the octant): mu = h, phi = 1;
+- cylindrical axis (r of (r, z)): mu = pi (r_{i+1}^2 - r_i^2), phi = 2 pi r_f.
+
+A cell's volume is the product of its axes' measures, and the face normal to axis d has the area
+phi_d times the other axes' measures. The driver passes the *effective* measures (the mass that the
+even particle layout of a uniform unit density deposits, axis by axis: Verboncoeur's correction,
+exact for a uniform gas in every cell, the axis cells included; :func:`pictune.multid.effective_measures`),
+and both stages use them, so the compatible gradient keeps energy to round-off as in 1-D.
+
+Particles carry a mass, D coordinates, D velocity components and a specific energy (total or
+internal: the energy carrier). Their kernel is the tensor product of the 1-D top-hat kernels of
+width h (bilinear in 2-D, trilinear in 3-D; along r with the cylindrical area weighting, the
+fraction of the annulus [a, b] below the face f being (f^2 - a^2) / (b^2 - a^2)), each clipped to
+[0, L] and renormalised as in 1-D, so a particle's 2^D weights sum to one.
+
+Boundaries: every boundary plane reflects (the axis r = 0, the mirror planes, the outer walls):
+mirror ghosts for the pressure, zero face velocity, particles reflected.
+
+Parallel loops: the cell loops and the particle loops that write only their own element run over
+``prange``; the deposit, whose particles share cells, sums each thread's particles into its own
+copy of the grid totals (``acc[t]``) and then adds the copies (no races). With one thread (the
+sweeps: one run per core) the loops run serially.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
+
+_PAR = {"cache": True, "error_model": "numpy", "parallel": True}
+_FAST = {"cache": True, "error_model": "numpy"}
+
+
+@njit(cache=True, inline="always")
+def axis_weight(x, h, inv_h, length, n, cyl):
+    """The 1-D top-hat kernel of width h centred on x along one axis: the index of its left cell
+    and the fraction in that cell (the right cell, min(left + 1, n - 1), gets the rest; 1 when the
+    clipped support lies in one cell). ``cyl``: the cylindrical area weighting of the r axis."""
+    a = max(x - 0.5 * h, 0.0)
+    b = min(x + 0.5 * h, length)
+    left = min(int(a * inv_h), n - 1)
+    face = (left + 1) * h
+    if cyl:
+        wl = (face - a) * (face + a) / ((b - a) * (b + a))
+    else:
+        wl = (face - a) / (b - a)
+    return left, 1.0 if (left == n - 1) | (b <= face) else wl
+
+
+# Columns of the (N, TAKE_COLUMNS) array ``take`` that stage one fills for stage two, one row per
+# cell so that a particle's gather reads each of its cells' values from one cache line: the new
+# velocity (D columns from U_NEW), the time-centred velocity theta (D from THETA(D)), the new carried
+# energy, then the old velocity and carried energy (the FLIP increments).
+@njit(cache=True, inline="always")
+def columns(dims):
+    """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, width) of the ``take`` array for ``dims`` axes."""
+    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2
+
+
+@njit(**_PAR)
+def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take):
+    """Stage one on the grid: the explicit Eulerian scheme for the pressure forces and their work,
+    axis by axis as in 1-D (:func:`pictune.kernels.pic.eulerian_stage`):
+
+    u_d^{n+1} = u_d^n - tau (phi_{i+1} (P_{i+1} - P_i) + phi_i (P_i - P_{i-1})) / (2 mu_i rho)
+    (``paper_gradient``: (P_{i+1} - P_{i-1}) / (2 h) instead), theta = (u^n + u^{n+1}) / 2, and
+    eps^{n+1} = eps^n - tau P div(theta) / rho with div = sum_d (phi_{i+1} w_{i+1} - phi_i w_i) / mu_i,
+    w the face velocity (theta_{i-1} + theta_i) / 2 along d, zero on the boundary planes; mirror
+    ghosts P_{-1} = P_0, P_n = P_{n-1}. Empty (vacuum) cells keep u = 0 and eps = 0.
+
+    Writes the rows of ``take`` (:func:`columns`): u^{n+1}, theta, the carried energy after and before
+    (q = eps + |u|^2 / 2, or eps with ``internal``) and u^n.
+
+    Returns OK, NEGATIVE_ENERGY or NONFINITE.
+    """
+    cells = rho.shape[0]
+    dims = u.shape[0]
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(dims)
+    g1 = gamma - 1.0
+    for c in prange(cells):
+        pc = g1 * rho[c] * eps[c]
+        full = rho[c] > 0.0
+        for d in range(dims):
+            s = strides[d]
+            i = (c // s) % n
+            pm = g1 * rho[c - s] * eps[c - s] if i > 0 else pc
+            pp = g1 * rho[c + s] * eps[c + s] if i < n - 1 else pc
+            if paper_gradient:
+                grad = (pp - pm) / (2.0 * h)
+            else:
+                grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
+            vn = u[d, c] - tau * grad / rho[c]
+            take[c, U_NEW + d] = vn if full else 0.0
+            take[c, THETA + d] = 0.5 * (u[d, c] + vn) if full else 0.0
+            take[c, U_OLD + d] = u[d, c]
+    negative = 0
+    nonfinite = 0
+    for c in prange(cells):
+        div = 0.0
+        k_old = 0.0
+        k_new = 0.0
+        for d in range(dims):
+            s = strides[d]
+            i = (c // s) % n
+            th = take[c, THETA + d]
+            wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
+            wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
+            div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+            k_old += u[d, c] * u[d, c]
+            k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
+        e = eps[c] * (1.0 - tau * g1 * div)
+        e = e if rho[c] > 0.0 else 0.0
+        finite = np.isfinite(e) & np.isfinite(k_new)
+        nonfinite += 0 if finite else 1
+        negative += 1 if finite & (e < 0.0) else 0
+        take[c, Q_NEW] = e if internal else e + 0.5 * k_new
+        take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
+    if nonfinite:
+        return NONFINITE
+    return NEGATIVE_ENERGY if negative else OK
+
+
+@njit(**_FAST, inline="always")
+def _reflect(x0, push, tau, length):
+    """A particle coordinate moved by tau push and reflected at 0 and at L, and 1 if it left the
+    domain even so (a blow-up: then clipped into it, a non-finite move keeping the old position)."""
+    xn = x0 + tau * push
+    xn = -xn if xn < 0.0 else xn
+    xn = 2.0 * length - xn if xn > length else xn
+    inside = (xn >= 0.0) & (xn <= length)
+    clipped = min(max(xn, 0.0), length) if np.isfinite(xn) else x0
+    return (xn if inside else clipped), (0 if inside else 1)
+
+
+@njit(**_FAST, inline="always")
+def _blend(flip, alpha, beta, own, new, old):
+    """PIC's new value, or with ``flip`` alpha (own + new - old) + (1 - alpha) new."""
+    return alpha * (own + new - old) + beta * new if flip else new
+
+
+@njit(**_PAR)
+def stage_two_rz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc):
+    """Stage two on the (r, z) grid (axes (z, r); ``cyl``: the r axis's area weighting), one pass
+    over the particles: each takes its velocity and carried energy from the grid at its kernel's
+    four cells (PIC: the new values; a blend with FLIP fraction alpha: alpha (own + new - old) +
+    (1 - alpha) new), moves by tau times theta there (as in 1-D), reflected at the axis and at every
+    plane, and deposits its mass, momentum and carried energy at its new position into its thread's
+    totals ``acc[t]`` ((threads, N, 2 + D): mass, momentum, energy).
+
+    Returns the count of particles that left the domain even after reflection.
+    """
+    threads = acc.shape[0]
+    count = m.shape[0]
+    escaped = 0
+    for t in prange(threads):
+        escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc[t], count * t // threads,
+                             count * (t + 1) // threads)  # fmt: skip
+    return escaped
+
+
+@njit(**_FAST)
+def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, hi):
+    """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
+    zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
+    escapes. (The body of a parallel loop in a function of
+    its own: numba's parallel analysis of the loop then sees one call.)
+
+    Consecutive particles whose kernels cover the same four cells (a run: the particles are kept
+    sorted by their kernel's first cell, :func:`sort_particles`) share those cells' grid values,
+    read once into registers, and their deposits are summed in registers and added to the grid
+    when the run ends, as the 1-D kernels do (:mod:`pictune.kernels.transfer`); correct in any order.
+    """
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(2)
+    inv_h = 1.0 / h
+    beta = 1.0 - alpha
+    flip = alpha != 0.0
+    escaped = 0
+    a[:] = 0.0
+    g = take
+    last = -1
+    vz0 = vz1 = vz2 = vz3 = vr0 = vr1 = vr2 = vr3 = tz0 = tz1 = tz2 = tz3 = tr0 = tr1 = tr2 = tr3 = 0.0
+    qn0 = qn1 = qn2 = qn3 = oz0 = oz1 = oz2 = oz3 = or0 = or1 = or2 = or3 = oq0 = oq1 = oq2 = oq3 = 0.0
+    dlast = -1
+    m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+    for p in range(lo, hi):
+        z = xs[0, p]
+        r = xs[1, p]
+        k0, f0 = axis_weight(z, h, inv_h, length, n, False)
+        k1, f1 = axis_weight(r, h, inv_h, length, n, cyl)
+        key = k0 * n + k1
+        if key != last:
+            j0 = min(k0 + 1, n - 1)
+            j1 = min(k1 + 1, n - 1)
+            c0, c1, c2, c3 = key, k0 * n + j1, j0 * n + k1, j0 * n + j1
+            vz0, vz1, vz2, vz3 = g[c0, U_NEW], g[c1, U_NEW], g[c2, U_NEW], g[c3, U_NEW]
+            vr0, vr1, vr2, vr3 = g[c0, U_NEW + 1], g[c1, U_NEW + 1], g[c2, U_NEW + 1], g[c3, U_NEW + 1]
+            tz0, tz1, tz2, tz3 = g[c0, THETA], g[c1, THETA], g[c2, THETA], g[c3, THETA]
+            tr0, tr1, tr2, tr3 = g[c0, THETA + 1], g[c1, THETA + 1], g[c2, THETA + 1], g[c3, THETA + 1]
+            qn0, qn1, qn2, qn3 = g[c0, Q_NEW], g[c1, Q_NEW], g[c2, Q_NEW], g[c3, Q_NEW]
+            if flip:
+                oz0, oz1, oz2, oz3 = g[c0, U_OLD], g[c1, U_OLD], g[c2, U_OLD], g[c3, U_OLD]
+                or0, or1, or2, or3 = g[c0, U_OLD + 1], g[c1, U_OLD + 1], g[c2, U_OLD + 1], g[c3, U_OLD + 1]
+                oq0, oq1, oq2, oq3 = g[c0, Q_OLD], g[c1, Q_OLD], g[c2, Q_OLD], g[c3, Q_OLD]
+            last = key
+        g0 = 1.0 - f0
+        g1 = 1.0 - f1
+        w0, w1, w2, w3 = f0 * f1, f0 * g1, g0 * f1, g0 * g1
+        vz = w0 * vz0 + w1 * vz1 + w2 * vz2 + w3 * vz3
+        vr = w0 * vr0 + w1 * vr1 + w2 * vr2 + w3 * vr3
+        q = w0 * qn0 + w1 * qn1 + w2 * qn2 + w3 * qn3
+        if flip:
+            vz = alpha * (us[0, p] + vz - (w0 * oz0 + w1 * oz1 + w2 * oz2 + w3 * oz3)) + beta * vz
+            vr = alpha * (us[1, p] + vr - (w0 * or0 + w1 * or1 + w2 * or2 + w3 * or3)) + beta * vr
+            q = alpha * (qp[p] + q - (w0 * oq0 + w1 * oq1 + w2 * oq2 + w3 * oq3)) + beta * q
+        us[0, p] = vz
+        us[1, p] = vr
+        qp[p] = q
+        z, ez = _reflect(z, w0 * tz0 + w1 * tz1 + w2 * tz2 + w3 * tz3, tau, length)
+        r, er = _reflect(r, w0 * tr0 + w1 * tr1 + w2 * tr2 + w3 * tr3, tau, length)
+        escaped += ez + er
+        xs[0, p] = z
+        xs[1, p] = r
+        k0, f0 = axis_weight(z, h, inv_h, length, n, False)
+        k1, f1 = axis_weight(r, h, inv_h, length, n, cyl)
+        key = k0 * n + k1
+        keys[p] = key
+        if key != dlast:
+            if dlast >= 0:
+                _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+            m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+            dlast = key
+        mp = m[p]
+        a0 = mp * f0
+        b0 = mp - a0
+        x0 = a0 * f1
+        x1 = a0 - x0
+        x2 = b0 * f1
+        x3 = b0 - x2
+        m0 += x0
+        m1 += x1
+        m2 += x2
+        m3 += x3
+        pz0 += x0 * vz
+        pz1 += x1 * vz
+        pz2 += x2 * vz
+        pz3 += x3 * vz
+        pr0 += x0 * vr
+        pr1 += x1 * vr
+        pr2 += x2 * vr
+        pr3 += x3 * vr
+        e0 += x0 * q
+        e1 += x1 * q
+        e2 += x2 * q
+        e3 += x3 * q
+    if dlast >= 0:
+        _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+    return escaped
+
+
+@njit(**_FAST, inline="always")
+def _flush2(a, key, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3):
+    """Add a run's deposit sums to the four cells of its kernel (first cell ``key``)."""
+    k0 = key // n
+    k1 = key - k0 * n
+    j0 = min(k0 + 1, n - 1)
+    j1 = min(k1 + 1, n - 1)
+    _scatter2(a, key, m0, pz0, pr0, e0)
+    _scatter2(a, k0 * n + j1, m1, pz1, pr1, e1)
+    _scatter2(a, j0 * n + k1, m2, pz2, pr2, e2)
+    _scatter2(a, j0 * n + j1, m3, pz3, pr3, e3)
+
+
+@njit(**_FAST)
+def sort_particles(xs, m, us, qp, keys, budget):
+    """Restore ascending order of the particles by ``keys`` (their kernel's first cell, written by
+    stage two) by insertion sort, O(np + inversions): a stable step moves few particles across a
+    cell, so there are few. Stops after ``budget`` moves (a run whose particles are scrambled is
+    blowing up; order affects only speed and the round-off of the sums). Returns True if sorted."""
+    dims = xs.shape[0]
+    moves = 0
+    for p in range(1, keys.shape[0]):
+        kp = keys[p]
+        if kp >= keys[p - 1]:
+            continue
+        x0, x1, x2 = xs[0, p], xs[1, p], xs[2, p] if dims > 2 else 0.0
+        u0, u1, u2 = us[0, p], us[1, p], us[2, p] if dims > 2 else 0.0
+        mp, qq = m[p], qp[p]
+        j = p - 1
+        while j >= 0 and keys[j] > kp:
+            keys[j + 1] = keys[j]
+            m[j + 1] = m[j]
+            qp[j + 1] = qp[j]
+            for d in range(dims):
+                xs[d, j + 1] = xs[d, j]
+                us[d, j + 1] = us[d, j]
+            j -= 1
+            moves += 1
+        keys[j + 1] = kp
+        m[j + 1] = mp
+        qp[j + 1] = qq
+        xs[0, j + 1], xs[1, j + 1], us[0, j + 1], us[1, j + 1] = x0, x1, u0, u1
+        if dims > 2:
+            xs[2, j + 1], us[2, j + 1] = x2, u2
+        if moves > budget:
+            return False
+    return True
+
+
+@njit(**_FAST, inline="always")
+def _scatter2(a, c, mass, mom0, mom1, energy):
+    """Add sums of mass, momentum and carried energy to cell c of the totals ``a``."""
+    a[c, 0] += mass
+    a[c, 1] += mom0
+    a[c, 2] += mom1
+    a[c, 3] += energy
+
+
+@njit(**_FAST, inline="always")
+def _scatter3(a, c, mw, v0, v1, v2, q):
+    a[c, 0] += mw
+    a[c, 1] += mw * v0
+    a[c, 2] += mw * v1
+    a[c, 3] += mw * v2
+    a[c, 4] += mw * q
+
+
+@njit(**_FAST, inline="always")
+def _gather8(g, col, c, w):
+    """The weighted sum of column ``col`` of ``g`` over the eight cells ``c`` with weights ``w``."""
+    return (w[0] * g[c[0], col] + w[1] * g[c[1], col] + w[2] * g[c[2], col] + w[3] * g[c[3], col]
+            + w[4] * g[c[4], col] + w[5] * g[c[5], col] + w[6] * g[c[6], col] + w[7] * g[c[7], col])  # fmt: skip
+
+
+@njit(**_FAST, inline="always")
+def _corners3(x, y, z, h, inv_h, length, n):
+    """The trilinear kernel's eight cells and weights at (x, y, z), corner bits (x, y, z) = (4, 2, 1)."""
+    kx, fx = axis_weight(x, h, inv_h, length, n, False)
+    ky, fy = axis_weight(y, h, inv_h, length, n, False)
+    kz, fz = axis_weight(z, h, inv_h, length, n, False)
+    jx, jy, jz = min(kx + 1, n - 1), min(ky + 1, n - 1), min(kz + 1, n - 1)
+    gx, gy, gz = 1.0 - fx, 1.0 - fy, 1.0 - fz
+    nn = n * n
+    bx, by = kx * nn, ky * n
+    cx, cy = jx * nn, jy * n
+    cells = (bx + by + kz, bx + by + jz, bx + cy + kz, bx + cy + jz, cx + by + kz, cx + by + jz, cx + cy + kz,
+             cx + cy + jz)  # fmt: skip
+    weights = (fx * fy * fz, fx * fy * gz, fx * gy * fz, fx * gy * gz, gx * fy * fz, gx * fy * gz, gx * gy * fz,
+               gx * gy * gz)  # fmt: skip
+    return cells, weights
+
+
+@njit(**_PAR)
+def stage_two_xyz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc):
+    """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells)."""
+    threads = acc.shape[0]
+    count = m.shape[0]
+    escaped = 0
+    for t in prange(threads):
+        escaped += _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, acc[t], count * t // threads,
+                              count * (t + 1) // threads)  # fmt: skip
+    return escaped
+
+
+@njit(**_FAST)
+def _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, a, lo, hi):
+    """:func:`stage_two_xyz` for particles lo to hi - 1 (as :func:`_rz_chunk`)."""
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(3)
+    inv_h = 1.0 / h
+    beta = 1.0 - alpha
+    flip = alpha != 0.0
+    escaped = 0
+    a[:] = 0.0
+    for p in range(lo, hi):
+        x, y, z = xs[0, p], xs[1, p], xs[2, p]
+        c, w = _corners3(x, y, z, h, inv_h, length, n)
+        v0 = _blend(flip, alpha, beta, us[0, p], _gather8(take, U_NEW, c, w),
+                    _gather8(take, U_OLD, c, w) if flip else 0.0)  # fmt: skip
+        v1 = _blend(flip, alpha, beta, us[1, p], _gather8(take, U_NEW + 1, c, w),
+                    _gather8(take, U_OLD + 1, c, w) if flip else 0.0)  # fmt: skip
+        v2 = _blend(flip, alpha, beta, us[2, p], _gather8(take, U_NEW + 2, c, w),
+                    _gather8(take, U_OLD + 2, c, w) if flip else 0.0)  # fmt: skip
+        q = _blend(flip, alpha, beta, qp[p], _gather8(take, Q_NEW, c, w),
+                   _gather8(take, Q_OLD, c, w) if flip else 0.0)  # fmt: skip
+        us[0, p], us[1, p], us[2, p], qp[p] = v0, v1, v2, q
+        x, e0 = _reflect(x, _gather8(take, THETA, c, w), tau, length)
+        y, e1 = _reflect(y, _gather8(take, THETA + 1, c, w), tau, length)
+        z, e2 = _reflect(z, _gather8(take, THETA + 2, c, w), tau, length)
+        escaped += e0 + e1 + e2
+        xs[0, p], xs[1, p], xs[2, p] = x, y, z
+        c, w = _corners3(x, y, z, h, inv_h, length, n)
+        mp = m[p]
+        for j in range(8):
+            _scatter3(a, c[j], mp * w[j], v0, v1, v2, q)
+    return escaped
+
+
+@njit(**_PAR)
+def grid_from_totals(acc, vol, rho, u, eps, internal):
+    """Cell density, velocity and specific internal energy from the threads' projected totals
+    ``acc`` ((threads, N, 2 + D): mass, momentum, carried energy; the energy total, or internal with
+    ``internal``), as :func:`pictune.kernels.pic.grid_from_totals`: empty cells are vacuum, a
+    negative eps of round-off size (|eps| < 1e-12 of the specific total energy) is set to zero, a
+    larger one reported.
+
+    Returns (OK or NEGATIVE_ENERGY, the total energy of the new grid state).
+    """
+    dims = u.shape[0]
+    threads = acc.shape[0]
+    bad = 0
+    energy = 0.0
+    for c in prange(vol.shape[0]):
+        mc = acc[0, c, 0]
+        qc = acc[0, c, dims + 1]
+        for t in range(1, threads):
+            mc += acc[t, c, 0]
+            qc += acc[t, c, dims + 1]
+        full = mc > 0.0
+        r = 1.0 / mc
+        q = qc * r
+        kin = 0.0
+        for d in range(dims):
+            pd = acc[0, c, 1 + d]
+            for t in range(1, threads):
+                pd += acc[t, c, 1 + d]
+            vv = pd * r
+            u[d, c] = vv if full else 0.0
+            kin += vv * vv if full else 0.0
+        e = q if internal else q - 0.5 * kin
+        small = (e < 0.0) & (e > -1e-12 * abs(q))
+        bad += 1 if full & (e < 0.0) & (e <= -1e-12 * abs(q)) else 0
+        rho_c = mc / vol[c] if full else 0.0
+        eps_c = (0.0 if small else e) if full else 0.0
+        rho[c] = rho_c
+        eps[c] = eps_c
+        energy += rho_c * vol[c] * (0.5 * kin + eps_c)
+    return (NEGATIVE_ENERGY if bad else OK), energy
+
+
+@njit(**_FAST)
+def deposit(xs, m, us, qp, n, h, length, cyl, acc):
+    """The particles' mass, momentum and carried energy at their positions into ``acc[0]`` (the
+    initial projection; ``acc`` as for :func:`grid_from_totals`, the other threads' totals zeroed)."""
+    acc[:] = 0.0
+    a = acc[0]
+    inv_h = 1.0 / h
+    dims = xs.shape[0]
+    for p in range(m.shape[0]):
+        if dims == 2:
+            k0, f0 = axis_weight(xs[0, p], h, inv_h, length, n, False)
+            k1, f1 = axis_weight(xs[1, p], h, inv_h, length, n, cyl)
+            j0, j1 = min(k0 + 1, n - 1), min(k1 + 1, n - 1)
+            for c, w in ((k0 * n + k1, f0 * f1), (k0 * n + j1, f0 * (1.0 - f1)), (j0 * n + k1, (1.0 - f0) * f1),
+                         (j0 * n + j1, (1.0 - f0) * (1.0 - f1))):  # fmt: skip
+                mw = m[p] * w
+                _scatter2(a, c, mw, mw * us[0, p], mw * us[1, p], mw * qp[p])
+        else:
+            c, w = _corners3(xs[0, p], xs[1, p], xs[2, p], h, inv_h, length, n)
+            for j in range(8):
+                _scatter3(a, c[j], m[p] * w[j], us[0, p], us[1, p], us[2, p], qp[p])
+
+
+@njit(**_PAR)
+def total_energy(rho, u, eps, vol):
+    """Total (kinetic + internal) energy on the grid."""
+    s = 0.0
+    for c in prange(rho.shape[0]):
+        kin = 0.0
+        for d in range(u.shape[0]):
+            kin += u[d, c] * u[d, c]
+        s += rho[c] * vol[c] * (0.5 * kin + eps[c])
+    return s
+
+
+@njit(**_FAST)
+def max_signal_speed(rho, u, eps, gamma):
+    """max over the non-empty cells of c + |u|, with c^2 = gamma (gamma - 1) eps (a serial loop: a
+    max is not one of numba's parallel reductions)."""
+    g = gamma * (gamma - 1.0)
+    s = 0.0
+    for c in range(rho.shape[0]):
+        kin = 0.0
+        for d in range(u.shape[0]):
+            kin += u[d, c] * u[d, c]
+        speed = np.sqrt(max(g * eps[c], 0.0)) + np.sqrt(kin) if rho[c] > 0.0 else 0.0
+        s = max(s, speed)
+    return s
+
+
+@njit(**_FAST)
+def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
+         cyl, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+    """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
+
+    Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
+    """
+    code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take)
+    if code != OK:
+        return code, False
+    if xs.shape[0] == 2:
+        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc)
+    else:
+        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc)
+    if escaped:
+        return ESCAPED, False
+    sort_particles(xs, m, us, qp, keys, 64 * m.shape[0])
+    code, e = grid_from_totals(acc, vol, rho, u, eps, internal)
+    if code != OK:
+        return code, False
+    if not np.isfinite(e):
+        return NONFINITE, False
+    if abs(e - e_ref) > energy_tol * abs(e_ref):
+        return ENERGY_GROWTH, True
+    return OK, True
+
+
+@njit(**_FAST)
+def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
+            internal, cyl, nsteps, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+    """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
+    :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
+    particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
+
+    Parameters
+    ----------
+    xs, us : (D, np) particle positions and velocities; m, qp : (np,) masses and carried energies.
+    rho, u, eps : (N,), (D, N), (N,) the grid state, in place.
+    mu, phi : (D, n), (D, n + 1) effective axis measures and face factors; vol : (N,) their products.
+    strides : (D,) the axes' strides in the flat grid; n : cells per axis.
+    alpha : FLIP fraction; internal : the particles carry eps (else eps + |u|^2 / 2).
+    cyl : the r axis of the (r, z) grid has the cylindrical weighting (False in the octant).
+    keys : (np,) int64, take : (N, :func:`columns` width) and acc : (threads, N, 2 + D) work.
+
+    Returns (code, completed steps).
+    """
+    for k in range(nsteps):
+        code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
+                               acc)  # fmt: skip
+        if code != OK:
+            return code, k + completed
+    return OK, nsteps
+
+
+@njit(**_FAST)
+def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
+               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+    """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
+    last step shortened to land on ``t_target``), at most ``max_steps``; as
+    :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
+    tau = 0.0
+    for k in range(max_steps):
+        if t >= t_target:
+            return OK, k, t, tau
+        speed = max_signal_speed(rho, u, eps, gamma)
+        tau = courant * h / speed if speed > 0.0 else t_target - t
+        if t + tau >= t_target * (1.0 - 1e-14):
+            tau = t_target - t
+        code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
+                               acc)  # fmt: skip
+        if completed:
+            t = t_target if tau == t_target - t else t + tau
+        if code != OK:
+            return code, k + completed, t, tau
+    return OK, max_steps, t, tau
+
+
+@njit(**_FAST)
+def axis_deposit(x, vol, h, length, n, cyl, out):
+    """The 1-D deposit of particle 'volumes' ``vol`` at positions ``x`` along one axis with the
+    axis's top-hat kernel: the effective measures of :func:`pictune.multid.effective_measures`."""
+    out[:] = 0.0
+    inv_h = 1.0 / h
+    for p in range(x.shape[0]):
+        k, wl = axis_weight(x[p], h, inv_h, length, n, cyl)
+        out[k] += vol[p] * wl
+        if wl < 1.0:
+            out[min(k + 1, n - 1)] += vol[p] * (1.0 - wl)
