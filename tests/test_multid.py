@@ -1,0 +1,221 @@
+"""The PIC method on the (r, z) grid and the 3-D octant (pictune.multid), checked against physics:
+a uniform gas, conservation, planar Sod against the 1-D planar run, the linear acoustic pulse against
+its exact solution, and the explosion against the 1-D spherical reference under refinement."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pictune import exact, metrics, multid, views
+from pictune.kernels import multid as k
+from pictune.params import ParameterError
+from pictune.results import read, write
+from pictune.run import run
+from pictune.scenes import SceneError, get_scene
+
+C0 = 5.0 / 3.0  # the hot-spot scenes' ambient sound speed
+PPC = {"rz": 4, "xyz": 8}  # 2 particles along each axis of a cell
+
+
+def _velocities(ds):
+    return [ds[v].values for v in ds.data_vars if v.startswith("velocity_")]
+
+
+@pytest.mark.parametrize("grid, h", [("rz", 0.05), ("xyz", 0.1)])
+def test_a_uniform_gas_stays_uniform_and_at_rest(grid, h):
+    """A = 0: every cell, the axis cells included, reads density 1 and stays at rest to round-off
+    (the effective measures make the deposit of the even layout exact: without them the first
+    cell along r reads about 20% low)."""
+    scene = get_scene("paper", A=1e-300, t_end=0.1)
+    ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid])
+    assert ds.attrs["status"] == "ok"
+    assert np.abs(ds["density"].values - 1.0).max() < 1e-14
+    assert max(np.abs(v).max() for v in _velocities(ds)) < 1e-14
+    p = ds["pressure"].values
+    assert np.abs(p / p[(0,) * p.ndim] - 1).max() < 1e-13
+
+
+@pytest.mark.parametrize("grid, h", [("rz", 0.05), ("xyz", 0.1)])
+def test_mass_and_energy_are_kept_to_round_off(grid, h):
+    """With the compatible gradient stage one keeps the total energy (the divergence and gradient are
+    adjoint on the effective volumes and face areas), and stage two keeps mass, momentum and energy
+    (each particle's weights sum to one). Measured: energy 2e-15 (rz), 6e-14 (xyz); mass 2e-16, 1e-15.
+    The bound is 1e-12: thousands of steps of round-off, far below the paper gradient's drift
+    (1.8e-5 on the same rz run; in the octant the printed gradient (P_{i+1} - P_{i-1}) / 2h is the
+    compatible one, every face factor being 1 and every effective measure h)."""
+    scene = get_scene("paper", t_end=0.1)
+    ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid], gradient="compatible")
+    e, m = ds["total_energy"].values, ds["total_mass"].values
+    assert np.abs(e / e[0] - 1).max() < 1e-12
+    assert np.abs(m / m[0] - 1).max() < 1e-12
+    paper = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid])
+    if grid == "rz":
+        assert paper.attrs["energy_drift"] > 1e-8  # the check above can tell the two gradients apart
+    else:
+        assert paper.attrs["energy_drift"] < 1e-12
+
+
+def test_z_momentum_changes_by_the_impulse_of_the_mirror_plane_and_the_wall():
+    """On the (r, z) grid the z-momentum is not conserved: the mirror plane z = 0 and the wall z = L
+    push on the gas. One step changes it by exactly tau sum_i A_i (P_i,first - P_i,last), A_i the
+    z-faces' areas (stage one: the gradient telescopes to its ghost-cell ends; stage two keeps
+    momentum), to round-off."""
+    scene = get_scene("paper", A=9.0)
+    s = multid.initial_state(scene, 0.05, 4, "rz")
+    g = s.g
+    n = g.n
+    tau = 1e-3
+    p0 = ((scene.gamma - 1) * s.rho * s.eps).reshape(n, n)
+    mom0 = float(np.dot(s.rho * g.vol, s.u[0]))
+    impulse = tau * float(np.dot(g.mu[1], p0[0] - p0[-1]))
+    keys = np.zeros(s.m.size, np.int64)
+    e0 = k.total_energy(s.rho, s.u, s.eps, g.vol)
+    code, done = k.step(*s.advance_args(), tau, scene.gamma, False, 0.0, False, True, e0, 1.0, keys, s.take, s.acc)
+    assert code == k.OK and done
+    mom1 = float(np.dot(s.rho * g.vol, s.u[0]))
+    assert abs(impulse) > 1e-4  # a real force (measured 4.1e-4): the hot spot pushes on the plane
+    assert mom1 - mom0 == pytest.approx(impulse, rel=1e-12)
+
+
+@pytest.mark.parametrize("grid, h", [("rz", 0.02), ("xyz", 0.05)])
+def test_planar_sod_along_an_axis_is_the_1d_planar_run(grid, h):
+    """Sod along z (rz) or x (octant), uniform across: every row is the 1-D planar run with the same
+    particles along the axis (2 a cell), to round-off. Not bit for bit: the deposit sums the same
+    shares in another order, and the r weights sum to one only to round-off. Measured 7e-16 (rz, h =
+    0.05) and 2e-15 (xyz); the bound 1e-12 leaves room for the steps' accumulation."""
+    tau = 0.2 * h
+    ds = run("sod", "pic", grid=grid, h=h, tau=tau, ppc=PPC[grid])
+    one = run("sod", "pic", h=h, tau=tau, ppc=2)
+    rho = ds["density"].values
+    rows = rho.reshape(rho.shape[0], rho.shape[1], -1)
+    assert np.abs(rows - one["density"].values[:, :, None]).max() < 1e-12
+    assert np.abs(rows[-1].std(axis=1)).max() < 1e-12  # uniform across the other axes
+    assert np.abs(one["density"].values[-1] - 1.0).max() > 0.5  # the shock tube has evolved
+
+
+def _acoustic_errors(h):
+    """Front speed error and L1 error of the angle-averaged pressure perturbation at t = 0.35 against
+    the exact spherical solution (r < 0.9, before the wall), acoustic pulse on the (r, z) grid at
+    sigma 0.6, ppc 4."""
+    scene = get_scene("acoustic")
+    ds = run(scene, "pic", grid="rz", h=h, tau=0.6 * h / C0, ppc=4)
+    avg = views.angle_average(ds)
+    ts = metrics.time_series(avg, scene)
+    speed = metrics.front_speed(avg["time"].values, ts["front_radius"], scene.length)
+    p = scene.params
+    r = avg["r"].values
+    # P = rho T: the initial perturbation is rho0 T0 A exp(-(r / r_h)^2)
+    p1 = lambda x: p["rho0"] * p["T0"] * p["A"] * np.exp(-((x / p["r_h"]) ** 2))  # noqa: E731
+    ex = exact.spherical_acoustic_pressure(r, 0.35, p1, C0)
+    inside = r < 0.9
+    dp = avg["pressure"].values[-1] - scene.ambient["pressure"]
+    return abs(speed / C0 - 1), np.abs(dp - ex)[inside].sum() / np.abs(ex)[inside].sum()
+
+
+def test_the_acoustic_pulse_converges_to_its_exact_solution():
+    """The linear pulse on the (r, z) grid against d'Alembert's spherical solution. Measured (front
+    speed error, L1 of the pressure perturbation): h = 0.02: 6.4%, 0.35; 0.01: 2.8%, 0.15; 0.005:
+    1.3%, 0.069 (order 1.2 and 1.1: PIC's scheme viscosity, first order in h at fixed sigma)."""
+    errs = [_acoustic_errors(h) for h in (0.02, 0.01, 0.005)]
+    speed, l1 = np.array(errs).T
+    assert speed[-1] < 0.02 and l1[-1] < 0.1
+    assert np.all(np.log2(speed[:-1] / speed[1:]) > 0.8)
+    assert np.all(np.log2(l1[:-1] / l1[1:]) > 0.8)
+
+
+@pytest.fixture(scope="module")
+def explosion():
+    """The paper's explosion on the (r, z) grid at h = 0.04, 0.02, 0.01 (sigma 0.2, ppc 4), and the
+    1-D spherical Lagrangian reference (2000 zones)."""
+    scene = get_scene("paper")
+    ref = run(scene, "lagrangian", cells=2000)
+    runs = {h: run(scene, "pic", grid="rz", h=h, tau=0.2 * h / C0, ppc=4) for h in (0.04, 0.02, 0.01)}
+    rows = {h: views.view_metrics(ds, scene, ref, ["shock_radius", "cavity", "profiles"]) for h, ds in runs.items()}
+    return runs, rows
+
+
+def test_the_explosion_converges_to_the_spherical_reference(explosion):
+    """Angle-averaged shock radius and density profile against the 1-D reference at t = 0.35.
+    Measured: shock radius error 0.195, 0.102, 0.056 (order 0.93, 0.87); L1 density 0.128, 0.095,
+    0.060 (order 0.43, 0.66): first order at best, as the 1-D PIC at these coarse grids."""
+    runs, rows = explosion
+    hs = sorted(rows, reverse=True)
+    shock = np.array([abs(rows[h]["shock_radius_err"]) for h in hs])
+    l1 = np.array([rows[h]["l1_density"] for h in hs])
+    assert all(runs[h].attrs["status"] == "ok" for h in hs)
+    assert np.all(np.log2(shock[:-1] / shock[1:]) > 0.7)
+    assert np.all(np.log2(l1[:-1] / l1[1:]) > 0.3)
+    assert shock[-1] < 0.07
+
+
+def test_the_axis_and_the_diagonal_agree_within_a_cell(explosion):
+    """The grid's imprint: the shock radius along the axis and along the diagonal (r = z) differ by
+    less than one cell at h = 0.01 (measured 0.0030 = 0.3 h; 1.0 h at h = 0.02). One cell because each
+    ray locates the smeared shock's half height to within half a cell of its own samples."""
+    runs, rows = explosion
+    row = rows[0.01]
+    assert abs(row["ray_axis_shock_radius"] - row["ray_diagonal_shock_radius"]) < 0.01
+    assert row["anisotropy_shock_radius"] < 0.01
+
+
+def test_a_multid_run_file_reads_back(tmp_path):
+    """The run file holds the fields on (time, z, r) with a velocity per axis and the cell volumes."""
+    scene = get_scene("paper", t_end=0.02)
+    ds = run(scene, "pic", grid="rz", h=0.1, tau=1e-3, ppc=4, out=tmp_path / "run.nc")
+    back = read(tmp_path / "run.nc")
+    assert back["density"].dims == ("time", "z", "r")
+    assert {"velocity_r", "velocity_z", "cell_volume"} <= set(back.data_vars)
+    assert back.attrs["geometry"] == "rz" and back.attrs["symmetry"] == "spherical"
+    assert float(back["cell_volume"].sum()) == pytest.approx(np.pi, rel=1e-13)  # pi L^2 L
+    np.testing.assert_array_equal(back["density"].values, ds["density"].values)
+    write(back, tmp_path / "again.nc")
+
+
+@pytest.mark.parametrize(
+    "params, key",
+    [
+        ({"kernel": "quadratic"}, "kernel"),
+        ({"transfer": "apic"}, "transfer"),
+        ({"energy_carrier": "entropy"}, "energy_carrier"),
+        ({"resampling": "split_merge"}, "resampling"),
+        ({"ppc": 8}, "ppc"),
+    ],
+)
+def test_what_does_not_extend_is_refused_by_name(params, key):
+    kw = {"grid": "rz", "h": 0.1, "tau": 1e-3, "ppc": 4} | params
+    with pytest.raises(ParameterError) as err:
+        run(get_scene("paper", t_end=0.01), "pic", **kw)
+    assert err.value.key == key and "rz" in str(err.value)
+
+
+def test_threads_only_with_a_multid_grid_and_within_numba_s_limit():
+    with pytest.raises(ParameterError, match="threads"):
+        run(get_scene("paper", t_end=0.01), "pic", h=0.1, tau=1e-3, ppc=4, threads=2)
+    with pytest.raises(ParameterError, match="NUMBA_NUM_THREADS"):
+        run(get_scene("paper", t_end=0.01), "pic", grid="rz", h=0.1, tau=1e-3, ppc=4, threads=10_000)
+
+
+def test_the_point_blast_has_no_point_wise_state():
+    with pytest.raises(SceneError, match="sedov"):
+        run("sedov", "pic", grid="rz", h=0.1, tau=1e-3, ppc=4)
+
+
+_THREADS = """
+import numpy as np
+from pictune.run import run
+from pictune.scenes import get_scene
+scene = get_scene("paper", t_end=0.05)
+a, b = (run(scene, "pic", grid="rz", h=0.025, tau=5e-4, ppc=4, threads=t) for t in (1, 2))
+print(max(float(np.nanmax(np.abs(a[v].values - b[v].values))) for v in ("density", "velocity_r", "pressure")))
+"""
+
+
+def test_two_threads_give_the_one_thread_result():
+    """Each thread deposits into its own totals, added afterwards: the result differs from one
+    thread's only by the order of the sums (round-off; measured below 1e-13)."""
+    env = os.environ | {"NUMBA_NUM_THREADS": "2"}
+    out = subprocess.run([sys.executable, "-c", _THREADS], env=env, capture_output=True, text=True, check=True)
+    assert float(out.stdout.strip()) < 1e-10
