@@ -219,3 +219,25 @@ def test_two_threads_give_the_one_thread_result():
     env = os.environ | {"NUMBA_NUM_THREADS": "2"}
     out = subprocess.run([sys.executable, "-c", _THREADS], env=env, capture_output=True, text=True, check=True)
     assert float(out.stdout.strip()) < 1e-10
+
+
+def test_the_cli_runs_and_draws_a_multid_run(tmp_path, capsys):
+    """``pictune run --geometry rz`` writes a multi-D run file, ``pictune plot`` draws it beside a
+    1-D reference, and a ppc that is not a square is refused with exit status 2, naming --ppc."""
+    from pictune.cli import main
+
+    rz, ref, fig = tmp_path / "rz.nc", tmp_path / "ref.nc", tmp_path / "rz.png"
+    common = ["run", "--scene", "paper", "--set", "t_end=0.05", "--method"]
+    assert (
+        main([*common, "pic", "--geometry", "rz", "--h", "0.05", "--tau", "0.002", "--ppc", "4", "--out", str(rz)]) == 0
+    )
+    assert read(rz).attrs["grid"] == "rz"
+    assert main([*common, "lagrangian", "--cells", "200", "--out", str(ref)]) == 0
+    assert main(["plot", str(rz), str(ref), "--field", "pressure", "--out", str(fig)]) == 0
+    assert fig.stat().st_size > 10_000
+    bad = tmp_path / "bad.nc"
+    assert (
+        main([*common, "pic", "--geometry", "rz", "--h", "0.05", "--tau", "0.002", "--ppc", "8", "--out", str(bad)])
+        == 2
+    )
+    assert "--ppc" in capsys.readouterr().err and not bad.exists()

@@ -4,6 +4,8 @@
     pictune run --scene paper --method lagrangian --cells 2000 --out ref.nc
     pictune info run.nc
     pictune plot run.nc ref.nc --time 0.35 --out fig.png
+    pictune run --scene paper --method pic --geometry rz --h 0.01 --tau 0.0012 --ppc 4 --out rz.nc
+    pictune plot rz.nc ref.nc --field density --out rz.png
     pictune scenes
 
 Invalid input gives a one-line error naming the option and what is valid, exit status 2, and no
@@ -47,7 +49,9 @@ def _parser() -> argparse.ArgumentParser:
             seen.setdefault(name, p)
     for name, p in seen.items():
         default = "" if p.default is REQUIRED else f" (default {p.default})"
-        r.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, help=p.description + default)
+        # --geometry rz|xyz is the grid's other name (the multi-D grids: pictune.multid)
+        flags = ("--grid", "--geometry") if name == "grid" else (f"--{name.replace('_', '-')}",)
+        r.add_argument(*flags, dest=name, default=None, help=p.description + default)
     i = sub.add_parser("info", help="a result file's parameters, verdict and provenance in a few lines")
     i.add_argument("run", help="result file (netCDF4, from pictune run or a study)")
     p = sub.add_parser("plot", help="the profiles of one or more result files at one time (as the paper's Fig. 2)")
@@ -64,6 +68,12 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="snapshot time: each run's snapshot nearest to the first file's snapshot nearest this time "
         "(default: the first file's last snapshot)",
+    )
+    p.add_argument(
+        "--field",
+        default="density",
+        help="a multi-D run's field for its colour map and rays (pictune.plots.multid; default density); "
+        "the other files are 1-D references drawn beside its rays",
     )
     p.add_argument("--out", required=True, help="figure file (.png; a .pdf is written beside it)")
     sub.add_parser("scenes", help="list the scenes and their parameters")
@@ -128,7 +138,12 @@ def _run(args) -> int:
         except ValueError as exc:
             raise CLIError(f"--h: {exc}") from None
     out = _check_out(args.out)
-    ds = run(scene, args.method, out=out, **params)
+    try:
+        ds = run(scene, args.method, out=out, **params)
+    except ParameterError as exc:  # what only the grid can check (ppc = s^D, threads)
+        raise CLIError(f"--{exc.key.replace('_', '-')}: {exc}") from None
+    except SceneError as exc:
+        raise CLIError(f"--scene: {exc}") from None
     a = ds.attrs
     print(
         f"{out}: {a['status']}{' (' + a['failure_reason'] + ')' if a['failure_reason'] else ''}, "
@@ -210,9 +225,19 @@ def _plot(args) -> int:
     if out.suffix.lower() != ".png":
         raise CLIError(f"--out {args.out!r} is invalid; valid: a .png file name (a .pdf is written beside it)")
     datasets = [_read(path) for path in args.runs]
-    from .plots import profiles, save, snapshot_time
+    from .plots import multid, profiles, save, snapshot_time
 
     t = snapshot_time(datasets[0], args.time)
+    if datasets[0].attrs.get("grid", "1d") in ("rz", "xyz"):
+        if len(datasets) > 2 or any(d.attrs.get("grid", "1d") in ("rz", "xyz") for d in datasets[1:]):
+            raise CLIError("a multi-D run is drawn alone or with one 1-D reference run after it")
+        try:
+            fig = multid(datasets[0], args.field, t, reference=datasets[1] if len(datasets) > 1 else None)
+        except ValueError as exc:
+            raise CLIError(f"--field: {exc}") from None
+        save(fig, out, tight=False)
+        print(f"{out} (and {out.with_suffix('.pdf')}): {args.field} of {args.runs[0]} at t = {t:g}")
+        return 0
     if args.time is not None and abs(t - args.time) > 1e-9 * max(1.0, abs(args.time)):
         print(f"pictune: no snapshot at t = {args.time:g} in {args.runs[0]}; drawing the nearest, t = {t:g}")
     save(profiles(datasets, t), out)
