@@ -138,6 +138,20 @@ $defs:
           The problem this study scene is built on: a package scene (pictune scenes lists them).
           The valid names come from the problem registry, pictune.problems.
         type: string
+      grid:
+        description: >
+          The grid every run of this scene (every variant, every bisection probe) is solved on:
+          '1d' (the problem's own geometry, spherical or planar), 'rz' (the axisymmetric (r, z)
+          grid on [0, L]^2) or 'xyz' (the 3-D Cartesian octant [0, L]^3); pictune.multid. On
+          'rz' and 'xyz' each ppc of the sweep must be s^2 (1, 4, 9, 16, ...) or s^3 (1, 8, 27,
+          ...), the problem's initial state must be point-wise (not sedov), the variants may set
+          only what the multi-D solver extends (pictune.params.MULTID), and paper_figures must be
+          false. A run is judged on its angle-averaged radial profile and along each ray
+          (pictune.views) against the scene's 1-D reference; its metrics row adds ray_<ray>_<column>
+          and anisotropy_<radius> columns. The grid is set here only, not in a variant or a
+          sweep's pic. The valid values come from pictune.params.PIC.
+        type: string
+        default: 1d
       overrides:
         description: Scene parameters changed from the package defaults (e.g. A, r_h, t_end, gamma).
         type: object

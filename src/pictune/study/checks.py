@@ -10,10 +10,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from ..grid import GridError, cell_count
 from ..params import ParameterError, resolve
 from ..problems import METRICS, PROBLEMS, SERIES_METRICS
+from ..scenes import SceneError
 from .errors import ConfigError, invalid
+from .model import GRID_DIMS
 
 
 def reference(key: str, sc: dict, root) -> dict:
@@ -106,6 +110,34 @@ def sweep(key: str, sweep: dict, length: float) -> None:
             ) from None
 
 
+def grid(key: str, sc: dict, scene, sweep: dict) -> str:
+    """The scene's grid (``grid``, by default '1d'). On a multi-D grid every ppc of the sweep must
+    be s^D (s particles along each axis, :func:`pictune.multid.per_axis`) and the problem's initial
+    state point-wise (:meth:`pictune.scenes.Scene.point_state`)."""
+    value = sc.get("grid", "1d")
+    if value not in GRID_DIMS:
+        raise invalid(f"{key}.grid", value, ", ".join(GRID_DIMS))
+    d = GRID_DIMS[value]
+    if d == 1:
+        return value
+    for ppc in sweep["ppc"]:
+        s = round(ppc ** (1.0 / d))
+        if s**d != ppc:
+            powers = ", ".join(str(j**d) for j in range(1, 6))
+            what = "square" if d == 2 else "cube"
+            raise invalid(
+                f"{key}.sweep.ppc",
+                ppc,
+                f"on grid {value!r} a {what} s^{d} (s particles along each axis): {powers}, ...",
+            )
+    if scene.geometry == "spherical":
+        try:
+            scene.point_state(np.zeros(1))
+        except SceneError as exc:
+            raise ConfigError(f"config key '{key}.problem' with grid {value!r}: {exc}") from None
+    return value
+
+
 def project_file(key, path, root) -> Path:
     """A path inside the project (relative to ``root``, the project folder) that exists."""
     root = Path(root or ".").resolve()
@@ -119,4 +151,4 @@ def project_file(key, path, root) -> Path:
     return full.relative_to(root)
 
 
-__all__ = ["reference", "metrics", "snapshots", "metric_options", "sweep", "project_file"]
+__all__ = ["reference", "metrics", "snapshots", "metric_options", "sweep", "grid", "project_file"]

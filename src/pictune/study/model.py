@@ -17,6 +17,9 @@ from ..scenes import get_scene
 from .columns import error_columns
 from .ids import exact_id, short
 
+# Spatial dimensions of each grid a scene may run on (config key scenes.<name>.grid).
+GRID_DIMS = {"1d": 1, "rz": 2, "xyz": 3}
+
 
 @dataclass(frozen=True)
 class Point:
@@ -34,6 +37,16 @@ class Point:
     def id(self) -> str:
         """Readable prefix (variant, h, tau, ppc, rounded) and a hash of the exact parameters."""
         return exact_id(f"{self.variant}_h{short(self.h)}_tau{short(self.tau)}_ppc{self.ppc}", self.params())
+
+    @property
+    def grid(self) -> str:
+        """The grid the run is solved on ('1d', 'rz' or 'xyz'): its scene's, among its options."""
+        return dict(self.extra).get("grid", "1d")
+
+    @property
+    def dims(self) -> int:
+        """Spatial dimensions of the run's grid: cells (L / h)^dims, particles ppc (L / h)^dims."""
+        return GRID_DIMS[self.grid]
 
     @property
     def adaptive(self) -> bool:
@@ -84,6 +97,12 @@ class ScenePlan:
     tuning: dict | None = None  # tuning settings, or None
     paper_figures: bool = False
     step_axis: str = "sigma"  # the sweep's step axis: 'tau' (steps given) or 'sigma' (Courant numbers given)
+    grid: str = "1d"  # the grid of every run of the scene: '1d', 'rz' or 'xyz' (config key scenes.<name>.grid)
+
+    @property
+    def multid(self) -> bool:
+        """Runs on a grid of two or three dimensions, judged through :mod:`pictune.views`."""
+        return self.grid != "1d"
 
     @property
     def has_reference_run(self) -> bool:
@@ -118,18 +137,37 @@ class ScenePlan:
 
     @property
     def error_columns(self) -> list:
-        """The metrics table's error columns of this scene (each gets an accuracy map):
-        :func:`pictune.study.columns.error_columns` of its metrics."""
-        return error_columns(self.metrics, self.problem, self.reference["method"])
+        """The error columns of this scene that get an accuracy map and enter the tuning's combined
+        error by default: :func:`pictune.study.columns.error_columns` of its metrics; on a multi-D
+        grid those of the angle average (under the same names) and the anisotropies, without the
+        rays' (which are in the tables and the cube: :attr:`table_error_columns`)."""
+        base = error_columns(self.metrics, self.problem, self.reference["method"])
+        if not self.multid:
+            return base
+        return base + [c for c in self.table_error_columns if c.startswith("anisotropy_")]
+
+    @property
+    def table_error_columns(self) -> list:
+        """Every error column of the scene's metrics table: :attr:`error_columns` in 1-D; on a
+        multi-D grid also each ray's (:func:`pictune.views.error_columns`)."""
+        if not self.multid:
+            return error_columns(self.metrics, self.problem, self.reference["method"])
+        from ..views import error_columns as view_columns
+
+        return view_columns(self.metrics, self.problem, self.reference["method"], self.grid, self.symmetry)
+
+    @functools.cached_property
+    def symmetry(self) -> str:
+        """The scene's own 1-D geometry (spherical or planar): what its state is a function of."""
+        return get_scene(self.problem, **self.overrides).geometry
 
     def fingerprint(self) -> str:
         """Hash of everything but the sweep that a batch's numbers depend on."""
-        blob = json.dumps(
-            [self.problem, self.overrides, self.reference, self.metrics, self.options, self.snapshots, self.limits],
-            sort_keys=True,
-            default=str,
-        )
+        parts = [self.problem, self.overrides, self.reference, self.metrics, self.options, self.snapshots, self.limits]
+        if self.multid:  # a 1-D scene's fingerprint stays what it was before scenes had a grid
+            parts.append(self.grid)
+        blob = json.dumps(parts, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-__all__ = ["Point", "Pair", "ScenePlan"]
+__all__ = ["GRID_DIMS", "Point", "Pair", "ScenePlan"]

@@ -65,6 +65,9 @@ def scene_plan(name: str, sc: dict, config: dict, variants: dict, root=None) -> 
     sp.variants = {v: variants[v] for v in dict.fromkeys(names)}
     checks.sweep(key, sweep, scene.length)
     fixed = {k: check_option(f"{key}.sweep.pic", k, v) for k, v in sorted(sweep.get("pic", {}).items())}
+    sp.grid = checks.grid(key, sc, scene, sweep)
+    if sp.multid:  # every point of every variant runs on the scene's grid (a 1-D scene's points stay as they were)
+        fixed["grid"] = sp.grid
     speeds = scene.max_signal_speed(), scene.length, scene.t_end
     batches = {}
     for variant, options in sp.variants.items():
@@ -86,11 +89,14 @@ def scene_plan(name: str, sc: dict, config: dict, variants: dict, root=None) -> 
     if sc.get("tuning", {}).get("enabled"):
         sp.tuning = dict(sc["tuning"])
         for col in [*sp.tuning.get("combine", []), sp.tuning["budget_metric"]]:
-            if col not in sp.error_columns:
-                raise invalid(f"{key}.tuning", col, f"an error column of this scene: {', '.join(sp.error_columns)}")
+            if col not in sp.table_error_columns:
+                valid = ", ".join(sp.table_error_columns)
+                raise invalid(f"{key}.tuning", col, f"an error column of this scene: {valid}")
     sp.paper_figures = bool(sc.get("paper_figures", False))
     if sp.paper_figures and (not sp.has_reference_run or not sp.tuning):
         raise invalid(f"{key}.paper_figures", True, "true only with a Lagrangian reference and tuning enabled")
+    if sp.paper_figures and sp.multid:
+        raise invalid(f"{key}.paper_figures", True, f"false on grid {sp.grid!r} (the paper's figures draw 1-D runs)")
     return sp
 
 

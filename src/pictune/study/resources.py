@@ -27,6 +27,21 @@ NS_PER_PARTICLE_STEP = 100.0
 # with the variant's OPTIONS. A bound of 50 us a step would raise a run of 10 particles and 35000
 # steps from 0.035 s of particle-steps to 1.8 s, and the requests tests/test_workflow.py works out
 # by hand (its batch of 46667 steps from 10 to 11 minutes), so it waits for those to be redone.
+# A multi-D grid's particle-step costs this many 1-D particle-steps (both bounds and expectations are
+# scaled by it; a grid's cells are (L / h)^D and its particles ppc (L / h)^D: cells()). Measured as
+# the ratio of wall seconds per particle-step (solver time, the run's wall_seconds over particles x
+# steps) of the paper scene to t = 0.05 at tau = 1e-4 (500 steps), on the (r, z) grid at h = 0.01,
+# ppc 4 (40000 particles) against 1-D at h = 0.001, ppc 40 (40000), and in the octant at h = 0.05,
+# ppc 8 (64000) against 1-D at h = 0.001, ppc 64 (64000), the two of a pair run one after the other,
+# three rounds after a first that loads the kernels: rz 285, 359, 480 ns against 1-D 24.7, 38.1,
+# 46.6 ns (ratios 11.5, 9.4, 10.3); xyz 457, 521, 659 ns against 1-D 54.1, 42.3, 37.7 ns (8.4, 12.3,
+# 17.5), at commit a28e28e on 2 cores at a load of 2.8 to 5.1, with NUMBA_NUM_THREADS=1, each by
+#   .venv/bin/python -c "from pictune.run import run; from pictune.scenes import get_scene;
+#   ds = run(get_scene('paper', t_end=0.05, snapshots=[0, 0.05]), 'pic', grid='rz', h=0.01, ppc=4,
+#   tau=1e-4); print(ds.attrs['wall_seconds'] / (ds.attrs['particles'] * ds.attrs['steps']))"
+# and the same with h=0.001, ppc=40 (no grid), grid='xyz', h=0.05, ppc=8, and h=0.001, ppc=64.
+# Each ratio is the largest of its grid's, rounded up (the load moved the medians by a third).
+MULTID_COST_RATIO = {1: 1.0, 2: 12.0, 3: 18.0}
 # Cost of one zone-step of the Lagrangian reference: measured 15 ns (2000 zones, 4660 steps, 0.14 s).
 NS_PER_ZONE_STEP = 100.0
 # Per run: result file, metrics (measured 0.02 to 0.05 s); per job: Python start-up, imports, the
@@ -42,8 +57,10 @@ MARGIN = 2.0
 # reference job asking for 321 MB was killed at 337 MB on the test cluster).
 BASE_MB = {"solver": 512, "table": 320}  # solver jobs and figures; jobs that only read tables
 # Bytes per particle (x, m, u, q, and the work arrays cell, two weights, gradient, push velocity;
-# twice with resampling's capacity) and per cell and snapshot (density, velocity, energy and the
-# derived fields), with room for copies.
+# twice with resampling's capacity; on a multi-D grid D positions, D velocities, mass, energy and
+# the cell index, at most 9 numbers in 3-D) and per cell and snapshot (density, velocity, energy
+# and the derived fields; D velocity components on a multi-D grid, at most 7 fields in 3-D), with
+# room for copies.
 BYTES_PER_PARTICLE = 2 * 9 * 8
 BYTES_PER_CELL_SNAPSHOT = 8 * 8
 
@@ -64,12 +81,18 @@ def _steps(point: Point, cmax: float, t_end: float, limits: dict) -> int:
     return min(math.ceil(steps), limits.get("max_steps", 5_000_000))
 
 
+def cells(point: Point, length: float) -> int:
+    """Cells of a run's grid: (L / h)^D on a grid of D dimensions (its particles: ppc times these)."""
+    return round(length / point.h) ** point.dims
+
+
 def point_seconds(plan: ScenePlan, point: Point) -> float:
-    """Upper estimate of one run's solver time: planned particle-steps at NS_PER_PARTICLE_STEP,
-    capped by the run's limits (max_steps, max_wall_seconds)."""
+    """Upper estimate of one run's solver time: planned particle-steps at NS_PER_PARTICLE_STEP
+    (times MULTID_COST_RATIO on a multi-D grid), capped by the run's limits (max_steps,
+    max_wall_seconds)."""
     cmax, length, t_end, _ = _speeds(plan)
-    cells = round(length / point.h)
-    seconds = cells * point.ppc * _steps(point, cmax, t_end, plan.limits) * NS_PER_PARTICLE_STEP * 1e-9
+    ns = NS_PER_PARTICLE_STEP * MULTID_COST_RATIO[point.dims]
+    seconds = cells(point, length) * point.ppc * _steps(point, cmax, t_end, plan.limits) * ns * 1e-9
     return min(seconds, plan.limits.get("max_wall_seconds", 900.0)) + SECONDS_PER_RUN
 
 
@@ -97,18 +120,19 @@ EXPECTED_BRACKET_PROBES = 3
 def expected_seconds(point: Point, cmax: float, length: float, t_end: float, limits: dict) -> float:
     """Expected seconds of one run (solver, result file and metrics) on a scene with initial
     max(c + |v|) ``cmax``, domain ``length`` and end time ``t_end``; capped by max_wall_seconds."""
-    cells = round(length / point.h)
     steps = _steps(point, cmax, t_end, limits)
     if point.adaptive:
         steps = min(steps, math.ceil(EXPECTED_ADAPTIVE_CROSSINGS * length / (point.sigma * point.h)))
-    seconds = steps * (cells * point.ppc * EXPECTED_NS_PER_PARTICLE_STEP * 1e-9 + EXPECTED_US_PER_STEP * 1e-6)
+    ns = EXPECTED_NS_PER_PARTICLE_STEP * MULTID_COST_RATIO[point.dims]
+    seconds = steps * (cells(point, length) * point.ppc * ns * 1e-9 + EXPECTED_US_PER_STEP * 1e-6)
     return min(seconds, limits.get("max_wall_seconds", 900.0)) + EXPECTED_SECONDS_PER_RUN
 
 
 def point_mb(plan: ScenePlan, point: Point) -> float:
+    """A run's arrays: its particles and its snapshots' fields, on a grid of (L / h)^D cells."""
     _, length, _, snapshots = _speeds(plan)
-    cells = round(length / point.h)
-    return (cells * point.ppc * BYTES_PER_PARTICLE + cells * snapshots * BYTES_PER_CELL_SNAPSHOT) / 1e6
+    n = cells(point, length)
+    return (n * point.ppc * BYTES_PER_PARTICLE + n * snapshots * BYTES_PER_CELL_SNAPSHOT) / 1e6
 
 
 def batch(plan: ScenePlan, batch_id: str) -> dict:
@@ -177,11 +201,11 @@ def reference(plan: ScenePlan) -> dict:
     """Resources of the Lagrangian reference: zones times steps (CFL on the initial signal speed,
     twice for the shock's viscosity limit)."""
     cmax, length, t_end, snapshots = _speeds(plan)
-    cells = int(plan.reference.get("cells", 0) or 0)
+    zones = int(plan.reference.get("cells", 0) or 0)
     cfl = float(plan.reference.get("cfl", 0.4))
-    steps = 2.0 * t_end * cmax * cells / (cfl * length) if cells else 0.0
-    seconds = SECONDS_PER_JOB + cells * steps * NS_PER_ZONE_STEP * 1e-9
-    mb = BASE_MB["solver"] + MARGIN * cells * snapshots * BYTES_PER_CELL_SNAPSHOT * 2 / 1e6
+    steps = 2.0 * t_end * cmax * zones / (cfl * length) if zones else 0.0
+    seconds = SECONDS_PER_JOB + zones * steps * NS_PER_ZONE_STEP * 1e-9
+    mb = BASE_MB["solver"] + MARGIN * zones * snapshots * BYTES_PER_CELL_SNAPSHOT * 2 / 1e6
     return {"runtime": _minutes(seconds), "mem_mb": math.ceil(mb), "cpus_per_task": 1}
 
 

@@ -3,7 +3,8 @@
 ``workflow/schemas/config.schema.yaml`` documents every key. Facts that have a home in the package
 are not written there a second time; :func:`complete` fills them in when the schema is loaded:
 
-- the list of problems and of metrics (:mod:`pictune.problems`),
+- the list of problems and of metrics (:mod:`pictune.problems`), and of a scene's grids
+  (:data:`pictune.params.PIC`'s ``grid``),
 - the run limits' defaults and ranges (:data:`pictune.params.LIMITS`),
 - the defaults and ranges of the Lagrangian reference's options (:data:`pictune.params.LAGRANGIAN`)
   and the names and ranges of the PIC options a variant or a sweep's ``pic:`` may set
@@ -50,6 +51,7 @@ def complete(schema: dict) -> dict:
     s = copy.deepcopy(schema)
     scene = s["$defs"]["scene"]["properties"]
     scene["problem"]["enum"] = list(PROBLEMS)
+    scene["grid"]["enum"] = list(params.PIC["grid"].choices)
     scene["metrics"]["items"]["enum"] = list(METRICS)
     s["properties"]["limits"]["properties"] = {k: _param_schema(p) for k, p in params.LIMITS.items()}
     ref = scene["reference"]["properties"]

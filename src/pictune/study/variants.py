@@ -23,6 +23,10 @@ def check_option(key: str, name: str, value):
     """``value`` of PIC option ``name`` as the solver takes it; ``key`` names where it was given."""
     if name not in VARIANT_OPTIONS:
         raise invalid(key, name, f"a PIC option: {', '.join(VARIANT_OPTIONS)}")
+    if name == "grid":
+        raise invalid(
+            f"{key}.grid", value, "not set here: the grid is a scene's key (scenes.<scene>.grid), for all its variants"
+        )
     try:
         return PIC[name].check(value)
     except ParameterError as exc:
