@@ -20,8 +20,8 @@ import pandas as pd
 
 from ..stability import variant_sigma_max
 from .bisection import find_tau_max
-from .evaluate import evaluate, reference_values
-from .model import Point, ScenePlan
+from .evaluate import evaluate, evaluate_point, reference_values
+from .model import GRID_DIMS, Point, ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 
@@ -72,8 +72,10 @@ def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
     tolerance = plan.boundary["tolerance"]
     lo, hi, probes = find_tau_max(stable, 1.0 if adaptive else h / cmax, tolerance)
     lo, hi = (float(f"{v:.10g}") if v == v else v for v in (lo, hi))
-    # The linear estimate (docs/stability.md), in the local Courant number; per variant
-    sigma_vn = variant_sigma_max(ppc, options)
+    # The linear estimate (docs/stability.md), in the local Courant number; per variant. On a multi-D
+    # grid, that of a plane wave along an axis: the 1-D estimate at the particles per cell along an
+    # axis, s = ppc^(1/D) (the grid is the tensor product of the 1-D one)
+    sigma_vn = variant_sigma_max(round(ppc ** (1.0 / GRID_DIMS[plan.grid])), options)
     row = {
         "scene": plan.name,
         "variant": q.variant,
@@ -94,7 +96,12 @@ def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
     if lo in results:
         point, ds = results[lo]
         row.update({"wall_seconds": ds.attrs["wall_seconds"], **stamp(store.path(point.id))})
-        row.update(evaluate(ds, scene, ref, plan.metrics, plan.options))
+        # a multi-D run through its views (evaluate_point); a 1-D run as it always was
+        row.update(
+            evaluate_point(plan, ds, scene, ref)
+            if plan.multid
+            else evaluate(ds, scene, ref, plan.metrics, plan.options)
+        )
     return row
 
 

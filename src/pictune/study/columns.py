@@ -98,6 +98,9 @@ LABELS = {
     "l1_velocity": "velocity, relative L1 error",
     "l1_pressure": "pressure, relative L1 error",
     "energy_err": "total energy, relative change",
+    # multi-D scenes (pictune.views): the spread of a radius over the rays, the grid's imprint
+    "anisotropy_shock_radius": "shock radius, (max - min) / mean over the rays",
+    "anisotropy_cavity_radius": "cavity radius, (max - min) / mean over the rays",
 }
 
 

@@ -6,7 +6,9 @@ gives; the other is a coordinate over (h, axis)) and ``ppc``. Every metric is a 
 CF has them, :mod:`pictune.cf`: ``"1"`` with the scene's unit in ``scene_units``); the verdict is
 the string variable ``status``; the variant's options are variables along ``variant``; the study's
 provenance (scene, problem, reference, metrics, package version, git commit, solver code hash) are
-attributes. The CSV stays for spreadsheets.
+attributes. A multi-D scene's cube (its attribute ``grid``: rz or xyz) also holds each ray's columns
+``ray_<ray>_<column>`` and the anisotropies, described by :func:`pictune.views.describe`; a 1-D
+scene's has none of them. The CSV stays for spreadsheets.
 
 On disk (:func:`write_cube`) the file follows CF: a coordinate variable is numeric, so the variants'
 names are the label variable ``variant_name(variant)`` (CF 6.1), and :func:`open_cube` reads the
@@ -46,7 +48,8 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
     axis = plan.step_axis
     other = "tau" if axis == "sigma" else "sigma"
     # The sweep's values exactly as planned (the CSV's floats round-trip exactly).
-    df = df.drop(columns=[c for c in _DROP if c in df])
+    # A multi-D scene's grid is an option of every point (column grid): the cube has it as an attribute.
+    df = df.drop(columns=[c for c in (*_DROP, *(("grid",) if plan.multid else ())) if c in df])
     per_variant = [c for c in df.columns if c not in _INDEX and c in _variant_columns(plan)]
     values = [c for c in df.columns if c not in _INDEX and c not in per_variant and c != other]
     index = ["variant", "h", axis, "ppc"]
@@ -69,8 +72,15 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
         column = [resolved[v][name] for v in plan.variants]
         cube[name] = ("variant", np.array(["" if c is None else c for c in column] if PIC[name].kind is str else
                                           [np.nan if c is None else c for c in column]))  # fmt: skip
+    describe_column = describe
+    if plan.multid:  # the rays' and the anisotropies' columns, named for the scene's grid
+        from ..views import describe as view_describe
+
+        def describe_column(name):
+            return view_describe(name, plan.grid)
+
     for name in [*cube.data_vars, *cube.coords]:
-        cube[name].attrs.update(cf.attrs(*describe(name)))
+        cube[name].attrs.update(cf.attrs(*describe_column(name)))
     commit = git_commit()
     cube.attrs.update(
         {
@@ -84,6 +94,7 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
             "metrics": ", ".join(plan.metrics),
             "variants": json.dumps({k: dict(v) for k, v in plan.variants.items()}, sort_keys=True),
             "step_axis": axis,
+            **({"grid": plan.grid} if plan.multid else {}),
             "package_version": __version__,
             "git_commit": commit,
             "code_hash": solver_hash(),

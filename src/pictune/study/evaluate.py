@@ -130,3 +130,14 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
             val = float(np.nanmax(profile(ds, scene.t_end)[1]["density"]) / scene.ambient["density"]) if ok else np.nan
             row["density_jump"], row["density_jump_err"] = val, _rel(val, ref["density_jump"])
     return row
+
+
+def evaluate_point(plan, ds, scene, ref: dict) -> dict:
+    """The metrics row of a run of ``plan``'s scene: :func:`evaluate` for a 1-D scene; on a multi-D
+    grid :func:`pictune.views.view_metrics` against the same 1-D reference ``ref`` (the angle
+    average's columns under the 1-D names, each ray's as ``ray_<ray>_<column>``, the anisotropies)."""
+    if not plan.multid:
+        return evaluate(ds, scene, ref, plan.metrics, plan.options)
+    from ..views import view_metrics  # pictune.views imports this module
+
+    return view_metrics(ds, scene, ref, plan.metrics, plan.options)

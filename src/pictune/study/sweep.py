@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..atomic import remove_leftovers
 from ..results import ResultError, read, write
-from .evaluate import evaluate, reference_values
+from .evaluate import evaluate_point, reference_values
 from .model import ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
@@ -156,9 +156,7 @@ def run_batch(
             a["wall_seconds"],
             " (stored)" if reused else "",
         )
-        rows.append(
-            {**run_row(plan, point, ds, store.path(point.id)), **evaluate(ds, scene, ref, plan.metrics, plan.options)}
-        )
+        rows.append({**run_row(plan, point, ds, store.path(point.id)), **evaluate_point(plan, ds, scene, ref)})
     df = manifest_frame(rows)
     write_csv(df, out_csv)
     return df
