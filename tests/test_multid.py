@@ -73,7 +73,25 @@ def test_z_momentum_changes_by_the_impulse_of_the_mirror_plane_and_the_wall():
     impulse = tau * float(np.dot(g.mu[1], p0[0] - p0[-1]))
     keys = np.zeros(s.m.size, np.int64)
     e0 = k.total_energy(s.rho, s.u, s.eps, g.vol)
-    code, done = k.step(*s.advance_args(), tau, scene.gamma, False, 0.0, False, True, e0, 1.0, keys, s.take, s.acc)
+    code, done = k.step(
+        *s.advance_args(),
+        tau,
+        scene.gamma,
+        False,
+        0.0,
+        False,
+        True,
+        e0,
+        1.0,
+        keys,
+        s.take,
+        s.acc,
+        False,
+        np.inf,
+        0,
+        s.aux,
+        s.stats,
+    )
     assert code == k.OK and done
     mom1 = float(np.dot(s.rho * g.vol, s.u[0]))
     assert abs(impulse) > 1e-4  # a real force (measured 4.1e-4): the hot spot pushes on the plane
@@ -179,7 +197,6 @@ def test_a_multid_run_file_reads_back(tmp_path):
     [
         ({"kernel": "quadratic"}, "kernel"),
         ({"transfer": "apic"}, "transfer"),
-        ({"energy_carrier": "entropy"}, "energy_carrier"),
         ({"resampling": "split_merge"}, "resampling"),
         ({"ppc": 8}, "ppc"),
     ],
@@ -241,3 +258,51 @@ def test_the_cli_runs_and_draws_a_multid_run(tmp_path, capsys):
         == 2
     )
     assert "--ppc" in capsys.readouterr().err and not bad.exists()
+
+
+def test_the_adiabat_carrier_keeps_every_particle_s_adiabat_where_no_shock_is():
+    """The acoustic pulse (no cell flagged): after 100 steps the particles' A are the initial ones bit
+    for bit (as a multiset: the kernels reorder the particles), dA being exactly 0 outside flagged cells."""
+    scene = get_scene("acoustic", t_end=0.2)
+    s = multid.initial_state(scene, 0.02, 4, "rz", "entropy")
+    before = np.sort(s.qp)
+    work = (np.zeros(s.m.size, np.int64), s.take, s.acc, True, 0.1, 1, s.aux, s.stats)
+    e0 = k.total_energy(s.rho, s.u, s.eps, s.g.vol)
+    code, done = k.advance(
+        *s.advance_args(), 0.2 * 0.02 / C0, scene.gamma, True, 0.0, False, True, 100, e0, 0.05, *work
+    )
+    assert (code, done) == (k.OK, 100) and s.stats[1] == 0
+    assert np.array_equal(np.sort(s.qp), before)
+    assert np.abs(s.u).max() > 1e-5  # the pulse moved the gas
+
+
+@pytest.mark.parametrize("grid, h", [("rz", 0.02), ("xyz", 0.05)])
+def test_the_adiabat_carrier_on_planar_sod_is_the_1d_run(grid, h):
+    """Sod along an axis with energy_carrier = entropy: every row is the 1-D entropy-carrier run (the
+    detector, the shock heat and the particles' A alike), to round-off. Measured 6e-15 (rz) and 5e-15
+    (xyz); the shock heat equal to 1e-15 relative, the flagged cell-steps the 1-D count times the
+    cells across (432 x 50, 123 x 400)."""
+    tau = 0.2 * h
+    ds = run("sod", "pic", grid=grid, h=h, tau=tau, ppc=PPC[grid], energy_carrier="entropy")
+    one = run("sod", "pic", h=h, tau=tau, ppc=2, energy_carrier="entropy")
+    rho = ds["density"].values
+    rows = rho.reshape(rho.shape[0], rho.shape[1], -1)
+    assert np.abs(rows - one["density"].values[:, :, None]).max() < 1e-12
+    assert ds.attrs["shock_heat"] == pytest.approx(one.attrs["shock_heat"], rel=1e-12)
+    assert ds.attrs["shock_cell_steps"] == one.attrs["shock_cell_steps"] * rows.shape[2] > 0
+
+
+def test_the_adiabat_carrier_keeps_the_hot_cavity_on_the_rz_grid(explosion):
+    """The paper's explosion on the (r, z) grid at h = 0.01, sigma 0.2, ppc 4 with particles that keep
+    their adiabat: the angle-averaged central density, temperature and entropy within 1% of the 1-D
+    reference, where the paper's PIC on the same grid is off by 60%, 38% and 55% (measured 0.70%,
+    0.35%, 0.11%; shock radius 3.7% against PIC's 5.6%)."""
+    scene = get_scene("paper")
+    runs, rows = explosion
+    ref = run(scene, "lagrangian", cells=2000)
+    ds = run(scene, "pic", grid="rz", h=0.01, tau=0.2 * 0.01 / C0, ppc=4, energy_carrier="entropy")
+    row = views.view_metrics(ds, scene, ref, ["shock_radius", "cavity"])
+    central = ("central_density_err", "central_temperature_err", "central_entropy_err")
+    assert all(abs(row[c]) < 0.01 for c in central)
+    assert all(abs(rows[0.01][c]) > 0.3 for c in central)
+    assert abs(row["shock_radius_err"]) < abs(rows[0.01]["shock_radius_err"])

@@ -18,8 +18,11 @@ The scheme is the 1-D one, axis by axis (:mod:`pictune.kernels.multid`): stage o
 Eulerian scheme with the divergence consistent with the cells' volumes and face areas (and the
 compatible gradient, with which it keeps energy to round-off), particles that carry mass, momentum
 and energy, and the tensor product of the 1-D top-hat kernels. The members that extend are the
-paper's PIC, FLIP and their blends with the top-hat kernel and the total or internal energy carrier;
-the others are refused by name (:func:`pictune.params.resolve`).
+paper's PIC, FLIP and their blends with the top-hat kernel and the total or internal energy carrier,
+and the adiabat carrier (``energy_carrier: entropy``, :mod:`pictune.kernels.entropy`'s scheme on
+the grid: each particle keeps its A = P^(1/gamma) / rho but for the shock increment of its cells, the
+grid's pressure is built from the particles' A, and the particles move with the new velocity); the
+others are refused by name (:func:`pictune.params.resolve`).
 
 The particles start ``ppc`` to a cell (ppc = s^D: s per axis), each at the centre of its 1/s^D
 sub-cell, with its sub-cell's mass and its cell's velocity and energy (as in 1-D).
@@ -215,7 +218,9 @@ class State:
     u: np.ndarray  # (D, N)
     eps: np.ndarray  # (N,)
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
-    acc: np.ndarray  # (threads, N, 2 + D) the threads' deposits
+    acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
+    aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
+    stats: np.ndarray  # (2,) the entropy carrier's shock heat and flagged cell-steps, accumulated
 
     def advance_args(self):
         """The particle and grid arguments of :func:`pictune.kernels.multid.advance`, in order."""
@@ -237,13 +242,37 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     xs, m, start = np.ascontiguousarray(xs[:, order]), m[order], start[order]
     us = u_c.reshape(d, -1)[:, start].copy()
     internal = energy_carrier == "internal"
-    qp = eps_c.ravel()[start] + (0.0 if internal else 0.5 * (us * us).sum(axis=0))
-    acc = np.zeros((threads, cells, 2 + d))
+    entropy = energy_carrier == "entropy"
+    if entropy:
+        rho_p, eps_p = _particle_state(scene, g, ppc, xs)
+        qp = ((scene.gamma - 1.0) * rho_p * eps_p) ** (1.0 / scene.gamma) / rho_p
+    else:
+        qp = eps_c.ravel()[start] + (0.0 if internal else 0.5 * (us * us).sum(axis=0))
+    acc = np.zeros((threads, cells, 3 + d))
     k.deposit(xs, m, us, qp, g.n, g.h, g.length, g.cyl_axis >= 0, acc)
     rho, u, eps = np.empty(cells), np.empty((d, cells)), np.empty(cells)
-    k.grid_from_totals(acc, g.vol, rho, u, eps, internal)
+    aux = np.zeros((k.AUX_ROWS, cells))
+    if entropy:  # no shock at t = 0: an infinite threshold flags no cell
+        k.grid_from_entropy(acc, g.vol, g.mu, g.phi, g.strides, g.n, scene.gamma, np.inf, 0, rho, u, eps, aux)
+    else:
+        k.grid_from_totals(acc, g.vol, rho, u, eps, internal)
     take = np.empty((cells, k.columns(d)[-1]))
-    return State(g, xs, m, us, qp, rho, u, eps, take, acc)
+    return State(g, xs, m, us, qp, rho, u, eps, take, acc, aux, np.zeros(2))
+
+
+def _particle_state(scene: Scene, g: Mesh, ppc: int, xs):
+    """The density and specific internal energy each particle of the entropy carrier starts with:
+    its own sub-interval's 1-D average along the first axis for a planar scene (as the 1-D carrier,
+    :meth:`pictune.scenes.Scene.particle_state`), the scene's point state at its radius for a
+    spherical one."""
+    if scene.geometry == "planar":
+        s = per_axis(ppc, g.grid)
+        sub = _sub_edges(g.edges, s)
+        own = scene.particle_state(g.edges, sub)
+        j = np.minimum((xs[0] / (g.h / s)).astype(np.int64), g.n * s - 1)
+        return own.density[j], own.specific_internal_energy[j]
+    own = scene.point_state(np.sqrt((xs * xs).sum(axis=0)))
+    return own.density, own.specific_internal_energy
 
 
 def check(scene: Scene, p: dict) -> None:
@@ -279,7 +308,9 @@ def solve(scene: Scene, p: dict) -> dict:
     d = g.dims
     args = s.advance_args()
     scheme = (scene.gamma, p["gradient"] == "paper", p["flip_fraction"], internal, g.cyl_axis >= 0)
-    work = (np.zeros(s.m.size, np.int64), s.take, s.acc)
+    entropy = p["energy_carrier"] == "entropy"
+    work = (np.zeros(s.m.size, np.int64), s.take, s.acc, entropy, p["shock_threshold"] if entropy else np.inf,
+            p["shock_width"] if entropy else 0, s.aux, s.stats)  # fmt: skip
     snaps = np.asarray(scene.snapshots)
     snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)
     time_actual = snaps.copy() if adaptive else snap_steps * p["tau"]
@@ -339,5 +370,8 @@ def solve(scene: Scene, p: dict) -> dict:
         cells=int(g.n**d),
         particles_per_cell_min=int(counts[s.rho > 0].min()) if (s.rho > 0).any() else 0,
         threads=threads,
+        # the entropy carrier's shock switch, as in 1-D (pictune.pic.solve)
+        shock_heat=float(s.stats[0] / e0) if e0 else 0.0,
+        shock_cell_steps=int(s.stats[1]),
         wall_seconds=_time.perf_counter() - t_start,
     )

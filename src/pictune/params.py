@@ -318,7 +318,7 @@ def _only_with(given: dict, out: dict, names, key: str, values, what: str) -> No
 MULTID = {
     "kernel": ("tophat",),
     "transfer": ("pic", "flip", "blend"),
-    "energy_carrier": ("total", "internal"),
+    "energy_carrier": ("total", "internal", "entropy"),
     "resampling": ("none",),
 }
 

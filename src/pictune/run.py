@@ -94,6 +94,8 @@ def _run_multid(scene: Scene, resolved: dict, out) -> xr.Dataset:
         "particles_final": raw["particles"],
         "particles_per_cell_min": raw["particles_per_cell_min"],
         "cells": raw["cells"],
+        "shock_heat": raw["shock_heat"],
+        "shock_cell_steps": raw["shock_cell_steps"],
         "status": verdict.status,
         "failure_time": verdict.failure_time,
         "failure_reason": verdict.reason,

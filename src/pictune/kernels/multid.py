@@ -65,12 +65,14 @@ def axis_weight(x, h, inv_h, length, n, cyl):
 # energy, then the old velocity and carried energy (the FLIP increments).
 @njit(cache=True, inline="always")
 def columns(dims):
-    """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, width) of the ``take`` array for ``dims`` axes."""
-    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2
+    """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, width) of the ``take`` array for ``dims`` axes
+    (SHADOW: the entropy carrier's |u^{n+1}|^2 / 2, whose deposit measures the kinetic energy the
+    velocity transfer removes)."""
+    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 3
 
 
 @njit(**_PAR)
-def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take):
+def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick=False):
     """Stage one on the grid: the explicit Eulerian scheme for the pressure forces and their work,
     axis by axis as in 1-D (:func:`pictune.kernels.pic.eulerian_stage`):
 
@@ -81,13 +83,14 @@ def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, i
     ghosts P_{-1} = P_0, P_n = P_{n-1}. Empty (vacuum) cells keep u = 0 and eps = 0.
 
     Writes the rows of ``take`` (:func:`columns`): u^{n+1}, theta, the carried energy after and before
-    (q = eps + |u|^2 / 2, or eps with ``internal``) and u^n.
+    (q = eps + |u|^2 / 2, or eps with ``internal``) and u^n. With ``kick`` (the entropy carrier:
+    particles move with the new velocity, kick then drift) the THETA columns hold u^{n+1}.
 
     Returns OK, NEGATIVE_ENERGY or NONFINITE.
     """
     cells = rho.shape[0]
     dims = u.shape[0]
-    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(dims)
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
     g1 = gamma - 1.0
     for c in prange(cells):
         pc = g1 * rho[c] * eps[c]
@@ -103,7 +106,7 @@ def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, i
                 grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
             vn = u[d, c] - tau * grad / rho[c]
             take[c, U_NEW + d] = vn if full else 0.0
-            take[c, THETA + d] = 0.5 * (u[d, c] + vn) if full else 0.0
+            take[c, THETA + d] = (vn if kick else 0.5 * (u[d, c] + vn)) if full else 0.0
             take[c, U_OLD + d] = u[d, c]
     negative = 0
     nonfinite = 0
@@ -151,13 +154,17 @@ def _blend(flip, alpha, beta, own, new, old):
 
 
 @njit(**_PAR)
-def stage_two_rz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc):
+def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc):
     """Stage two on the (r, z) grid (axes (z, r); ``cyl``: the r axis's area weighting), one pass
     over the particles: each takes its velocity and carried energy from the grid at its kernel's
     four cells (PIC: the new values; a blend with FLIP fraction alpha: alpha (own + new - old) +
     (1 - alpha) new), moves by tau times theta there (as in 1-D), reflected at the axis and at every
     plane, and deposits its mass, momentum and carried energy at its new position into its thread's
-    totals ``acc[t]`` ((threads, N, 2 + D): mass, momentum, energy).
+    totals ``acc[t]`` ((threads, N, 3 + D): mass, momentum, carried energy, shadow energy).
+
+    With ``entropy`` (the entropy carrier) a particle keeps its A plus I[dA] (the Q_NEW column holds
+    the grid's shock increment dA = a_new - a_old, exactly 0 outside flagged cells, so A is kept bit
+    for bit there) and also deposits m I[|u^{n+1}|^2 / 2] (the SHADOW column: :func:`grid_from_entropy`).
 
     Returns the count of particles that left the domain even after reflection.
     """
@@ -165,13 +172,13 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc):
     count = m.shape[0]
     escaped = 0
     for t in prange(threads):
-        escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc[t], count * t // threads,
-                             count * (t + 1) // threads)  # fmt: skip
+        escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t],
+                             count * t // threads, count * (t + 1) // threads)  # fmt: skip
     return escaped
 
 
 @njit(**_FAST)
-def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, hi):
+def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi):
     """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
     zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
     escapes. (The body of a parallel loop in a function of
@@ -182,13 +189,14 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, h
     read once into registers, and their deposits are summed in registers and added to the grid
     when the run ends, as the 1-D kernels do (:mod:`pictune.kernels.transfer`); correct in any order.
     """
-    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(2)
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(2)
     inv_h = 1.0 / h
     beta = 1.0 - alpha
     flip = alpha != 0.0
     escaped = 0
     a[:] = 0.0
     g = take
+    sh0 = sh1 = sh2 = sh3 = s0 = s1 = s2 = s3 = 0.0
     last = -1
     vz0 = vz1 = vz2 = vz3 = vr0 = vr1 = vr2 = vr3 = tz0 = tz1 = tz2 = tz3 = tr0 = tr1 = tr2 = tr3 = 0.0
     qn0 = qn1 = qn2 = qn3 = oz0 = oz1 = oz2 = oz3 = or0 = or1 = or2 = or3 = oq0 = oq1 = oq2 = oq3 = 0.0
@@ -213,6 +221,8 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, h
                 oz0, oz1, oz2, oz3 = g[c0, U_OLD], g[c1, U_OLD], g[c2, U_OLD], g[c3, U_OLD]
                 or0, or1, or2, or3 = g[c0, U_OLD + 1], g[c1, U_OLD + 1], g[c2, U_OLD + 1], g[c3, U_OLD + 1]
                 oq0, oq1, oq2, oq3 = g[c0, Q_OLD], g[c1, Q_OLD], g[c2, Q_OLD], g[c3, Q_OLD]
+            if entropy:
+                sh0, sh1, sh2, sh3 = g[c0, SHADOW], g[c1, SHADOW], g[c2, SHADOW], g[c3, SHADOW]
             last = key
         g0 = 1.0 - f0
         g1 = 1.0 - f1
@@ -223,7 +233,11 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, h
         if flip:
             vz = alpha * (us[0, p] + vz - (w0 * oz0 + w1 * oz1 + w2 * oz2 + w3 * oz3)) + beta * vz
             vr = alpha * (us[1, p] + vr - (w0 * or0 + w1 * or1 + w2 * or2 + w3 * or3)) + beta * vr
+        if entropy:
+            q = qp[p] + q
+        elif flip:
             q = alpha * (qp[p] + q - (w0 * oq0 + w1 * oq1 + w2 * oq2 + w3 * oq3)) + beta * q
+        es = w0 * sh0 + w1 * sh1 + w2 * sh2 + w3 * sh3 if entropy else 0.0
         us[0, p] = vz
         us[1, p] = vr
         qp[p] = q
@@ -239,7 +253,10 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, h
         if key != dlast:
             if dlast >= 0:
                 _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+                if entropy:
+                    _flush_shadow(a, dlast, n, 4, s0, s1, s2, s3)
             m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+            s0 = s1 = s2 = s3 = 0.0
             dlast = key
         mp = m[p]
         a0 = mp * f0
@@ -264,9 +281,29 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, a, lo, h
         e1 += x1 * q
         e2 += x2 * q
         e3 += x3 * q
+        if entropy:
+            s0 += x0 * es
+            s1 += x1 * es
+            s2 += x2 * es
+            s3 += x3 * es
     if dlast >= 0:
         _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+        if entropy:
+            _flush_shadow(a, dlast, n, 4, s0, s1, s2, s3)
     return escaped
+
+
+@njit(**_FAST, inline="always")
+def _flush_shadow(a, key, n, col, s0, s1, s2, s3):
+    """Add a run's shadow-energy sums to column ``col`` of its kernel's four cells."""
+    k0 = key // n
+    k1 = key - k0 * n
+    j0 = min(k0 + 1, n - 1)
+    j1 = min(k1 + 1, n - 1)
+    a[key, col] += s0
+    a[k0 * n + j1, col] += s1
+    a[j0 * n + k1, col] += s2
+    a[j0 * n + j1, col] += s3
 
 
 @njit(**_FAST, inline="always")
@@ -328,12 +365,13 @@ def _scatter2(a, c, mass, mom0, mom1, energy):
 
 
 @njit(**_FAST, inline="always")
-def _scatter3(a, c, mw, v0, v1, v2, q):
-    a[c, 0] += mw
-    a[c, 1] += mw * v0
-    a[c, 2] += mw * v1
-    a[c, 3] += mw * v2
-    a[c, 4] += mw * q
+def _scatter3(a, c, mass, mom0, mom1, mom2, energy):
+    """Add sums of mass, momentum and carried energy to cell c of the totals ``a`` (octant)."""
+    a[c, 0] += mass
+    a[c, 1] += mom0
+    a[c, 2] += mom1
+    a[c, 3] += mom2
+    a[c, 4] += energy
 
 
 @njit(**_FAST, inline="always")
@@ -362,21 +400,21 @@ def _corners3(x, y, z, h, inv_h, length, n):
 
 
 @njit(**_PAR)
-def stage_two_xyz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc):
+def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc):
     """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells)."""
     threads = acc.shape[0]
     count = m.shape[0]
     escaped = 0
     for t in prange(threads):
-        escaped += _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, acc[t], count * t // threads,
-                              count * (t + 1) // threads)  # fmt: skip
+        escaped += _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, acc[t],
+                              count * t // threads, count * (t + 1) // threads)  # fmt: skip
     return escaped
 
 
 @njit(**_FAST)
-def _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, a, lo, hi):
+def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi):
     """:func:`stage_two_xyz` for particles lo to hi - 1 (as :func:`_rz_chunk`)."""
-    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _ = columns(3)
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(3)
     inv_h = 1.0 / h
     beta = 1.0 - alpha
     flip = alpha != 0.0
@@ -391,8 +429,12 @@ def _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, a, lo, hi):
                     _gather8(take, U_OLD + 1, c, w) if flip else 0.0)  # fmt: skip
         v2 = _blend(flip, alpha, beta, us[2, p], _gather8(take, U_NEW + 2, c, w),
                     _gather8(take, U_OLD + 2, c, w) if flip else 0.0)  # fmt: skip
-        q = _blend(flip, alpha, beta, qp[p], _gather8(take, Q_NEW, c, w),
-                   _gather8(take, Q_OLD, c, w) if flip else 0.0)  # fmt: skip
+        q = _gather8(take, Q_NEW, c, w)
+        if entropy:
+            q = qp[p] + q
+        elif flip:
+            q = _blend(flip, alpha, beta, qp[p], q, _gather8(take, Q_OLD, c, w))
+        es = _gather8(take, SHADOW, c, w) if entropy else 0.0
         us[0, p], us[1, p], us[2, p], qp[p] = v0, v1, v2, q
         x, e0 = _reflect(x, _gather8(take, THETA, c, w), tau, length)
         y, e1 = _reflect(y, _gather8(take, THETA + 1, c, w), tau, length)
@@ -402,7 +444,10 @@ def _xyz_chunk(xs, m, us, qp, keys, take, alpha, n, h, length, tau, a, lo, hi):
         c, w = _corners3(x, y, z, h, inv_h, length, n)
         mp = m[p]
         for j in range(8):
-            _scatter3(a, c[j], mp * w[j], v0, v1, v2, q)
+            mw = mp * w[j]
+            _scatter3(a, c[j], mw, mw * v0, mw * v1, mw * v2, mw * q)
+            if entropy:
+                a[c[j], 5] += mw * es
     return escaped
 
 
@@ -468,7 +513,8 @@ def deposit(xs, m, us, qp, n, h, length, cyl, acc):
         else:
             c, w = _corners3(xs[0, p], xs[1, p], xs[2, p], h, inv_h, length, n)
             for j in range(8):
-                _scatter3(a, c[j], m[p] * w[j], us[0, p], us[1, p], us[2, p], qp[p])
+                mw = m[p] * w[j]
+                _scatter3(a, c[j], mw, mw * us[0, p], mw * us[1, p], mw * us[2, p], mw * qp[p])
 
 
 @njit(**_PAR)
@@ -498,24 +544,159 @@ def max_signal_speed(rho, u, eps, gamma):
     return s
 
 
+# Rows of the entropy carrier's (AUX_ROWS, N) grid work array ``aux``: the grid's A before and after
+# the shock increment (carried from one step to the next), the pressure, and the detector's flags.
+A_OLD, A_NEW, PRESS, RAW, FLAGS = range(5)
+AUX_ROWS = 5
+
+
+@njit(**_FAST)
+def shock_flags(rho, u, press, mu, phi, strides, n, threshold, width, raw, flags):
+    """The entropy carrier's shock detector on the grid, as in 1-D
+    (:func:`pictune.kernels.entropy.shock_flags`): a cell is flagged where the flow compresses (stage
+    one's divergence of the cell velocity, face velocities the mean of two cells', zero on the
+    boundary planes, is negative) and the pressure jumps across its neighbours along some axis by more
+    than ``threshold`` of the smaller one (mirror values on the boundary planes); the flags are then
+    widened to every cell within ``width`` cells along every axis. Returns the flagged count."""
+    cells = rho.shape[0]
+    dims = u.shape[0]
+    for c in range(cells):
+        div = 0.0
+        jump = False
+        for d in range(dims):
+            s = strides[d]
+            i = (c // s) % n
+            wl = 0.5 * (u[d, c - s] + u[d, c]) if i > 0 else 0.0
+            wr = 0.5 * (u[d, c] + u[d, c + s]) if i < n - 1 else 0.0
+            div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+            pl = press[c - s] if i > 0 else press[c]
+            pr = press[c + s] if i < n - 1 else press[c]
+            jump |= abs(pr - pl) > threshold * min(pl, pr)
+        raw[c] = 1.0 if (div < 0.0) and jump and rho[c] > 0.0 else 0.0
+    flagged = 0
+    span = 2 * width + 1
+    box = span**dims
+    for c in range(cells):
+        f = 0.0
+        for o in range(box):
+            idx = 0
+            inside = True
+            rest = o
+            for d in range(dims):
+                off = rest % span - width
+                rest //= span
+                i = (c // strides[d]) % n + off
+                inside &= (i >= 0) & (i < n)
+                idx += (off * strides[d]) if inside else 0
+            if inside:
+                f = max(f, raw[c + idx])
+        flags[c] = f
+        flagged += 1 if f > 0.0 else 0
+    return flagged
+
+
+@njit(**_FAST)
+def grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u, eps, aux):
+    """The entropy carrier's grid from the threads' deposits (``acc`` columns: mass, momentum, m A,
+    m I[|u^{n+1}|^2 / 2]), as in 1-D (:func:`pictune.kernels.entropy.grid_from_entropy`): rho, u, the
+    pressure from the particles' adiabats P = (sum m A w / V)^gamma, and in the flagged cells where
+    the shadow energy's internal part exceeds the adiabats' the cell takes it and the grid's A rises
+    to match (``aux[A_NEW]``; ``aux[A_OLD]`` the particles' mean), never falls.
+
+    Returns (code, the grid's total energy, the internal energy the shock switch added, the flagged
+    cell count)."""
+    dims = u.shape[0]
+    threads = acc.shape[0]
+    cells = rho.shape[0]
+    g1 = gamma - 1.0
+    inv_gamma = 1.0 / gamma
+    a_old, a_new, press = aux[A_OLD], aux[A_NEW], aux[PRESS]
+    for c in range(cells):
+        mc = 0.0
+        at = 0.0
+        for t in range(threads):
+            mc += acc[t, c, 0]
+            at += acc[t, c, dims + 1]
+        full = mc > 0.0
+        r = 1.0 / mc if full else 0.0
+        rho[c] = mc / vol[c] if full else 0.0
+        for d in range(dims):
+            pd = 0.0
+            for t in range(threads):
+                pd += acc[t, c, 1 + d]
+            u[d, c] = pd * r
+        a_old[c] = at * r
+        press[c] = (rho[c] * a_old[c]) ** gamma
+    flagged = shock_flags(rho, u, press, mu, phi, strides, n, threshold, width, aux[RAW], aux[FLAGS])
+    flags = aux[FLAGS]
+    energy = 0.0
+    heat = 0.0
+    bad = False
+    for c in range(cells):
+        mc = rho[c] * vol[c]
+        kin = 0.0
+        for d in range(dims):
+            kin += u[d, c] * u[d, c]
+        e_k = press[c] / (g1 * rho[c]) if mc > 0.0 else 0.0
+        e = e_k
+        a = a_old[c]
+        if flags[c] > 0.0 and mc > 0.0:
+            shadow = 0.0
+            for t in range(threads):
+                shadow += acc[t, c, dims + 2]
+            e_e = e_k + shadow / mc - 0.5 * kin
+            if e_e > e_k:
+                e = e_e
+                a = (g1 * rho[c] * e_e) ** inv_gamma / rho[c]
+                heat += mc * (e_e - e_k)
+        eps[c] = e
+        a_new[c] = a
+        bad |= a_old[c] < 0.0
+        energy += mc * (0.5 * kin + e)
+    if not np.isfinite(energy):
+        return NONFINITE, energy, heat, flagged
+    return (NEGATIVE_ENERGY if bad else OK), energy, heat, flagged
+
+
+@njit(**_PAR)
+def _entropy_take(take, aux, dims):
+    """The entropy carrier's columns for stage two: the grid's shock increment a_new - a_old (so a
+    particle takes A_p + I[a_new - a_old]) and the shadow |u^{n+1}|^2 / 2."""
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
+    for c in prange(take.shape[0]):
+        take[c, Q_NEW] = aux[A_NEW, c] - aux[A_OLD, c]
+        kin = 0.0
+        for d in range(dims):
+            kin += take[c, U_NEW + d] * take[c, U_NEW + d]
+        take[c, SHADOW] = 0.5 * kin
+
+
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
-         cyl, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+         cyl, e_ref, energy_tol, keys, take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
     """
-    code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take)
+    code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, entropy)
     if code != OK:
         return code, False
+    if entropy:
+        _entropy_take(take, aux, xs.shape[0])
     if xs.shape[0] == 2:
-        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc)
+        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     else:
-        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, n, h, length, tau, cyl, acc)
+        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     if escaped:
         return ESCAPED, False
     sort_particles(xs, m, us, qp, keys, 64 * m.shape[0])
-    code, e = grid_from_totals(acc, vol, rho, u, eps, internal)
+    if entropy:
+        code, e, heat, flagged = grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u,
+                                                   eps, aux)  # fmt: skip
+        stats[0] += heat
+        stats[1] += flagged
+    else:
+        code, e = grid_from_totals(acc, vol, rho, u, eps, internal)
     if code != OK:
         return code, False
     if not np.isfinite(e):
@@ -527,7 +708,8 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
-            internal, cyl, nsteps, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+            internal, cyl, nsteps, e_ref, energy_tol, keys, take, acc, entropy, threshold, width, aux,
+            stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
     particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
@@ -540,14 +722,19 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     strides : (D,) the axes' strides in the flat grid; n : cells per axis.
     alpha : FLIP fraction; internal : the particles carry eps (else eps + |u|^2 / 2).
     cyl : the r axis of the (r, z) grid has the cylindrical weighting (False in the octant).
-    keys : (np,) int64, take : (N, :func:`columns` width) and acc : (threads, N, 2 + D) work.
+    keys : (np,) int64, take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
+    entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
+        stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
+        comes from :func:`grid_from_entropy` with the detector's ``threshold`` and ``width``.
+    aux : (AUX_ROWS, N) the entropy carrier's grid arrays (rows A_OLD, A_NEW carried between steps).
+    stats : (2,) accumulated: the internal energy the shock switch added, the flagged cell-steps.
 
     Returns (code, completed steps).
     """
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
-                               acc)  # fmt: skip
+                               acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -555,7 +742,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
-               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, take, acc):  # fmt: skip
+               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, take, acc, entropy, threshold,
+               width, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -569,7 +757,7 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
             tau = t_target - t
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
-                               acc)  # fmt: skip
+                               acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
         if code != OK:
