@@ -69,18 +69,22 @@ def findings(path) -> dict:
 @pytest.fixture(scope="module")
 def run_files(tmp_path_factory):
     """A PIC run, a PIC run that fails (NaN snapshots after its failure), a Lagrangian run (with
-    ``position``): small enough for a fraction of a second each."""
+    ``position``), runs on the (r, z) grid and in the octant: small enough for a fraction of a second
+    each."""
     folder = tmp_path_factory.mktemp("runs")
     files = {
         "pic": run("paper", "pic", h=0.05, tau=0.005, ppc=2, out=folder / "pic.nc"),
         "failed": run("paper", "pic", h=0.05, tau=0.5, ppc=2, out=folder / "failed.nc"),
         "lagrangian": run("paper", "lagrangian", cells=50, out=folder / "lagrangian.nc"),
+        # the multi-D grids' files: fields on (time, z, r) and (time, x, y, z), cell volumes
+        "rz": run("paper", "pic", grid="rz", h=0.1, tau=0.005, ppc=4, out=folder / "rz.nc"),
+        "xyz": run("paper", "pic", grid="xyz", h=0.25, tau=0.01, ppc=8, out=folder / "xyz.nc"),
     }
     assert files["failed"].attrs["status"] != "ok"  # the case it stands for
     return {name: folder / f"{name}.nc" for name in files}
 
 
-@pytest.mark.parametrize("name", ["pic", "failed", "lagrangian"])
+@pytest.mark.parametrize("name", ["pic", "failed", "lagrangian", "rz", "xyz"])
 def test_run_files_pass_the_cf_checks(run_files, name):
     with xr.open_dataset(run_files[name]) as ds:
         assert ds.attrs["Conventions"] == cf.CONVENTIONS
