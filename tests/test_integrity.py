@@ -83,7 +83,36 @@ EDITS = {
 def _env(project):
     env = dict(os.environ, PYTHONPATH=str(project / "src"))
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+    if (project / NUMBA_CACHE).is_dir():  # the copy's own cache (_seed_numba_cache)
+        env["NUMBA_CACHE_DIR"] = str(project / NUMBA_CACHE)
     return env
+
+
+NUMBA_CACHE = "numba-cache"  # the copy's numba cache, a folder of the copied project
+
+
+def _seed_numba_cache(proj):
+    """Give the copy its own numba cache holding what this checkout's kernels have compiled so far.
+    numba files a kernel's cache entries under a name made from its source folder's path and checks
+    each entry against a hash of the source file's contents (numba 0.68, numba.core.caching); the
+    copy's kernels are the same files at another path, so this checkout's entries, copied under the
+    copy's folder name, serve the copy unchanged, and its first solver jobs load the kernels instead
+    of compiling them afresh. Measured in a fresh clone: the fixture took 226 s at a load of 4 to 5
+    with the copy compiling, 107 s at a load of 5 to 5.6 with this cache (no entry written to it:
+    nothing compiled). A kernel whose entry is missing or stale compiles as before."""
+    from numba.core.caching import _CacheLocator
+
+    from pictune.kernels import cache_folder
+
+    def subpath(kernels):
+        return _CacheLocator.get_suitable_cache_subpath(str(kernels / "__init__.py"))
+
+    kernels, copied = ROOT / "src" / "pictune" / "kernels", proj / "src" / "pictune" / "kernels"
+    shared = Path(cache_folder(copied, os.environ.get("NUMBA_CACHE_DIR"))) / subpath(kernels)
+    own = Path(cache_folder(copied, str(proj / NUMBA_CACHE))) / subpath(copied)
+    own.parent.mkdir(parents=True)
+    if shared.is_dir():
+        shutil.copytree(shared, own)
 
 
 def _snakemake(project, *args, timeout=600):
@@ -118,8 +147,9 @@ def project(tmp_path_factory):
         env=_env(proj),
     )
     assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
-    # The copy's kernels are new source paths to numba, so its first solver job compiles them
-    # (minutes on a loaded machine): a longer timeout than the dry runs'.
+    _seed_numba_cache(proj)
+    # A kernel this checkout has not compiled yet compiles in the copy's first solver jobs (minutes
+    # on a loaded machine): a longer timeout than the dry runs'.
     out = _snakemake(proj, timeout=1800)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Nothing to be done" in _snakemake(proj, "-n").stdout
