@@ -512,6 +512,13 @@ TARGETS = {
     "plan_dry_run_seconds": ("<", 60.0),
     "plan_exponent": ("<=", 1.1),
     "plan_first_solve_ratio": ("<=", 1.2),
+    # the multi-D solver (benchmarks.multid; issue 23, section 5): the (r, z) step per particle-step
+    # against the 1-D step's at the same particles and ppc, one run's speed-up on 2 threads and its
+    # results against one thread's (round-off), the 640,000-particle (r, z) run to t = 0.35 (s)
+    "multid_step_vs_1d_max": ("<=", 2.0),
+    "multid_parallel_speedup": (">=", 1.7),
+    "multid_threads_difference": ("<", 1e-10),
+    "multid_rz_large_seconds": ("<", 60.0),
 }
 
 
@@ -521,6 +528,17 @@ def verdict(key, value):
         return target[0] <= value <= target[1], f"in [{target[0]}, {target[1]}]"
     ok = {"<=": value <= target, ">=": value >= target, "<": value < target}[kind]
     return ok, f"{kind} {target}"
+
+
+def evaluate(out: dict) -> dict:
+    """Every target of :data:`TARGETS` whose figure ``out`` holds, finite (a skipped part's figures
+    are NaN or absent): its value, the target and whether it was met."""
+    figures = {key: out.get(key, float("nan")) for key in TARGETS}
+    return {
+        key: {"value": value, "target": verdict(key, value)[1], "met": bool(verdict(key, value)[0])}
+        for key, value in figures.items()
+        if np.isfinite(value)
+    }
 
 
 def _commit() -> str:
@@ -538,6 +556,16 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "bench.json"))
     ap.add_argument("--skip-study", action="store_true", help="do not run the default study (saves ~2 min)")
     ap.add_argument("--skip-plan", action="store_true", help="do not time the planning of large studies (saves ~5 min)")
+    ap.add_argument(
+        "--skip-multid",
+        action="store_true",
+        help="do not run the multi-D benchmarks (benchmarks.multid; saves 4 to 8 min)",
+    )
+    ap.add_argument(
+        "--skip-multid-large",
+        action="store_true",
+        help="without the multi-D 640,000- and 1,000,000-particle runs (saves 2 to 4 min)",
+    )
     ap.add_argument("--readme", default=str(ROOT / "README.md"), help="README whose table is rewritten ('' for none)")
     args = ap.parse_args(argv)
     import numba
@@ -581,6 +609,13 @@ def main(argv=None):
 
         print("planning large studies ...", flush=True)
         planning = bench_plan(SIZES, SIZES[-1:], [SIZES[0], SIZES[-1]])
+    multi = {}
+    if not args.skip_multid:
+        from benchmarks.multid import HEADLINE, bench_multid
+
+        print("multi-D PIC ...", flush=True)
+        multi = bench_multid(large=not args.skip_multid_large)
+        out.update({key: multi[key] for key in HEADLINE})
     largest = pic[-1]
     out.update(
         {
@@ -614,13 +649,10 @@ def main(argv=None):
             "memory": memory,
             "study": study,
             "planning": planning,
+            "multid": multi,
         }
     )
-    out["targets"] = {
-        key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
-        for key in TARGETS
-        if np.isfinite(out[key])
-    }
+    out["targets"] = evaluate(out)
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2))

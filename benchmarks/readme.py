@@ -91,6 +91,7 @@ def render(bench: dict) -> str:
          " / ".join(_num(j["first_solve_seconds"]) for j in jobs) + (", " if jobs else "")
          + _num(bench.get("plan_first_solve_ratio")), _target(bench, "plan_first_solve_ratio")),
     ]  # fmt: skip
+    rows += _multid_rows(bench)
     lines = [
         f"Measured by `make bench` at commit {_commit(bench)} on {bench.get('date', '?')}, "
         f"{m['cores']} cores, Python {m['python']}, numba {bench['versions']['numba']}.",
@@ -110,6 +111,59 @@ def render(bench: dict) -> str:
         ),
     ]
     return "\n".join(lines)
+
+
+def _multid_rows(bench: dict) -> list:
+    """The multi-D solver's rows (benchmarks.multid): 'not measured' where make bench skipped them."""
+    md = bench.get("multid") or {}
+    compare, fit, par = md.get("compare", []), md.get("fit") or {}, md.get("parallel") or {}
+    runs = md.get("runs") or {}
+    rz, xyz = runs.get("rz") or {}, runs.get("xyz") or {}
+    nan = float("nan")
+    loads = [v[0] for v in (md.get("load") or {}).values()]
+    each = ", ".join(
+        f"({r['particles_2d']:,} particles, ppc {r['ppc']}): {_num(r['ns_per_particle_step_2d'])} / "
+        f"{_num(r['ns_per_particle_step_1d'])} ns, {_num(r['ratio_2d_vs_1d'])}"
+        for r in compare
+    )
+    sizes = ", ".join(f"{p:,}" for p in fit.get("particles", [])) or "several sizes"
+    steps = ", ".join(str(s) for s in fit.get("step_counts", [])) or "several"
+
+    def run_row(r, what, n, ppc):
+        if not r:
+            return f"{what}, h = 1/{n}, ppc {ppc} to t = 0.35 (s)", "not measured"
+        threads = f"{r['threads']} thread{'s' * (r['threads'] != 1)}"
+        return (f"{what}, h = 1/{r['n']}, ppc {r['ppc']} ({r['particles']:,} particles) to t = {r['t_end']:g}, "
+                f"{threads}, {r['steps']} steps (s)", _num(r["wall_seconds"]))  # fmt: skip
+
+    rz_what, rz_value = run_row(rz, "(r, z) run", 200, 16)
+    xyz_what, xyz_value = run_row(xyz, "octant run", 50, 8)
+    memory = (
+        f"{_num(xyz['peak_memory_ratio'])} ({_num((xyz['peak_rss_bytes'] - xyz['base_rss_bytes']) / 1e6)} MB; "
+        f"particles {_num(xyz['particle_bytes'] / 1e6)}, grid {_num(xyz['grid_bytes'] / 1e6)}, "
+        f"{xyz['snapshots']} snapshots {_num(xyz['snapshot_bytes'] / 1e6)} MB)"
+        if xyz
+        else "not measured"
+    )
+    return [
+        ("multi-D: (r, z) step / 1-D spherical step per particle-step, the same particles and ppc"
+         + (f" ({each})" if each else ""), _num(bench.get("multid_step_vs_1d_max", nan)),
+         _target(bench, "multid_step_vs_1d_max")),
+        (f"one (r, z) run of {par.get('particles', 0):,} particles to t = {par.get('t_end', 0.35):g}, 2 threads "
+         "against 1 (a NUMBA_NUM_THREADS=2 subprocess): the run's speed-up, and its step's"
+         if par else "one (r, z) run, 2 threads against 1: the run's speed-up, and its step's",
+         f"{_num(bench.get('multid_parallel_speedup', nan))}, {_num(bench.get('multid_parallel_step_speedup', nan))}",
+         _target(bench, "multid_parallel_speedup")),
+        ("that run with 2 threads against 1 thread: largest difference of a field, relative to its largest value",
+         _num(bench.get("multid_threads_difference", nan), 2), _target(bench, "multid_threads_difference")),
+        (rz_what, rz_value, _target(bench, "multid_rz_large_seconds")),
+        (xyz_what, xyz_value, ""),
+        ("its peak memory above the warmed-up process / its arrays", memory, ""),
+        (f"(r, z) step's cost exponents in particles ({sizes} at ppc 4) and in steps ({steps})",
+         f"{_num(bench.get('multid_exponent_particles', nan))}, {_num(bench.get('multid_exponent_steps', nan))}", ""),
+        ("the machine's 1-minute load average over the multi-D parts (lowest, highest; it is shared)",
+         f"{_num(min(loads))}, {_num(max(loads))}" if loads else "not measured", ""),
+    ]  # fmt: skip
 
 
 def update(readme: Path, bench: dict) -> None:

@@ -1,14 +1,13 @@
 """The README's performance table is rendered from bench.json (benchmarks/readme.py), not typed."""
 
 import json
-import math
 import os
 
 import numpy as np
 import pytest
 
 from benchmarks import readme
-from benchmarks.__main__ import TARGETS, member_bytes, step_bytes, verdict
+from benchmarks.__main__ import evaluate, member_bytes, step_bytes
 
 ROOT = readme.ROOT
 
@@ -61,11 +60,7 @@ def _bench():
         "plan_exponent": 1.02,
         "plan_first_solve_ratio": 1.0667,
     }
-    out["targets"] = {
-        key: {"value": out[key], "target": verdict(key, out[key])[1], "met": bool(verdict(key, out[key])[0])}
-        for key in TARGETS
-        if math.isfinite(out[key])
-    }
+    out["targets"] = evaluate(out)  # the multi-D figures absent: as make bench --skip-multid writes them
     return out
 
 
