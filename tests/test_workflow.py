@@ -4,6 +4,7 @@ temporary folder, and configs that must be refused before any job runs."""
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pandas as pd
@@ -25,6 +26,60 @@ def snakemake(workdir, *args, config=None):
     if config:
         cmd += ["--configfile", str(config)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+
+def _base():
+    return yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+
+
+def _bad(change):
+    cfg = _base()
+    change(cfg)
+    return cfg
+
+
+# The configs the workflow must refuse (the tests at the end of this file), each one change of
+# config/test.yaml.
+BAD = {
+    "unknown key": lambda c: c["scenes"]["paper"].__setitem__("sweeep", {}),
+    "negative h": lambda c: c["scenes"]["paper"]["sweep"].__setitem__("h", [0.01, -0.02]),
+    "h not dividing the domain": lambda c: c["scenes"]["paper"]["sweep"].__setitem__("h", [0.03]),
+    "unknown metric": lambda c: c["scenes"]["paper"].__setitem__("metrics", ["shock_radius", "vorticity"]),
+    "shock metric without shock": lambda c: c["scenes"]["acoustic"].__setitem__("metrics", ["shock_radius"]),
+    "slash in a scene name": lambda c: c["scenes"].__setitem__("pa/per", c["scenes"].pop("paper")),
+}
+
+
+@pytest.fixture(scope="module")
+def dry_runs(tmp_path_factory):
+    """The dry runs that read nothing but their config, each in a folder of its own: the shipped
+    studies' and the refused configs'. A dry run is one Snakemake process on one core for a few
+    seconds; they are started together when the first test asks, two at a time (the machine's two
+    cores), and each test waits for its own and judges it. {name: (folder, finished process)}."""
+    runs = {}
+    for name in ("test.yaml", "config.yaml", "paper.yaml"):
+        runs[name] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), ROOT / "config" / name)
+    # the default study (no --configfile), as given and with one key overridden
+    runs["default"] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), None)
+    runs["batch_seconds=60"] = (
+        tmp_path_factory.mktemp("dry"),
+        ("-n", "--quiet", "rules", "--config", "batch_seconds=60"),
+        None,
+    )
+    for name, change in BAD.items():
+        folder = tmp_path_factory.mktemp("bad")
+        (folder / "bad.yaml").write_text(yaml.safe_dump(_bad(change)))
+        runs[name] = (folder, ("-n",), folder / "bad.yaml")
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        started = {
+            name: pool.submit(snakemake, folder, *args, config=config) for name, (folder, args, config) in runs.items()
+        }
+        yield {name: (runs[name][0], started[name]) for name in runs}
+
+
+def _dry(dry_runs, name):
+    folder, started = dry_runs[name]
+    return folder, started.result()
 
 
 # The jobs of config/test.yaml, counted by hand from that file (batch_size 4; every point is
@@ -50,18 +105,18 @@ TEST_YAML_JOBS = {
 }
 
 
-def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(tmp_path):
-    out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / "test.yaml")
+def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(dry_runs):
+    _, out = _dry(dry_runs, "test.yaml")
     assert out.returncode == 0, out.stderr[-2000:]
     assert planned_jobs(out) == TEST_YAML_JOBS
 
 
 @pytest.mark.parametrize("name", ["config.yaml", "paper.yaml"])
-def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
+def test_dry_run_builds_the_dag_with_every_point_in_a_batch(dry_runs, name):
     """The shipped studies plan; every point of their sweeps (counted by arithmetic on the YAML
     file itself: per scene, variant and h, the tau or sigma values times the ppc values) is in
     exactly one batch, and the DAG has one sweep_batch job per batch of the plan."""
-    out = snakemake(tmp_path, "-n", "--quiet", "rules", config=ROOT / "config" / name)
+    _, out = _dry(dry_runs, name)
     assert out.returncode == 0, out.stderr[-2000:]
     cfg = load(ROOT / "config" / name)
     points = 0
@@ -78,11 +133,11 @@ def test_dry_run_builds_the_dag_with_every_point_in_a_batch(tmp_path, name):
     assert planned_jobs(out)["sweep_batch"] == sum(len(sp.batches) for sp in plans.values())
 
 
-def test_config_overrides_apply_on_top_of_the_default_study(tmp_path):
+def test_config_overrides_apply_on_top_of_the_default_study(dry_runs):
     """`snakemake --config batch_seconds=60` (no --configfile) plans the default study with longer
     batches: the keys given apply on top of config/config.yaml, not instead of it."""
-    default = planned_jobs(snakemake(tmp_path, "-n", "--quiet", "rules"))
-    out = snakemake(tmp_path, "-n", "--quiet", "rules", "--config", "batch_seconds=60")
+    default = planned_jobs(_dry(dry_runs, "default")[1])
+    _, out = _dry(dry_runs, "batch_seconds=60")
     assert out.returncode == 0, out.stderr[-2000:]
     longer = planned_jobs(out)
     cfg = load(ROOT / "config" / "config.yaml")
@@ -235,55 +290,37 @@ def test_report_renders(study):
     publish_parts(front + targets, writer="html", settings_overrides={"halt_level": 2, "report_level": 5})
 
 
-def _refused(tmp_path, cfg, *needles):
-    path = tmp_path / "bad.yaml"
-    path.write_text(yaml.safe_dump(cfg))
-    out = snakemake(tmp_path, "-n", config=path)
+def _refused(dry_runs, name, *needles):
+    folder, out = _dry(dry_runs, name)
     assert out.returncode != 0
     msg = out.stdout + out.stderr
     for needle in needles:
         assert needle in msg, msg[-1500:]
-    assert not (tmp_path / "results").exists()
+    assert not (folder / "results").exists()
 
 
-def _base():
-    return yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+def test_unknown_key_is_refused(dry_runs):
+    _refused(dry_runs, "unknown key", "sweeep")
 
 
-def test_unknown_key_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["paper"]["sweeep"] = {}
-    _refused(tmp_path, cfg, "sweeep")
+def test_negative_h_is_refused(dry_runs):
+    _refused(dry_runs, "negative h", "-0.02", "h")
 
 
-def test_negative_h_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["paper"]["sweep"]["h"] = [0.01, -0.02]
-    _refused(tmp_path, cfg, "-0.02", "h")
+def test_h_that_does_not_divide_the_domain_is_refused(dry_runs):
+    _refused(dry_runs, "h not dividing the domain", "scenes.paper.sweep.h", "0.03")
 
 
-def test_h_that_does_not_divide_the_domain_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["paper"]["sweep"]["h"] = [0.03]
-    _refused(tmp_path, cfg, "scenes.paper.sweep.h", "0.03")
+def test_unknown_metric_is_refused(dry_runs):
+    _refused(dry_runs, "unknown metric", "vorticity")
 
 
-def test_unknown_metric_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["paper"]["metrics"] = ["shock_radius", "vorticity"]
-    _refused(tmp_path, cfg, "vorticity")
+def test_shock_metric_on_the_acoustic_pulse_is_refused(dry_runs):
+    _refused(dry_runs, "shock metric without shock", "scenes.acoustic.metrics", "shock_radius")
 
 
-def test_shock_metric_on_the_acoustic_pulse_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["acoustic"]["metrics"] = ["shock_radius"]
-    _refused(tmp_path, cfg, "scenes.acoustic.metrics", "shock_radius")
-
-
-def test_scene_name_with_a_slash_is_refused(tmp_path):
-    cfg = _base()
-    cfg["scenes"]["pa/per"] = cfg["scenes"].pop("paper")
-    _refused(tmp_path, cfg, "pa/per")
+def test_scene_name_with_a_slash_is_refused(dry_runs):
+    _refused(dry_runs, "slash in a scene name", "pa/per")
 
 
 def test_every_job_asks_for_resources_that_cover_what_it_used(study):
