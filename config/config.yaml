@@ -1,10 +1,10 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary, plus the stiff and extreme cases, and Sedov and the stiff
-# explosions with both time-step policies. Planned: 687 PIC runs (paper 432 = 3 variants x 144,
-# acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
-# 18, extremes 12) in 28 batch jobs, 10 bisections of the adaptive step's Courant number
-# (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, and 8 Lagrangian reference runs;
-# 66 jobs in all.
+# that cross the stability boundary, plus the stiff and extreme cases, Sedov and the stiff
+# explosions with both time-step policies, and the paper's explosion on the (r, z) grid. Planned:
+# 699 PIC runs (paper 432 = 3 variants x 144, paper_rz 12 = 2 variants x 6, acoustic 105, stiff
+# 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive 18, extremes 12) in
+# 30 batch jobs, 10 bisections of the adaptive step's Courant number (stiff_a1e4_adaptive and
+# sedov_adaptive) in 2 bisection jobs, and 9 Lagrangian reference runs; 71 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.plan.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
@@ -20,6 +20,9 @@ variants:
   # The most accurate member found (docs/findings.md, "The adiabat carrier"): particles that keep
   # their adiabat, the half blend's velocity and the quadratic kernel.
   entropy_blend: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic}
+  # Particles that keep their adiabat with the paper's top-hat kernel and PIC velocities: what the
+  # (r, z) grid runs (the quadratic kernel does not extend to it yet).
+  entropy: {energy_carrier: entropy}
   # The paper's PIC with an adaptive step, tau = sigma h / max(c + |v|) at every step (the sweep's
   # sigma is then that Courant number): what the Sedov blast needs (scene sedov_adaptive).
   adaptive: {timestep: adaptive}
@@ -42,6 +45,23 @@ scenes:
       # so the CFL limit of the initial state sits at sigma = 0.32.
       sigma: [0.05, 0.1, 0.2, 0.3, 0.4, 0.6]
       ppc: [4, 8, 16, 32]
+  # The paper's explosion on the axisymmetric (r, z) grid (docs/methods.md, "PIC on the (r, z) grid and
+  # the 3-D octant"; the full multi-D study is config/multid.yaml): the paper's PIC and the adiabat
+  # carrier against the same 1-D spherical reference, measured on the angle average and along the
+  # axis, the mirror plane and the diagonal, and by the anisotropy of the shock and cavity radii.
+  paper_rz:
+    problem: paper
+    grid: rz
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.01
+    sweep:
+      variants: [pic, entropy]
+      # 25 and 50 cells along each axis, 4 particles a cell (2 along each axis)
+      h: [0.04, 0.02]
+      sigma: [0.1, 0.2, 0.4]
+      ppc: [4]
   acoustic:
     problem: acoustic
     reference: {method: exact}

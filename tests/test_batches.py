@@ -1,4 +1,4 @@
-"""How a sweep's points are grouped into batch jobs (pictune.study.config, batch_seconds and
+"""How a sweep's points are grouped into batch jobs (pictune.study.batching, batch_seconds and
 batch_size): every point once, in order, each batch within its budget and no two neighbours that
 could have been one, names that survive a change elsewhere in the sweep, and the expected cost of a
 run against the measured runs it was fitted to."""

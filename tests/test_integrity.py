@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -130,6 +131,16 @@ def _snakemake(project, *args, timeout=600):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=_env(project))
 
 
+def _assert_it_runs_its_own_package(proj):
+    where = subprocess.run(
+        [sys.executable, "-c", "import pictune; print(pictune.__file__)"],
+        capture_output=True,
+        text=True,
+        env=_env(proj),
+    )
+    assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
+
+
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     """A copy of the project whose package the workflow imports (PYTHONPATH), with the tiny study
@@ -140,13 +151,7 @@ def project(tmp_path_factory):
     shutil.copy(ROOT / "Snakefile", proj / "Snakefile")
     (proj / "work").mkdir()
     (proj / "tiny.yaml").write_text(yaml.safe_dump(TINY))
-    where = subprocess.run(
-        [sys.executable, "-c", "import pictune; print(pictune.__file__)"],
-        capture_output=True,
-        text=True,
-        env=_env(proj),
-    )
-    assert where.stdout.strip().startswith(str(proj)), where  # the copy is what runs
+    _assert_it_runs_its_own_package(proj)
     _seed_numba_cache(proj)
     # A kernel this checkout has not compiled yet compiles in the copy's first solver jobs (minutes
     # on a loaded machine): a longer timeout than the dry runs'.
@@ -156,31 +161,62 @@ def project(tmp_path_factory):
     return proj
 
 
-@pytest.mark.parametrize("module", list(EDITS))
-def test_an_edit_of_any_module_reruns_the_jobs_that_use_it(project, module):
-    must, must_not = EDITS[module]
+def _code_edit(text):
+    return text + "\n_EDITED_BY_TEST = 1  # a code change, however small\n"
+
+
+def _prose_edit(text):
+    return text.replace('"""', '"""Reworded. ', 1).replace("\n", "\n# a new comment\n", 3)
+
+
+# The edits the two tests below judge: (name, module, edit).
+EDITED = [*((module, module, _code_edit) for module in EDITS), ("prose", "study/analysis.py", _prose_edit)]
+
+
+def _dry_run_after_edit(project, module, edit):
+    """`snakemake -n --quiet rules` of the finished study with one module of the project's package
+    edited; the module is restored afterwards."""
     path = project / "src" / "pictune" / module
     original = path.read_text()
     try:
-        path.write_text(original + "\n_EDITED_BY_TEST = 1  # a code change, however small\n")
-        out = _snakemake(project, "-n", "--quiet", "rules")
+        path.write_text(edit(original))
+        return _snakemake(project, "-n", "--quiet", "rules")
     finally:
         path.write_text(original)
+
+
+@pytest.fixture(scope="module")
+def edited(project, tmp_path_factory):
+    """The dry run after each edit of EDITED, one edit at a time in each of two copies of the
+    finished project (the fixture's and a copy of it, each importing its own package), the two
+    copies side by side (a dry run is one process on one core for a few seconds; the machine has
+    two): {name: finished process}. Every edit is undone before this returns."""
+    twin = tmp_path_factory.mktemp("twin") / "project"
+    shutil.copytree(project, twin, ignore=shutil.ignore_patterns(NUMBA_CACHE))
+    _assert_it_runs_its_own_package(twin)
+    assert "Nothing to be done" in _snakemake(twin, "-n").stdout  # the copy is the finished study
+
+    def dry_runs(proj, edits):
+        return {name: _dry_run_after_edit(proj, module, edit) for name, module, edit in edits}
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        halves = pool.submit(dry_runs, project, EDITED[0::2]), pool.submit(dry_runs, twin, EDITED[1::2])
+        return {**halves[0].result(), **halves[1].result()}
+
+
+@pytest.mark.parametrize("module", list(EDITS))
+def test_an_edit_of_any_module_reruns_the_jobs_that_use_it(edited, module):
+    must, must_not = EDITS[module]
+    out = edited[module]
     assert out.returncode == 0, out.stderr[-2000:]
     planned = set(planned_jobs(out)) - {"all"}
     assert must <= planned, f"editing {module} left {sorted(must - planned)} stale"
     assert not (must_not & planned), f"editing {module} reran {sorted(must_not & planned)}, which never execute it"
 
 
-def test_an_edit_of_comments_and_docstrings_reruns_nothing(project):
+def test_an_edit_of_comments_and_docstrings_reruns_nothing(edited):
     """The hashes cover code, not prose: rewording a docstring or a comment leaves results current."""
-    path = project / "src" / "pictune" / "study" / "analysis.py"
-    original = path.read_text()
-    try:
-        path.write_text(original.replace('"""', '"""Reworded. ', 1).replace("\n", "\n# a new comment\n", 3))
-        out = _snakemake(project, "-n", "--quiet", "rules")
-    finally:
-        path.write_text(original)
+    out = edited["prose"]
     assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr, out.stdout[-1500:]
 
 
@@ -445,7 +481,7 @@ def test_an_exact_reference_without_the_metric_is_refused():
         "pictune.study.analysis",
         "pictune.study.tables",
         "pictune.study.boundary",
-        "pictune.study.config",
+        "pictune.study.plan",
         "pictune.study.schema",
     ],
 )

@@ -194,3 +194,27 @@ def test_a_1d_scenes_cube_has_no_multid_columns(tmp_path):
     assert "grid" not in cube.attrs and "grid" not in cube
     assert not [v for v in cube.data_vars if v.startswith(("ray_", "anisotropy_"))]
     assert cube["shock_radius_err"].attrs["long_name"].startswith("largest relative error of the shock radius")
+
+
+def test_the_figures_job_pictures_each_variant_s_run_nearest_the_boundary(tiny_rz, tmp_path):
+    """A multi-D scene's figures job draws, per variant, its stable runs' finest h at the largest
+    stable sigma (pictune.study.figures.picture_run) with its rays against the reference; a variant
+    without a stable run gets a figure that says so."""
+    from pictune.run import run
+    from pictune.study import figures
+
+    sp, df, _ = tiny_rz
+    row = figures.picture_run(df, "pic")
+    ok = df[df["status"] == "ok"]
+    assert row["h"] == ok["h"].min() and row["sigma"] == ok[ok["h"] == ok["h"].min()]["sigma"].max()
+    assert figures.picture_run(df.assign(status="unstable"), "pic") is None
+    csv = tmp_path / "metrics.csv"
+    df.to_csv(csv, index=False)
+    ref = run(sp.scene(), "lagrangian", cells=200, out=tmp_path / "ref.nc")
+    assert ref.attrs["status"] == "ok"
+    png = tmp_path / "multid_pic.png"
+    figures.multid_runs(csv, sp, tmp_path / "ref.nc", [png], [False], title="s")
+    assert png.stat().st_size > 20_000  # a map and its profiles, not an empty page
+    df.assign(status="unstable").to_csv(csv, index=False)
+    figures.multid_runs(csv, sp, None, [tmp_path / "none.png"], [False])
+    assert (tmp_path / "none.png").stat().st_size > 0

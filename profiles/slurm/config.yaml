@@ -39,7 +39,7 @@ seconds-between-status-checks: 30
 slurm-keep-successful-logs: true
 # Cluster jobs worth their scheduling cost: up to 8 sweep batches of a study run in one SLURM job
 # (Snakemake's job groups; locally each stays its own job). A bisection job already holds up to 8
-# bisections (pictune.study.config.BISECTIONS_PER_JOB), each asking for its worst case, so it is a
+# bisections (pictune.study.batching.BISECTIONS_PER_JOB), each asking for its worst case, so it is a
 # cluster job of its own; raise `bisections` to bundle them too.
 groups:
   sweep_batch: sweeps

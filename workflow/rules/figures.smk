@@ -4,6 +4,8 @@ from types import SimpleNamespace
 
 for _scene, _plan in PLANS.items():
     _maps = [f"accuracy_{c}" for c in _plan.error_columns]
+    # a multi-D scene's picture of each variant's run (pictune.study.figures.multid_runs)
+    _pictures = [f"multid_{v}" for v in _plan.variants] if _plan.multid else []
 
     rule:
         name:
@@ -37,7 +39,21 @@ for _scene, _plan in PLANS.items():
                 )
                 for m in _maps
             ],
-            pdf=[p for f in ["stability_map", "error_vs_runtime", *_maps] for p in pdf(f"reports/{_scene}/{f}")],
+            pictures=[
+                report(
+                    f"reports/{_scene}/{m}.png",
+                    caption="../report/multid.rst",
+                    category=_scene,
+                    subcategory="multi-D run",
+                    labels={"scene": _scene, "figure": m.replace("_", " ")},
+                )
+                for m in _pictures
+            ],
+            pdf=[
+                p
+                for f in ["stability_map", "error_vs_runtime", *_maps, *_pictures]
+                for p in pdf(f"reports/{_scene}/{f}")
+            ],
         log:
             f"results/{_scene}/logs/figures.log",
         benchmark:

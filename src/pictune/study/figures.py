@@ -319,3 +319,36 @@ def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, referen
         axes.flat[0].legend(loc="best")
         _title(fig, f"{title or scene.name}: error against run time ({len(ok)} stable of {len(df)} runs)")
     save(fig, out_png, out_pdf, tight=False)
+
+
+def picture_run(df: pd.DataFrame, variant: str):
+    """The run a multi-D scene's picture shows for ``variant``: its stable runs' finest h, and there
+    the largest stable sigma (nearest the stability boundary, where the paper tunes PIC); None when
+    the variant has no stable run."""
+    ok = df[(df["variant"] == variant) & (df["status"] == "ok")]
+    if ok.empty:
+        return None
+    finest = ok[ok["h"] == ok["h"].min()]
+    return finest.sort_values(["sigma", "ppc"]).iloc[-1]
+
+
+def multid_runs(metrics_csv, plan, reference, outs, pdfs, title=None) -> None:
+    """One picture per variant of a multi-D scene (:func:`pictune.plots.multid`): the density of
+    :func:`picture_run`'s run at its last snapshot, its rays and angle average against the 1-D
+    reference run file ``reference`` (None: no reference); a variant without a stable run gets a
+    figure that says so."""
+    from ..results import read
+
+    df = pd.read_csv(metrics_csv)
+    ref = read(reference) if reference else None
+    for variant, png, pdf in zip(plan.variants, outs, list(pdfs) or [False] * len(outs)):
+        row = picture_run(df, variant)
+        if row is None:
+            f, ax = plt.subplots(figsize=(6, 2))
+            ax.axis("off")
+            ax.text(0.5, 0.5, f"{title or plan.name}, {variant}: no stable run in the sweep", ha="center", va="center")
+            save(f, png, pdf)
+            continue
+        ds = read(row["run_file"])
+        label = f"{title or plan.name}, {variant}: h = {row['h']:g}, sigma = {row['sigma']:g}, ppc = {int(row['ppc'])}"
+        save(plots.multid(ds, "density", reference=ref, title=label), png, pdf, tight=False)

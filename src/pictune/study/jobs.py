@@ -154,8 +154,10 @@ def figures(smk):
     boundary_csv = smk.input.get("boundary")
     title = p.name if p.name == p.problem else f"{p.name} ({p.problem})"  # the study's scene, then its problem
     # the PDFs the rule declares (config key figure_formats), in the order of its figures, or none
-    count = 2 + len(smk.output.maps)
-    stability_pdf, cost_pdf, *map_pdfs = list(smk.output.pdf) or [False] * count
+    pictures = list(smk.output.get("pictures", []))
+    count = 2 + len(smk.output.maps) + len(pictures)
+    stability_pdf, cost_pdf, *pdfs = list(smk.output.pdf) or [False] * count
+    map_pdfs, picture_pdfs = pdfs[: len(smk.output.maps)], pdfs[len(smk.output.maps) :]
     _ready("figure")
     start = process_seconds()
     fig.stability_map(
@@ -167,6 +169,9 @@ def figures(smk):
     fig.error_vs_runtime(
         smk.input.metrics, scene, p.error_columns, smk.output.cost, cost_pdf, reference_seconds=ref_seconds, title=title
     )
+    if pictures:
+        reference = smk.input.reference if "reference" in smk.input.keys() else None
+        fig.multid_runs(smk.input.metrics, p, reference, pictures, picture_pdfs, title=title)
     formats = "PNG and PDF" if smk.output.pdf else "PNG"
     logging.getLogger(__name__).info("wrote %d figures (%s) in %.2f s", count, formats, process_seconds() - start)
 
