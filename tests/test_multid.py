@@ -27,9 +27,15 @@ def _velocities(ds):
 @pytest.mark.parametrize("grid, h", [("rz", 0.05), ("xyz", 0.1)])
 def test_a_uniform_gas_stays_uniform_and_at_rest(grid, h):
     """A = 0: every cell, the axis cells included, reads density 1 and stays at rest to round-off
-    (the effective measures make the deposit of the even layout exact: without them the first
-    cell along r reads about 20% low)."""
+    (the effective measures make the deposit of the even layout exact: with the geometric ones the
+    first cell along r would read 6% low at 2 particles along r, below)."""
     scene = get_scene("paper", A=1e-300, t_end=0.1)
+    if grid == "rz":  # what the correction corrects: the first annulus's top-hat share (measured 1/1.0667)
+        edges = np.linspace(0, 1, 21)
+        ratio = multid._measure(edges, True) / multid.effective_measures(edges, 2, True)
+        # and the wall's cell, whose clipped annuli weigh 0.16% differently; the cells between, none
+        assert ratio[0] == pytest.approx(16 / 15) and ratio[-1] == pytest.approx(0.9984)
+        assert np.allclose(ratio[1:-1], 1.0)
     ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid])
     assert ds.attrs["status"] == "ok"
     assert np.abs(ds["density"].values - 1.0).max() < 1e-14
@@ -42,10 +48,11 @@ def test_a_uniform_gas_stays_uniform_and_at_rest(grid, h):
 def test_mass_and_energy_are_kept_to_round_off(grid, h):
     """With the compatible gradient stage one keeps the total energy (the divergence and gradient are
     adjoint on the effective volumes and face areas), and stage two keeps mass, momentum and energy
-    (each particle's weights sum to one). Measured: energy 2e-15 (rz), 6e-14 (xyz); mass 2e-16, 1e-15.
+    (each particle's weights sum to one; its momentum balance is the next test). Measured: energy 2e-15
+    (rz), 6e-14 (xyz); mass 2e-16, 1e-15.
     The bound is 1e-12: thousands of steps of round-off, far below the paper gradient's drift
     (1.8e-5 on the same rz run; in the octant the printed gradient (P_{i+1} - P_{i-1}) / 2h is the
-    compatible one, every face factor being 1 and every effective measure h)."""
+    compatible one, every face factor being 1 and every effective measure h to round-off)."""
     scene = get_scene("paper", t_end=0.1)
     ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid], gradient="compatible")
     e, m = ds["total_energy"].values, ds["total_mass"].values
@@ -102,8 +109,9 @@ def test_z_momentum_changes_by_the_impulse_of_the_mirror_plane_and_the_wall():
 def test_planar_sod_along_an_axis_is_the_1d_planar_run(grid, h):
     """Sod along z (rz) or x (octant), uniform across: every row is the 1-D planar run with the same
     particles along the axis (2 a cell), to round-off. Not bit for bit: the deposit sums the same
-    shares in another order, and the r weights sum to one only to round-off. Measured 7e-16 (rz, h =
-    0.05) and 2e-15 (xyz); the bound 1e-12 leaves room for the steps' accumulation."""
+    shares in another order, and the r weights sum to one only to round-off. Measured 7e-16 at
+    h = 0.05 and 7e-15 at h = 0.02 (rz), 2e-15 (xyz, h = 0.05); the bound 1e-12 leaves room for the
+    steps' accumulation."""
     tau = 0.2 * h
     ds = run("sod", "pic", grid=grid, h=h, tau=tau, ppc=PPC[grid])
     one = run("sod", "pic", h=h, tau=tau, ppc=2)
@@ -152,14 +160,14 @@ def explosion():
     ref = run(scene, "lagrangian", cells=2000)
     runs = {h: run(scene, "pic", grid="rz", h=h, tau=0.2 * h / C0, ppc=4) for h in (0.04, 0.02, 0.01)}
     rows = {h: views.view_metrics(ds, scene, ref, ["shock_radius", "cavity", "profiles"]) for h, ds in runs.items()}
-    return runs, rows
+    return runs, rows, ref
 
 
 def test_the_explosion_converges_to_the_spherical_reference(explosion):
     """Angle-averaged shock radius and density profile against the 1-D reference at t = 0.35.
     Measured: shock radius error 0.195, 0.102, 0.056 (order 0.93, 0.87); L1 density 0.128, 0.095,
     0.060 (order 0.43, 0.66): first order at best, as the 1-D PIC at these coarse grids."""
-    runs, rows = explosion
+    runs, rows, _ = explosion
     hs = sorted(rows, reverse=True)
     shock = np.array([abs(rows[h]["shock_radius_err"]) for h in hs])
     l1 = np.array([rows[h]["l1_density"] for h in hs])
@@ -173,7 +181,7 @@ def test_the_axis_and_the_diagonal_agree_within_a_cell(explosion):
     """The grid's imprint: the shock radius along the axis and along the diagonal (r = z) differ by
     less than one cell at h = 0.01 (measured 0.0030 = 0.3 h; 1.0 h at h = 0.02). One cell because each
     ray locates the smeared shock's half height to within half a cell of its own samples."""
-    runs, rows = explosion
+    runs, rows, _ = explosion
     row = rows[0.01]
     assert abs(row["ray_axis_shock_radius"] - row["ray_diagonal_shock_radius"]) < 0.01
     assert row["anisotropy_shock_radius"] < 0.01
@@ -298,11 +306,26 @@ def test_the_adiabat_carrier_keeps_the_hot_cavity_on_the_rz_grid(explosion):
     reference, where the paper's PIC on the same grid is off by 60%, 38% and 55% (measured 0.70%,
     0.35%, 0.11%; shock radius 3.7% against PIC's 5.6%)."""
     scene = get_scene("paper")
-    runs, rows = explosion
-    ref = run(scene, "lagrangian", cells=2000)
+    runs, rows, ref = explosion
     ds = run(scene, "pic", grid="rz", h=0.01, tau=0.2 * 0.01 / C0, ppc=4, energy_carrier="entropy")
     row = views.view_metrics(ds, scene, ref, ["shock_radius", "cavity"])
     central = ("central_density_err", "central_temperature_err", "central_entropy_err")
     assert all(abs(row[c]) < 0.01 for c in central)
     assert all(abs(rows[0.01][c]) > 0.3 for c in central)
     assert abs(row["shock_radius_err"]) < abs(rows[0.01]["shock_radius_err"])
+
+
+def test_the_octant_keeps_its_particles_sorted_by_their_kernel_s_first_cell():
+    """Stage two writes each particle's new kernel's first cell (the sort key) in the octant too, and
+    the step leaves the particles in that order (the deposit is right in any order; the order is
+    the memory locality)."""
+    scene = get_scene("paper")
+    s = multid.initial_state(scene, 0.1, 8, "xyz")
+    keys = np.zeros(s.m.size, np.int64)
+    e0 = k.total_energy(s.rho, s.u, s.eps, s.g.vol)
+    work = (keys, s.take, s.acc, False, np.inf, 0, s.aux, s.stats)
+    code, done = k.advance(*s.advance_args(), 1e-3, scene.gamma, True, 0.0, False, False, 5, e0, 0.05, *work)
+    assert (code, done) == (k.OK, 5)
+    assert keys.max() > 0 and np.all(np.diff(keys) >= 0)
+    first = np.minimum((np.maximum(s.xs - 0.5 * 0.1, 0.0) * (1.0 / 0.1)).astype(np.int64), 9)  # as axis_weight
+    np.testing.assert_array_equal(keys, (first * s.g.strides[:, None]).sum(axis=0))

@@ -25,7 +25,9 @@ grid's pressure is built from the particles' A, and the particles move with the 
 others are refused by name (:func:`pictune.params.resolve`).
 
 The particles start ``ppc`` to a cell (ppc = s^D: s per axis), each at the centre of its 1/s^D
-sub-cell, with its sub-cell's mass and its cell's velocity and energy (as in 1-D).
+sub-cell, with its cell's average density times its sub-cell's volume as its mass and its cell's
+velocity and energy (as in 1-D); the adiabat carrier's A is the scene's state at the particle's own
+point (its own sub-interval's average for a planar scene).
 """
 
 from __future__ import annotations

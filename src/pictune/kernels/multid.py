@@ -28,10 +28,12 @@ fraction of the annulus [a, b] below the face f being (f^2 - a^2) / (b^2 - a^2))
 Boundaries: every boundary plane reflects (the axis r = 0, the mirror planes, the outer walls):
 mirror ghosts for the pressure, zero face velocity, particles reflected.
 
-Parallel loops: the cell loops and the particle loops that write only their own element run over
-``prange``; the deposit, whose particles share cells, sums each thread's particles into its own
-copy of the grid totals (``acc[t]``) and then adds the copies (no races). With one thread (the
-sweeps: one run per core) the loops run serially.
+Parallel loops: stage one's cell loops, stage two's particle loop and the grid's conversion
+(:func:`grid_from_totals`) run over ``prange``; stage two, whose particles share cells, sums each
+thread's particles into its own copy of the grid totals (``acc[t]``) and then adds the copies (no
+races). Serial: the particles' sort, the entropy carrier's grid (:func:`grid_from_entropy`, its
+detector) and the adaptive step's signal speed. With one thread (the sweeps: one run per core)
+every loop runs serially.
 """
 
 import numpy as np
@@ -401,7 +403,8 @@ def _corners3(x, y, z, h, inv_h, length, n):
 
 @njit(**_PAR)
 def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc):
-    """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells)."""
+    """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells; ``cyl``
+    unused, the signature kept alike)."""
     threads = acc.shape[0]
     count = m.shape[0]
     escaped = 0
@@ -413,7 +416,9 @@ def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, 
 
 @njit(**_FAST)
 def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi):
-    """:func:`stage_two_xyz` for particles lo to hi - 1 (as :func:`_rz_chunk`)."""
+    """:func:`stage_two_xyz` for particles lo to hi - 1, deposited into ``a`` and their new kernels'
+    first cells into ``keys`` (as :func:`_rz_chunk`, but gathering and depositing each particle's
+    eight cells directly: no run cache)."""
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(3)
     inv_h = 1.0 / h
     beta = 1.0 - alpha
@@ -442,6 +447,7 @@ def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, 
         escaped += e0 + e1 + e2
         xs[0, p], xs[1, p], xs[2, p] = x, y, z
         c, w = _corners3(x, y, z, h, inv_h, length, n)
+        keys[p] = c[0]
         mp = m[p]
         for j in range(8):
             mw = mp * w[j]
