@@ -42,6 +42,29 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
         if resolved["grid"] != "1d":
             return _run_multid(scene, resolved, out)
     raw = SOLVERS[method](scene, resolved)
+    extra = {}
+    if method == "pic":
+        extra["cells"] = raw["r"].size
+        for key in ("particles_final", "particles_per_cell_min", "splits", "merges", "shock_heat", "shock_cell_steps"):
+            extra[key] = raw[key]
+    ds = make_dataset(
+        times=scene.snapshots,
+        time_actual=raw["time_actual"],
+        r=raw["r"],
+        fields=raw["fields"],
+        total_mass=raw["total_mass"],
+        total_energy=raw["total_energy"],
+        position=raw.get("position"),
+        attrs=_attrs(method, scene, resolved, raw, extra),
+    )
+    if out is not None:
+        write(ds, out)
+    return ds
+
+
+def _attrs(method: str, scene: Scene, resolved: dict, raw: dict, extra: dict) -> dict:
+    """A run file's attributes: the method, the scene's and the solver's parameters, the cost and the
+    verdict, then the solver's own ``extra`` attributes and the energy drift."""
     verdict = raw["verdict"]
     attrs = {
         "method": method,
@@ -53,55 +76,25 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
         "status": verdict.status,
         "failure_time": verdict.failure_time,
         "failure_reason": verdict.reason,
+        **extra,
     }
-    if method == "pic":
-        attrs["cells"] = raw["r"].size
-        for key in ("particles_final", "particles_per_cell_min", "splits", "merges", "shock_heat", "shock_cell_steps"):
-            attrs[key] = raw[key]
     energy = raw["total_energy"]
     # the largest relative change of the total energy over the snapshots reached (NaN after a failure)
     attrs["energy_drift"] = float(np.nanmax(np.abs(energy / energy[0] - 1.0))) if np.isfinite(energy[0]) else np.nan
-    ds = make_dataset(
-        times=scene.snapshots,
-        time_actual=raw["time_actual"],
-        r=raw["r"],
-        fields=raw["fields"],
-        total_mass=raw["total_mass"],
-        total_energy=raw["total_energy"],
-        position=raw.get("position"),
-        attrs=attrs,
-    )
-    if out is not None:
-        write(ds, out)
-    return ds
+    return attrs
 
 
 def _run_multid(scene: Scene, resolved: dict, out) -> xr.Dataset:
     """:func:`run` on the (r, z) grid or the octant (:mod:`pictune.multid`)."""
     multid.check(scene, resolved)
     raw = multid.solve(scene, resolved)
-    verdict = raw["verdict"]
-    attrs = {
-        "method": "pic",
-        **scene.resolved(),
-        **resolved,
+    extra = {
         # the grid's geometry; the scene's own 1-D geometry (what its state is a function of) as symmetry
         "geometry": raw["grid"],
         "symmetry": scene.geometry,
-        "wall_seconds": raw["wall_seconds"],
-        "steps": raw["steps"],
-        "particles": raw["particles"],
         "particles_final": raw["particles"],
-        "particles_per_cell_min": raw["particles_per_cell_min"],
-        "cells": raw["cells"],
-        "shock_heat": raw["shock_heat"],
-        "shock_cell_steps": raw["shock_cell_steps"],
-        "status": verdict.status,
-        "failure_time": verdict.failure_time,
-        "failure_reason": verdict.reason,
+        **{key: raw[key] for key in ("particles_per_cell_min", "cells", "shock_heat", "shock_cell_steps")},
     }
-    energy = raw["total_energy"]
-    attrs["energy_drift"] = float(np.nanmax(np.abs(energy / energy[0] - 1.0))) if np.isfinite(energy[0]) else np.nan
     ds = make_dataset_multid(
         times=scene.snapshots,
         time_actual=raw["time_actual"],
@@ -111,7 +104,7 @@ def _run_multid(scene: Scene, resolved: dict, out) -> xr.Dataset:
         fields=raw["fields"],
         total_mass=raw["total_mass"],
         total_energy=raw["total_energy"],
-        attrs=attrs,
+        attrs=_attrs("pic", scene, resolved, raw, extra),
     )
     if out is not None:
         write(ds, out)
