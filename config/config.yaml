@@ -1,10 +1,11 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
 # that cross the stability boundary, plus the stiff and extreme cases, Sedov and the stiff
 # explosions with both time-step policies, and the paper's explosion on the (r, z) grid. Planned:
-# 699 PIC runs (paper 432 = 3 variants x 144, paper_rz 12 = 2 variants x 6, acoustic 105, stiff
-# 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive 18, extremes 12) in
-# 30 batch jobs, 10 bisections of the adaptive step's Courant number (stiff_a1e4_adaptive and
-# sedov_adaptive) in 2 bisection jobs, and 9 Lagrangian reference runs; 71 jobs in all.
+# 711 PIC runs (paper 432 = 3 variants x 144, paper_rz 12 = 2 variants x 6, paper_rz_1d 12,
+# acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
+# 18, extremes 12) in 32 batch jobs, 10 bisections of the adaptive step's Courant number
+# (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, 10 Lagrangian reference runs, and
+# paper_rz's carry-over table; 77 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.plan.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
@@ -56,12 +57,24 @@ scenes:
     metrics: [shock_radius, front_speed, cavity, profiles, noise]
     metric_options: {shock_from: 0.1}
     snapshot_dt: 0.01
-    sweep:
+    # Does the 1-D tuning carry over? The same sweep on the 1-D spherical grid (scene paper_rz_1d)
+    # against this one: results/paper_rz/carry_over.csv (pictune.study.carry_over).
+    carry_over: {from: paper_rz_1d}
+    sweep: &paper_rz_sweep
       variants: [pic, entropy]
       # 25 and 50 cells along each axis, 4 particles a cell (2 along each axis)
       h: [0.04, 0.02]
       sigma: [0.1, 0.2, 0.4]
       ppc: [4]
+  # paper_rz's sweep (the same points, by the YAML alias) on the 1-D spherical grid: the source of
+  # paper_rz's carry-over table.
+  paper_rz_1d:
+    problem: paper
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.01
+    sweep: *paper_rz_sweep
   acoustic:
     problem: acoustic
     reference: {method: exact}

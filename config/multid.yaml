@@ -1,19 +1,29 @@
 # The paper's explosion in more than one dimension (issue 23, section 4): on the axisymmetric (r, z)
 # grid and in the 3-D Cartesian octant, swept in h, sigma and ppc (the particles per cell in total,
 # s^2 or s^3) and judged against the 1-D spherical Lagrangian reference, on the angle-averaged
-# profile, along each ray and by the anisotropy of the shock and cavity radii over the rays.
-# Planned: 78 PIC runs (paper_rz 60 = 4 h x 5 sigma x 3 ppc, paper_3d 18 = 3 x 3 x 2) in 9 batch
-# jobs, 18 bisections of tau_max (12 + 6 (h, ppc) pairs) in 8 bisection jobs, and 2 Lagrangian
-# reference runs (one per scene); 33 jobs in all.
+# profile, along each ray and by the anisotropy of the shock and cavity radii over the rays; and
+# the same sweep on the 1-D spherical grid (scene paper_1d), whose tuning each multi-D scene's
+# carry-over table runs on its grid (results/<scene>/carry_over.csv, pictune.study.carry_over):
+# does the 1-D tuning carry over?
+# Planned: 314 PIC runs (paper_rz 90 = 2 variants x 3 h x 5 sigma x 3 ppc, paper_3d 24 = 2 x 2 x 3
+# x 2, paper_1d 200 = 2 x 4 x 5 x 5) in 6 batch jobs, 66 bisections of tau_max (18 + 8 + 40
+# (variant, h, ppc)) in 12 bisection jobs, 3 Lagrangian reference runs (one per scene) and two
+# carry-over tables; 43 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x --configfile config/multid.yaml`
 # (jobs) and the points of pictune.study.plan.plan per scene; recount after changing a sweep.
 # A multi-D particle-step costs 12 (rz) and 18 (xyz) 1-D ones in the plan
-# (pictune.study.resources.MULTID_COST_RATIO): the finest runs (rz h = 0.005 ppc 16, 640,000
-# particles; xyz h = 0.025 ppc 27, 1.7 million) take minutes each, within max_wall_seconds. The
-# bisection jobs ask for the bound of their worst course (hours; docs/study.md, "What each job asks
-# for"), as config/paper.yaml's do.
+# (pictune.study.resources.MULTID_COST_RATIO). The sweep stops at 100 cells along each axis in
+# (r, z) (160,000 particles at ppc 16) and 25 in the octant (422,000 at ppc 27), so that the study
+# runs on two cores in well under an hour (its time: docs/findings.md, "In more than one
+# dimension"); h = 0.005 in (r, z) (640,000 particles at ppc 16) and h = 0.025 in the octant
+# (1.7 million at ppc 27) take minutes a run: add them to the sweeps (and to paper_1d's) on a
+# cluster (profiles/slurm).
 batch_seconds: 60
 figure_formats: [png]
+variants:
+  # Particles that keep their adiabat (docs/methods.md, "The adiabat carrier"), with the paper's
+  # top-hat kernel and PIC velocities.
+  entropy: {energy_carrier: entropy}
 limits:
   max_wall_seconds: 1200
 scenes:
@@ -27,10 +37,11 @@ scenes:
     snapshot_dt: 0.01
     boundary: {enabled: true, tolerance: 0.05}
     tuning: {enabled: true, reference_point: {h: 0.01, ppc: 4}}
+    carry_over: {from: paper_1d}
     sweep:
-      variants: [pic]
-      # From 25 to 200 cells along each axis.
-      h: [0.04, 0.02, 0.01, 0.005]
+      variants: [pic, entropy]
+      # From 25 to 100 cells along each axis.
+      h: [0.04, 0.02, 0.01]
       # Courant numbers on c0 = 5/3; the CFL limit of the initial state sits at sigma = 0.32 (the
       # hot spot's sound speed is 3.2 c0), and the 1-D boundary near it: the sweep crosses both.
       sigma: [0.1, 0.2, 0.3, 0.4, 0.6]
@@ -44,9 +55,25 @@ scenes:
     snapshot_dt: 0.01
     boundary: {enabled: true, tolerance: 0.05}
     tuning: {enabled: true, reference_point: {h: 0.04, ppc: 8}}
+    carry_over: {from: paper_1d}
     sweep:
-      variants: [pic]
-      # From 20 to 40 cells along each axis (h = 0.025 with ppc 27: 1.7 million particles).
-      h: [0.05, 0.04, 0.025]
+      variants: [pic, entropy]
+      # 20 and 25 cells along each axis.
+      h: [0.05, 0.04]
       sigma: [0.1, 0.3, 0.6]
       ppc: [8, 27]
+  # Every (variant, h, sigma, ppc) of paper_rz and paper_3d on the 1-D spherical grid, with the same
+  # particles per cell in total (carry_over's default ppc rule 'total').
+  paper_1d:
+    problem: paper
+    reference: {method: lagrangian, cells: 2000}
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.01
+    boundary: {enabled: true, tolerance: 0.05}
+    tuning: {enabled: true, reference_point: {h: 0.01, ppc: 4}}
+    sweep:
+      variants: [pic, entropy]
+      h: [0.05, 0.04, 0.02, 0.01]
+      sigma: [0.1, 0.2, 0.3, 0.4, 0.6]
+      ppc: [4, 8, 9, 16, 27]

@@ -1,6 +1,7 @@
 """The Snakemake workflow: DAGs of the shipped configs, an end-to-end run of config/test.yaml in a
 temporary folder, and configs that must be refused before any job runs."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -57,7 +58,7 @@ def dry_runs(tmp_path_factory):
     seconds; they are started together when the first test asks, two at a time (the machine's two
     cores), and each test waits for its own and judges it. {name: (folder, finished process)}."""
     runs = {}
-    for name in ("test.yaml", "config.yaml", "paper.yaml"):
+    for name in ("test.yaml", "config.yaml", "paper.yaml", "multid.yaml"):
         runs[name] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), ROOT / "config" / name)
     # the default study (no --configfile), as given and with one key overridden
     runs["default"] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), None)
@@ -111,11 +112,21 @@ def test_dry_run_of_the_test_study_plans_the_jobs_counted_by_hand(dry_runs):
     assert planned_jobs(out) == TEST_YAML_JOBS
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml"])
+def _header_counts(path) -> tuple[int, int]:
+    """(PIC runs, jobs in all) that the comment at the top of a shipped config claims."""
+    head = "\n".join(line[2:] for line in path.read_text().splitlines() if line.startswith("#"))
+    head = " ".join(head.split())
+    runs, jobs = re.search(r"(\d+) PIC (?:sweep )?runs", head), re.search(r"(\d+) jobs in all", head)
+    assert runs and jobs, f"{path.name}'s header gives no 'N PIC runs' or 'N jobs in all'"
+    return int(runs.group(1)), int(jobs.group(1))
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml", "multid.yaml"])
 def test_dry_run_builds_the_dag_with_every_point_in_a_batch(dry_runs, name):
     """The shipped studies plan; every point of their sweeps (counted by arithmetic on the YAML
     file itself: per scene, variant and h, the tau or sigma values times the ppc values) is in
-    exactly one batch, and the DAG has one sweep_batch job per batch of the plan."""
+    exactly one batch, and the DAG has one sweep_batch job per batch of the plan. The runs and
+    jobs that the config's own header claims are those."""
     _, out = _dry(dry_runs, name)
     assert out.returncode == 0, out.stderr[-2000:]
     cfg = load(ROOT / "config" / name)
@@ -131,6 +142,7 @@ def test_dry_run_builds_the_dag_with_every_point_in_a_batch(dry_runs, name):
     ids = [(sp.name, p.id) for sp in plans.values() for batch in sp.batches.values() for p in batch]
     assert len(ids) == len(set(ids)) == points
     assert planned_jobs(out)["sweep_batch"] == sum(len(sp.batches) for sp in plans.values())
+    assert _header_counts(ROOT / "config" / name) == (points, sum(planned_jobs(out).values()))
 
 
 def test_config_overrides_apply_on_top_of_the_default_study(dry_runs):

@@ -92,6 +92,34 @@ rule tuning:
         "../scripts/tuning.py"
 
 
+rule carry_over:
+    """A multi-D scene against the 1-D scene it names (config key carry_over): does the 1-D tuning
+    carry over? (pictune.study.carry_over)"""
+    input:
+        unpack(carry_over_input),
+    output:
+        csv=paths.CARRY_OVER,
+        md="reports/{scene}/carry_over.md",
+        html=report(
+            "reports/{scene}/carry_over.html",
+            caption="../report/carry_over.rst",
+            category="{scene}",
+            subcategory="summary",
+            labels={"scene": "{scene}", "figure": "carry-over of the 1-D tuning"},
+        ),
+    log:
+        "results/{scene}/logs/carry_over.log",
+    benchmark:
+        "results/{scene}/benchmarks/carry_over.tsv"
+    threads: 1
+    resources:
+        **job_resources("table"),
+    params:
+        code=code("carry_over"),
+    script:
+        "../scripts/carry_over.py"
+
+
 rule summary:
     """The paper's question and this run's answer, in numbers from the tables."""
     input:

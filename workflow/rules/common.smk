@@ -109,6 +109,21 @@ def boundary_input(wildcards):
     return {"boundary": paths.of(paths.BOUNDARY, scene=wildcards.scene)} if PLANS[wildcards.scene].boundary else {}
 
 
+def carry_over_input(wildcards):
+    """A multi-D scene's metrics and its 1-D source's, and their boundaries where they bisect."""
+    plan = PLANS[wildcards.scene]
+    source = PLANS[plan.carry_over["from"]]
+    out = {
+        "metrics": paths.of(paths.METRICS, scene=plan.name),
+        "source_metrics": paths.of(paths.METRICS, scene=source.name),
+    }
+    if plan.boundary:
+        out["boundary"] = paths.of(paths.BOUNDARY, scene=plan.name)
+    if source.boundary:
+        out["source_boundary"] = paths.of(paths.BOUNDARY, scene=source.name)
+    return out
+
+
 def boundary_batch_files(wildcards):
     return [
         paths.of(paths.BOUNDARY_MANIFEST, scene=wildcards.scene, batch=b)
@@ -157,6 +172,8 @@ def all_outputs():
                 out.append(f"reports/{name}/summary.md")
         if p.tuning:
             out.append(paths.of(paths.TUNING, scene=name))
+        if p.carry_over:
+            out += [paths.of(paths.CARRY_OVER, scene=name), f"reports/{name}/carry_over.md"]
         if p.paper_figures:
             stamp = time_stamp(p)
             out += expand(

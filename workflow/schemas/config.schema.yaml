@@ -243,6 +243,30 @@ $defs:
             properties:
               h: {description: Cell size., type: number, exclusiveMinimum: 0, default: 0.005}
               ppc: {description: Particles per cell., type: integer, minimum: 1, default: 8}
+      carry_over:
+        description: >
+          On a multi-D scene (grid 'rz' or 'xyz'): does the 1-D tuning carry over? 'from' names a
+          1-D scene of this study with the same problem and overrides that sweeps every (variant,
+          h, sigma) of this scene at the counterpart ppc; results/{scene}/carry_over.csv and
+          reports/{scene}/carry_over.md compare, per (variant, h, ppc) and over the whole sweep,
+          the 1-D tuned run run on this grid against this grid's own tuned run
+          (pictune.study.carry_over).
+        type: object
+        additionalProperties: false
+        required: [from]
+        properties:
+          from: {description: The 1-D scene whose tuning is carried over., type: string}
+          ppc:
+            description: >
+              The counterpart of a multi-D ppc s^D in 1-D: 'total' (the same particles per cell,
+              s^D) or 'per_axis' (s, the same particle spacing along each axis).
+            type: string
+            default: total
+          tolerance:
+            description: The tuning carries over where the grid's run at the 1-D sigma is stable and its combined error is within this (relative) of the grid's best.
+            type: number
+            minimum: 0
+            default: 0.1
       paper_figures:
         description: Draw the paper's Fig. 1, Fig. 2 and the radius time series (needs a Lagrangian reference and tuning).
         type: boolean

@@ -31,10 +31,15 @@ def _run(row, columns) -> str:
     return f"{row['variant']}, h {row['h']:g}, {step}, ppc {int(row['ppc'])} ({errs}; {row['wall_seconds']:.2g} s)"
 
 
-def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None) -> list[str]:
+def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None, carry_over_csv=None) -> list[str]:
     """The headline of one scene, as reStructuredText lines."""
     m = pd.read_csv(metrics_csv)
     lines = [f"- **{plan.name}** (`{plan.name}`_): {_counts(m)}."]
+    if carry_over_csv:
+        from .carry_over import verdict
+
+        texts = verdict(pd.read_csv(carry_over_csv), plan)
+        lines += [f"  Carry-over from {plan.carry_over['from']}: {text}" for text in texts]
     if boundary_csv:
         b = pd.read_csv(boundary_csv)
         ranges = [
@@ -63,7 +68,7 @@ def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None
 
 
 def tables(plans: dict) -> dict:
-    """{scene: {"metrics": path, and "boundary", "tuning" where the scene has them}}: the tables
+    """{scene: {"metrics": path, and "boundary", "tuning", "carry_over" where the scene has them}}: the tables
     the front page reads (rule headline's inputs)."""
     out = {}
     for name, p in plans.items():
@@ -72,6 +77,8 @@ def tables(plans: dict) -> dict:
             out[name]["boundary"] = paths.of(paths.BOUNDARY, scene=name)
         if p.tuning:
             out[name]["tuning"] = paths.of(paths.TUNING, scene=name)
+        if p.carry_over:
+            out[name]["carry_over"] = paths.of(paths.CARRY_OVER, scene=name)
     return out
 
 
@@ -90,7 +97,7 @@ def headline(plans: dict, inputs: dict, out_rst) -> str:
     ]
     for name, plan in plans.items():
         f = inputs[name]
-        lines += scene_lines(plan, f["metrics"], f.get("boundary"), f.get("tuning"))
+        lines += scene_lines(plan, f["metrics"], f.get("boundary"), f.get("tuning"), f.get("carry_over"))
     text = "\n".join(lines) + "\n"
     output.write_text(out_rst, text)
     return text

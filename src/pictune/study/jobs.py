@@ -207,6 +207,24 @@ def tuning(smk):
     analysis.tuning(p, smk.input.metrics, smk.output[0], smk.input.get("boundary"))
 
 
+def carry_over(smk):
+    from . import carry_over as table
+
+    p = _setup(smk)
+    i, source = smk.input, p.carry_over["from"]
+    table.write(
+        p,
+        _plans(smk, source)[source],
+        i.metrics,
+        i.source_metrics,
+        smk.output.csv,
+        smk.output.md,
+        smk.output.html,
+        i.get("boundary"),
+        i.get("source_boundary"),
+    )
+
+
 def summary(smk):
     from . import analysis
 

@@ -98,6 +98,7 @@ class ScenePlan:
     paper_figures: bool = False
     step_axis: str = "sigma"  # the sweep's step axis: 'tau' (steps given) or 'sigma' (Courant numbers given)
     grid: str = "1d"  # the grid of every run of the scene: '1d', 'rz' or 'xyz' (config key scenes.<name>.grid)
+    carry_over: dict | None = None  # a multi-D scene's carry-over settings (pictune.study.carry_over), or None
 
     @property
     def multid(self) -> bool:

@@ -13,6 +13,7 @@ BOUNDARY_MANIFEST = "results/{scene}/boundary/{batch}.csv"  # a bisection job's 
 BOUNDARY_RUNS = "results/{scene}/runs/boundary-{batch}"
 BOUNDARY = "results/{scene}/boundary.csv"
 TUNING = "results/{scene}/tuning.csv"
+CARRY_OVER = "results/{scene}/carry_over.csv"  # a multi-D scene's table against its 1-D source
 
 
 def of(pattern: str, **wildcards) -> str:
@@ -28,4 +29,5 @@ def manifests(plan) -> list:
 
 
 __all__ = ["REFERENCE", "MANIFEST", "RUNS", "METRICS", "BOUNDARY_MANIFEST", "BOUNDARY_RUNS", "BOUNDARY", "TUNING"]
+__all__ += ["CARRY_OVER"]
 __all__ += ["of", "manifests"]

@@ -35,6 +35,11 @@ def plan(config: dict, root: Path | None = None) -> dict:
             plans[name] = scene_plan(name, sc, config, variants, root)
     if not plans:
         raise ConfigError("config key 'scenes': no scene is enabled; enable at least one")
+    for name, sp in plans.items():  # a multi-D scene's 1-D source must be planned first
+        if sp.carry_over is not None:
+            from .carry_over import check  # pandas: only for a study that asks for a carry-over
+
+            sp.carry_over = check(f"scenes.{name}", sp, plans)
     return plans
 
 
@@ -92,6 +97,8 @@ def scene_plan(name: str, sc: dict, config: dict, variants: dict, root=None) -> 
             if col not in sp.table_error_columns:
                 valid = ", ".join(sp.table_error_columns)
                 raise invalid(f"{key}.tuning", col, f"an error column of this scene: {valid}")
+    if sc.get("carry_over"):
+        sp.carry_over = dict(sc["carry_over"])  # checked against the other scenes by plan()
     sp.paper_figures = bool(sc.get("paper_figures", False))
     if sp.paper_figures and (not sp.has_reference_run or not sp.tuning):
         raise invalid(f"{key}.paper_figures", True, "true only with a Lagrangian reference and tuning enabled")
