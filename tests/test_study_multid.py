@@ -62,6 +62,14 @@ def test_the_grid_is_a_scene_key_not_a_variant_or_sweep_option():
     refused(lambda: config(sweep=sweep), "scenes.s.sweep.pic.grid", "scenes.<scene>.grid")
 
 
+def test_threads_is_refused_in_a_variant_and_a_sweep_each_run_of_a_sweep_takes_one_core():
+    cfg = config(grid="rz")
+    cfg["variants"] = {"fast": {"threads": 2}}
+    refused(cfg, "variants.fast.threads", "2", "one core", "pictune run --threads")
+    sweep = {**SCENE["sweep"], "pic": {"threads": 2}}
+    refused(lambda: config(grid="rz", sweep=sweep), "scenes.s.sweep.pic.threads", "one core")
+
+
 def test_what_the_multid_solver_does_not_extend_is_refused_naming_the_variant_and_option():
     cfg = config(grid="rz")
     cfg["variants"] = {"quadratic": {"kernel": "quadratic"}}

@@ -27,6 +27,13 @@ def check_option(key: str, name: str, value):
         raise invalid(
             f"{key}.grid", value, "not set here: the grid is a scene's key (scenes.<scene>.grid), for all its variants"
         )
+    if name == "threads":  # a sweep's parallelism is its points side by side, one core each
+        raise invalid(
+            f"{key}.threads",
+            value,
+            "not set in a study: each run of a sweep takes one core (the jobs run side by side); "
+            "threads is for a single large run (pictune run --threads)",
+        )
     try:
         return PIC[name].check(value)
     except ParameterError as exc:
