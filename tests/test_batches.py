@@ -137,12 +137,12 @@ def test_the_expected_cost_of_small_runs_worked_by_hand():
 def test_the_bound_a_batch_asks_for_is_above_the_expected_cost_where_its_margin_is_smallest():
     """The expectation sizes batches, the bound (point_seconds, 100 ns a particle-step and 0.5 s a
     run) is what a job asks for and what a batch refuses points by, so every point's bound must be
-    at least its expected cost. The bound has no per-step term, so its margin is smallest where a
-    step's fixed work (5 us) outweighs its particles: few particles, many steps. This sweep spans
-    the shipped studies' corners, down to h = 0.1 with one particle per cell (10 particles: a bound
-    of 1 us a step against 5.07 us expected) and sigma = 0.01 (config/test.yaml's extremes scene).
-    Measured: the smallest ratio is 6.4, at h = 0.005, sigma = 0.01, ppc 1 (200 particles, 35000
-    steps: 0.73 s against 0.115 s); a point of 10 particles and more than 1.1e5 steps would fail.
+    at least its expected cost. Its margin is smallest where a step's fixed work (50 us in the
+    bound, 5 us expected) outweighs its particles: few particles, many steps. This sweep spans the
+    shipped studies' corners, down to h = 0.1 with one particle per cell (10 particles) and sigma =
+    0.01 (config/test.yaml's extremes scene). Measured: the smallest ratio is 11.5, at h = 0.005,
+    sigma = 0.01, ppc 1 (200 particles, 35000 steps: 1.32 s against 0.115 s); without the bound's
+    per-step term it was 6.4 there, and a point of 10 particles and more than 1.1e5 steps failed.
     No floor takes part (the 60 s a job, the one minute of a request)."""
     cfg = _config()
     cfg["scenes"]["paper"]["sweep"] = {"h": [0.1, 0.05, 0.02, 0.005, 0.000625], "sigma": [0.01, 0.2, 2.0],

@@ -5,6 +5,7 @@ grid's dimensions; and a tiny (r, z) scene runs through the batch code path (pic
 anisotropies' columns."""
 
 import copy
+import math
 
 import numpy as np
 import pandas as pd
@@ -110,8 +111,10 @@ def test_the_cost_model_counts_the_grids_dimensions():
             n = round(1.0 / p.h)
             assert (p.h, p.tau, p.ppc) == (q.h, q.tau, q.ppc) and p.dims == d
             assert resources.cells(p, 1.0) == n**d and resources.cells(q, 1.0) == n
-            solver = resources.point_seconds(plans[grid], p) - resources.SECONDS_PER_RUN
-            solver_1d = resources.point_seconds(plans[base], q) - resources.SECONDS_PER_RUN
+            # the particle-steps' share: without the run's and its steps' fixed costs (the same on any grid)
+            fixed = resources.SECONDS_PER_RUN + math.ceil(0.35 / p.tau) * resources.US_PER_STEP * 1e-6
+            solver = resources.point_seconds(plans[grid], p) - fixed
+            solver_1d = resources.point_seconds(plans[base], q) - fixed
             assert solver == pytest.approx(n ** (d - 1) * resources.MULTID_COST_RATIO[d] * solver_1d, rel=1e-12)
             snapshots = plans[grid].speeds[3]
             mb = (

@@ -367,12 +367,13 @@ def test_every_job_asks_for_resources_that_cover_what_it_used(study):
 
 def test_the_requests_of_large_jobs_are_the_cost_model_s_worked_by_hand():
     """Each job's request, worked out by hand from the cost model's stated figures
-    (pictune.study.resources: 100 ns a particle-step or zone-step, 0.5 s a run, 60 s a job, a
+    (pictune.study.resources: 100 ns a particle-step or zone-step, 50 us a step, 0.5 s a run, 60 s a job, a
     margin of 2, 144 bytes a particle and 64 a cell and snapshot, a base of 512 MB for solver jobs
     and figures and 320 MB for tables; 0.05 s of tables or 0.2 s of figures and 0.05 MB a row), on
     jobs large enough that the one-minute and base floors do not decide the result: a tenfold
     error in any of the per-particle, per-zone or per-row figures changes every number below (by
-    hand, e.g. the batch: 100 ns -> 10 ns gives 3 minutes, -> 1 us 33 minutes). The test study's
+    hand, e.g. the batch: 100 ns -> 10 ns gives 3 minutes, -> 1 us 33 minutes; and the batch of
+    many steps: 50 us a step -> 5 us gives 3 minutes, -> 500 us 12 minutes). The test study's
     jobs (test above) are too small for that: their requests are the floors."""
     from pictune.study import resources
 
@@ -389,17 +390,30 @@ def test_the_requests_of_large_jobs_are_the_cost_model_s_worked_by_hand():
                 "sweep": {"variants": ["pic"], "h": [0.000625], "sigma": [0.02], "ppc": [32]},
             },
             "many": {"problem": "paper", "metrics": ["shock_radius"], "sweep": {"variants": ["pic"], **many}},
+            "steps": {
+                "problem": "paper",
+                "reference": {"method": "lagrangian", "cells": 20000},
+                "metrics": ["shock_radius"],
+                "snapshots": [0.0, 0.35],
+                "sweep": {"variants": ["pic"], "h": [0.1], "sigma": [1e-5], "ppc": [1]},
+            },  # fmt: skip
         },
     }
     plans = plan(validate(cfg, root=ROOT), root=ROOT)
     big = plans["big"]
     (batch,) = big.batches
     # The sweep batch: one point, 1600 cells of 32 particles (51200), tau = sigma h / c0 = 0.02 x
-    # 0.000625 / (5/3) = 7.5e-6, ceil(0.35 / 7.5e-6) = 46667 steps: 2.3894e9 particle-steps, 238.94 s
-    # (below max_wall_seconds, 900), + 0.5 s a run + 60 s a job = 299.44 s, x 2 = 598.9 s: 10 minutes.
+    # 0.000625 / (5/3) = 7.5e-6, ceil(0.35 / 7.5e-6) = 46667 steps: 2.3894e9 particle-steps, 238.94 s,
+    # and 46667 steps at 50 us, 2.33 s (241.27 s, below max_wall_seconds, 900), + 0.5 s a run + 60 s
+    # a job = 301.77 s, x 2 = 603.5 s: 11 minutes.
     # Memory: 51200 x 144 B = 7.3728 MB and 1600 x 2 snapshots x 64 B = 0.2048 MB, x 2 = 15.16 MB
     # above 512: 528 MB.
-    assert resources.batch(big, batch) == {"runtime": 10, "mem_mb": 528, "cpus_per_task": 1}
+    assert resources.batch(big, batch) == {"runtime": 11, "mem_mb": 528, "cpus_per_task": 1}
+    # The batch of many steps: 10 cells of 1 particle, tau = 1e-5 x 0.1 / (5/3) = 6e-7, ceil(0.35 /
+    # 6e-7) = 583334 steps: 5.83e6 particle-steps, 0.58 s, and 583334 steps at 50 us, 29.17 s, + 0.5 s
+    # + 60 s = 90.25 s, x 2 = 180.5 s: 4 minutes.
+    (batch,) = plans["steps"].batches
+    assert resources.batch(plans["steps"], batch)["runtime"] == 4
     # The reference: 20000 zones, steps 2 x t_end x max(c + |v|) x zones / (cfl x length) = 2 x 0.35
     # x 5.2705 x 20000 / 0.4 = 184466 (max(c + |v|) = c0 sqrt(1 + A) = (5/3) sqrt(10) at the hot
     # centre): 3.689e9 zone-steps, 368.9 s, + 60 s = 428.9 s, x 2 = 857.9 s: 15 minutes. Memory: 20000

@@ -18,15 +18,15 @@ from .model import Point, ScenePlan
 # Cost of one particle-step of the PIC step: measured 6 to 45 ns over the variants at (20000, 32)
 # and (200, 4) (make bench, keys pic and variants); 100 ns bounds them on a slower node.
 NS_PER_PARTICLE_STEP = 100.0
-# Not in the bound yet: a run's fixed work each step, which outweighs its particles' on small grids.
-# Measured 6.4 to 22.7 us a step (medians of 3 runs; the most, 23.4 us, XPIC(5)): the paper scene on
-# 10 cells of 1 particle, 35000 steps, every variant of config/paper.yaml, the adaptive step (3130
-# steps) and the compatible gradient, at commit d4f70b6, machine load 5.3 on 2 cores, each by
+# A run's fixed work each step, which outweighs its particles' on small grids: measured 6.4 to 22.7
+# us a step (medians of 3 runs; the most, 23.4 us, XPIC(5)): the paper scene on 10 cells of 1
+# particle, 35000 steps, every variant of config/paper.yaml, the adaptive step (3130 steps) and the
+# compatible gradient, at commit d4f70b6, machine load 5.3 on 2 cores, each by
 #   .venv/bin/python -c "from pictune.run import run; ds = run('paper', 'pic', h=0.1, ppc=1,
 #   tau=1e-5, **OPTIONS); print(ds.attrs['wall_seconds'] / ds.attrs['steps'])"
-# with the variant's OPTIONS. A bound of 50 us a step would raise a run of 10 particles and 35000
-# steps from 0.035 s of particle-steps to 1.8 s, and the requests tests/test_workflow.py works out
-# by hand (its batch of 46667 steps from 10 to 11 minutes), so it waits for those to be redone.
+# with the variant's OPTIONS; 50 us bounds them on a slower node (the same grid's step on every grid:
+# a multi-D step's fixed work is not scaled by MULTID_COST_RATIO).
+US_PER_STEP = 50.0
 # A multi-D grid's particle-step costs this many 1-D particle-steps (both bounds and expectations are
 # scaled by it; a grid's cells are (L / h)^D and its particles ppc (L / h)^D: cells()). Measured as
 # the ratio of wall seconds per particle-step (solver time, the run's wall_seconds over particles x
@@ -88,11 +88,12 @@ def cells(point: Point, length: float) -> int:
 
 def point_seconds(plan: ScenePlan, point: Point) -> float:
     """Upper estimate of one run's solver time: planned particle-steps at NS_PER_PARTICLE_STEP
-    (times MULTID_COST_RATIO on a multi-D grid), capped by the run's limits (max_steps,
-    max_wall_seconds)."""
+    (times MULTID_COST_RATIO on a multi-D grid) and steps at US_PER_STEP, capped by the run's
+    limits (max_steps, max_wall_seconds)."""
     cmax, length, t_end, _ = _speeds(plan)
     ns = NS_PER_PARTICLE_STEP * MULTID_COST_RATIO[point.dims]
-    seconds = cells(point, length) * point.ppc * _steps(point, cmax, t_end, plan.limits) * ns * 1e-9
+    steps = _steps(point, cmax, t_end, plan.limits)
+    seconds = steps * (cells(point, length) * point.ppc * ns * 1e-9 + US_PER_STEP * 1e-6)
     return min(seconds, plan.limits.get("max_wall_seconds", 900.0)) + SECONDS_PER_RUN
 
 
