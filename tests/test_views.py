@@ -9,6 +9,7 @@ import pytest
 import xarray as xr
 
 from pictune import metrics, plots, results, views
+from pictune.grid import AXES
 from pictune.scenes import get_scene
 from pictune.study.evaluate import lagrangian_reference
 
@@ -21,7 +22,7 @@ def synthetic(geometry, n, state, symmetry="spherical", times=(0.0, 0.35)):
     ``state(pos, t)`` at their centres (density, pressure, velocity: one array per dim, in the
     file's order), and the exact geometric cell volumes."""
     h = 1.0 / n
-    dims = views.DIMS[geometry]
+    dims = AXES[geometry]
     centres = (np.arange(n) + 0.5) * h
     pos = np.meshgrid(*[centres] * len(dims), indexing="ij")
     if geometry == "rz":
@@ -142,7 +143,7 @@ def test_shells_hold_their_exact_volume(geometry, n, tol):
         volume, part = np.full(n**3, h**3), np.pi / 6.0
     held = np.bincount(shell, volume[cell] * share, n)
     np.testing.assert_allclose(held, part * (e[1:] ** 3 - e[:-1] ** 3), rtol=tol, atol=0)
-    far = radius(np.meshgrid(*[e[1:]] * len(views.DIMS[geometry]), indexing="ij")).ravel()
+    far = radius(np.meshgrid(*[e[1:]] * len(AXES[geometry]), indexing="ij")).ravel()
     shared = np.bincount(cell, share, far.size)
     np.testing.assert_allclose(shared[far <= 1.0], 1.0, rtol=0, atol=1e-12)
 
@@ -183,7 +184,7 @@ def moment_violations(geometry, n):
 def centre_binned(geometry, n, h):
     """The shares of the tempting alternative: each cell wholly in the shell its centre lies in."""
     c = (np.arange(n) + 0.5) * h
-    r = radius(np.meshgrid(*[c] * len(views.DIMS[geometry]), indexing="ij")).ravel()
+    r = radius(np.meshgrid(*[c] * len(AXES[geometry]), indexing="ij")).ravel()
     shell = np.floor(r / h).astype(np.int64)
     keep = shell < n
     return shell[keep], np.arange(r.size)[keep], np.ones(keep.sum())
@@ -205,7 +206,7 @@ def angle_average_bound(geometry, n, f1, f2, r):
     weighted mean of the cells' f(R_c)), with M1, M2 at their bounds and max |f''| over the cells
     a shell can hold, R_c within (1 + sqrt(D)) h / 2 of R_s."""
     h = 1.0 / n
-    reach = (1.0 + np.sqrt(len(views.DIMS[geometry]))) * h / 2.0
+    reach = (1.0 + np.sqrt(len(AXES[geometry]))) * h / 2.0
     near = r[:, None] + np.linspace(-reach, reach, 41)[None]
     curvature = np.abs(f2(np.abs(near))).max(axis=1)
     return np.abs(f1(r)) * MARGIN * M1[geometry] * h * h / r + 0.5 * curvature * MARGIN * M2 * h * h
@@ -332,7 +333,7 @@ def test_the_average_weights_by_volume_and_by_mass(geometry):
     1 + 1/2), is asserted to be outside the tolerance at every shell from R = 0.2."""
     n = SIZES[geometry]
     h = 1.0 / n
-    axis = views.DIMS[geometry].index("z" if geometry == "rz" else "x")
+    axis = AXES[geometry].index("z" if geometry == "rz" else "x")
     g = lambda p: p[axis] ** 2 / radius(p) ** 2
     state = lambda p, t: dict(
         density=1.0 + g(p),
@@ -479,7 +480,7 @@ def test_a_planar_state_is_its_profile_along_the_axis(geometry):
     the axis ray are the profile at the cell centres to round-off, with the velocity along the axis;
     other rays are refused by name, and view_metrics writes no anisotropy."""
     n = SIZES[geometry]
-    axis = views.DIMS[geometry].index(views.PLANAR_AXIS[geometry])
+    axis = AXES[geometry].index(views.PLANAR_AXIS[geometry])
     rho = lambda s: 1.0 - 0.5 * np.tanh((s - 0.5) / 0.05)
     speed = lambda s: 0.3 * np.sin(np.pi * s)
     state = lambda p, t: dict(

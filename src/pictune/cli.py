@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .grid import AXES
 from .params import METHODS, REQUIRED, ParameterError, resolve
 from .scenes import SceneError, get_scene, scene_names, valid_overrides
 
@@ -228,8 +229,8 @@ def _plot(args) -> int:
     from .plots import multid, profiles, save, snapshot_time
 
     t = snapshot_time(datasets[0], args.time)
-    if datasets[0].attrs.get("grid", "1d") in ("rz", "xyz"):
-        if len(datasets) > 2 or any(d.attrs.get("grid", "1d") in ("rz", "xyz") for d in datasets[1:]):
+    if datasets[0].attrs.get("grid", "1d") in AXES:
+        if len(datasets) > 2 or any(d.attrs.get("grid", "1d") in AXES for d in datasets[1:]):
             raise CLIError("a multi-D run is drawn alone or with one 1-D reference run after it")
         try:
             fig = multid(datasets[0], args.field, t, reference=datasets[1] if len(datasets) > 1 else None)

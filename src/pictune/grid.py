@@ -1,6 +1,20 @@
-"""The fixed grid's one rule about h: it divides the domain into a whole number of cells."""
+"""The grids a run may use, and the fixed grid's one rule about h: it divides the domain into a
+whole number of cells."""
 
 from __future__ import annotations
+
+# The multi-D grids (pictune.multid): each one's axes in the order its fields are stored (C order,
+# the last fastest) and its cylindrical axis, if any. '1d' is the scene's own geometry (spherical or
+# planar, one axis). The one home of these facts: the run parameter ``grid``, the solver, the views
+# and the study's cost model read them here.
+AXES = {"rz": ("z", "r"), "xyz": ("x", "y", "z")}
+CYLINDRICAL = {"rz": "r", "xyz": None}
+GRIDS = ("1d", *AXES)
+
+
+def dims(grid: str) -> int:
+    """Spatial dimensions of ``grid`` (one of :data:`GRIDS`)."""
+    return 1 if grid == "1d" else len(AXES[grid])
 
 
 class GridError(ValueError):
@@ -22,4 +36,4 @@ def cell_count(length: float, h: float) -> int:
     return int(round(n))
 
 
-__all__ = ["GridError", "cell_count"]
+__all__ = ["AXES", "CYLINDRICAL", "GRIDS", "GridError", "cell_count", "dims"]

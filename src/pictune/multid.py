@@ -40,7 +40,7 @@ import numpy as np
 
 from . import status as st
 from .gas import pressure, temperature
-from .grid import cell_count
+from .grid import AXES, CYLINDRICAL, cell_count, dims
 from .kernels import multid as k
 from .params import ParameterError
 from .scenes import Scene
@@ -48,20 +48,11 @@ from .scenes import Scene
 # Particle-steps per call of the kernel (about 0.1 to 0.3 s), so the wall-time limit is checked often.
 _CHUNK_PARTICLE_STEPS = 10_000_000
 
-GRIDS = {
-    # stored axes in order, the cylindrical one (or None), and the velocity components' names
-    "rz": {"axes": ("z", "r"), "cyl": "r"},
-    "xyz": {"axes": ("x", "y", "z"), "cyl": None},
-}
 
 # Gauss-Legendre points per axis of the cell averages of a spherical scene's state: 4 points give
 # the hot spot's averages to better than 1e-9 relative at h = r_h / 5 (the coarsest grid studied),
 # where 8 points change them by less (the 1-D scenes use 8 along one axis).
 _GAUSS_POINTS = 4
-
-
-def dims(grid: str) -> int:
-    return len(GRIDS[grid]["axes"])
 
 
 def per_axis(ppc: int, grid: str) -> int:
@@ -129,8 +120,8 @@ def mesh(scene: Scene, h: float, grid: str, ppc: int) -> Mesh:
     """The grid of spacing h for ``grid`` on the scene's [0, L]^D (h must divide L: :func:`pictune.grid.cell_count`)."""
     n = cell_count(scene.length, h)
     edges = np.linspace(0.0, scene.length, n + 1)
-    axes = GRIDS[grid]["axes"]
-    cyl = axes.index(GRIDS[grid]["cyl"]) if GRIDS[grid]["cyl"] else -1
+    axes = AXES[grid]
+    cyl = axes.index(CYLINDRICAL[grid]) if CYLINDRICAL[grid] else -1
     s = per_axis(ppc, grid)
     mu = np.array([effective_measures(edges, s, d == cyl) for d in range(len(axes))])
     phi = np.array([2.0 * np.pi * edges if d == cyl else np.ones(n + 1) for d in range(len(axes))])
@@ -316,7 +307,7 @@ def solve(scene: Scene, p: dict) -> dict:
     snaps = np.asarray(scene.snapshots)
     snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)
     time_actual = snaps.copy() if adaptive else snap_steps * p["tau"]
-    names = ["density", "specific_internal_energy"] + [f"velocity_{a}" for a in GRIDS[grid]["axes"]]
+    names = ["density", "specific_internal_energy"] + [f"velocity_{a}" for a in AXES[grid]]
     out = {name: np.full((snaps.size, *g.shape), np.nan) for name in names}
     total_mass = np.full(snaps.size, np.nan)
     total_energy = np.full(snaps.size, np.nan)
@@ -346,7 +337,7 @@ def solve(scene: Scene, p: dict) -> dict:
             break
         out["density"][j] = s.rho.reshape(g.shape)
         out["specific_internal_energy"][j] = s.eps.reshape(g.shape)
-        for a, axis in enumerate(GRIDS[grid]["axes"]):
+        for a, axis in enumerate(AXES[grid]):
             out[f"velocity_{axis}"][j] = s.u[a].reshape(g.shape)
         total_mass[j] = float(np.dot(s.rho, g.vol))
         total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(s.rho, s.u, s.eps, g.vol)
@@ -359,7 +350,7 @@ def solve(scene: Scene, p: dict) -> dict:
                          minlength=g.n**d)  # fmt: skip
     return dict(
         grid=grid,
-        axes=GRIDS[grid]["axes"],
+        axes=AXES[grid],
         centres=g.centres,
         cell_volume=g.vol.reshape(g.shape),
         fields=out,

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .grid import AXES, GRIDS
+
 
 class ParameterError(ValueError):
     """An unknown, missing or invalid solver parameter; ``key`` names it."""
@@ -220,7 +222,7 @@ PIC = {
             "the grid the method runs on: '1d' (the scene's own geometry, spherical or planar), 'rz' (the "
             "axisymmetric (r, z) grid on [0, L]^2: axis and mirror plane z = 0, walls at r = L and z = L) or "
             "'xyz' (the 3-D Cartesian octant [0, L]^3 with three mirror planes): pictune.multid",
-            choices=("1d", "rz", "xyz"),
+            choices=GRIDS,
         ),
         Param(
             "threads",
@@ -374,7 +376,7 @@ def resolve(method: str, params: dict) -> dict:
                 "'blend' or 'xpic' with 'entropy'",
             )
     if method == "pic":
-        _only_with(params, out, ("threads",), "grid", ("rz", "xyz"), "grid = 'rz' or 'xyz'")
+        _only_with(params, out, ("threads",), "grid", tuple(AXES), "grid = 'rz' or 'xyz'")
         if out["grid"] != "1d":
             _check_multid(out)
     if method == "pic" and out["transfer"] != "blend":

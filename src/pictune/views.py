@@ -56,16 +56,17 @@ import numpy as np
 import xarray as xr
 
 from . import gas
+from .grid import AXES
 from .results import make_dataset
 from .study import columns
 from .study.evaluate import evaluate, lagrangian_reference
 
-# The spatial dims of each geometry in the run file's order, and the axis a planar state varies along.
-DIMS = {"rz": ("z", "r"), "xyz": ("x", "y", "z")}
+# The axis a planar state varies along (each geometry's spatial dims, in the run file's order:
+# pictune.grid.AXES).
 PLANAR_AXIS = {"rz": "z", "xyz": "x"}
 
 _S2, _S3 = 1.0 / np.sqrt(2.0), 1.0 / np.sqrt(3.0)
-# Each ray's unit direction, its components in the order of DIMS[geometry].
+# Each ray's unit direction, its components in the order of AXES[geometry].
 RAYS = {
     "rz": {"axis": (1.0, 0.0), "plane": (0.0, 1.0), "diagonal": (_S2, _S2)},
     "xyz": {"axis": (1.0, 0.0, 0.0), "plane": (_S2, _S2, 0.0), "diagonal": (_S3, _S3, _S3)},
@@ -105,12 +106,12 @@ class Grid:
 def grid(ds: xr.Dataset) -> Grid:
     """The multi-D run's uniform grid, checked against its coordinates."""
     geometry = ds.attrs.get("geometry")
-    if geometry not in DIMS:
-        raise ViewError(f"not a multi-D run: geometry {geometry!r}; valid: {', '.join(DIMS)}")
+    if geometry not in AXES:
+        raise ViewError(f"not a multi-D run: geometry {geometry!r}; valid: {', '.join(AXES)}")
     symmetry = ds.attrs.get("symmetry")
     if symmetry not in ("spherical", "planar"):
         raise ViewError(f"multi-D run with symmetry {symmetry!r}; valid: spherical, planar")
-    dims = DIMS[geometry]
+    dims = AXES[geometry]
     if ds["density"].dims != ("time", *dims):
         raise ViewError(f"geometry {geometry!r} stores its fields on {('time', *dims)}, not {ds['density'].dims}")
     h, length = float(ds.attrs["h"]), float(ds.attrs["length"])
@@ -183,7 +184,7 @@ def shell_shares(geometry: str, n: int, h: float) -> tuple:
         beyond R = n h (that part is in no shell).
     """
     edges = np.arange(n + 1) * h
-    lo = [a.ravel() for a in np.meshgrid(*[edges[:-1]] * len(DIMS[geometry]), indexing="ij")]
+    lo = [a.ravel() for a in np.meshgrid(*[edges[:-1]] * len(AXES[geometry]), indexing="ij")]
     hi = [a + h for a in lo]
     near, far = (np.sqrt(sum(a * a for a in corner)) for corner in (lo, hi))
     first = np.floor(near / h + 1e-9).astype(np.int64)  # the innermost shell the cell reaches

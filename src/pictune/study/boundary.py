@@ -18,10 +18,11 @@ import logging
 
 import pandas as pd
 
+from ..grid import dims
 from ..stability import variant_sigma_max
 from .bisection import find_tau_max
 from .evaluate import evaluate, evaluate_point, reference_values
-from .model import GRID_DIMS, Point, ScenePlan
+from .model import Point, ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
 
@@ -75,7 +76,7 @@ def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
     # The linear estimate (docs/stability.md), in the local Courant number; per variant. On a multi-D
     # grid, that of a plane wave along an axis: the 1-D estimate at the particles per cell along an
     # axis, s = ppc^(1/D) (the grid is the tensor product of the 1-D one)
-    sigma_vn = variant_sigma_max(round(ppc ** (1.0 / GRID_DIMS[plan.grid])), options)
+    sigma_vn = variant_sigma_max(round(ppc ** (1.0 / dims(plan.grid))), options)
     row = {
         "scene": plan.name,
         "variant": q.variant,

@@ -28,10 +28,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..grid import dims
 from . import output
 from .analysis import _markdown, _table, combined_error, summary_html
 from .errors import invalid
-from .model import GRID_DIMS, ScenePlan
+from .model import ScenePlan
 from .tables import write_csv
 
 RULES = ("total", "per_axis")
@@ -44,8 +45,7 @@ def counterpart_ppc(ppc: int, grid: str, rule: str = "total") -> int:
     rule 'total', s under 'per_axis'."""
     if rule == "total":
         return int(ppc)
-    d = GRID_DIMS[grid]
-    return int(round(ppc ** (1.0 / d)))
+    return int(round(ppc ** (1.0 / dims(grid))))
 
 
 def _sigmas(plan: ScenePlan) -> dict:

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..grid import GridError, cell_count
+from ..grid import GRIDS, GridError, cell_count, dims
 from ..params import ParameterError, resolve
 from ..problems import METRICS, PROBLEMS, SERIES_METRICS
 from ..scenes import SceneError
 from .errors import ConfigError, invalid
-from .model import GRID_DIMS
 
 
 def reference(key: str, sc: dict, root) -> dict:
@@ -115,9 +114,9 @@ def grid(key: str, sc: dict, scene, sweep: dict) -> str:
     be s^D (s particles along each axis, :func:`pictune.multid.per_axis`) and the problem's initial
     state point-wise (:meth:`pictune.scenes.Scene.point_state`)."""
     value = sc.get("grid", "1d")
-    if value not in GRID_DIMS:
-        raise invalid(f"{key}.grid", value, ", ".join(GRID_DIMS))
-    d = GRID_DIMS[value]
+    if value not in GRIDS:
+        raise invalid(f"{key}.grid", value, ", ".join(GRIDS))
+    d = dims(value)
     if d == 1:
         return value
     for ppc in sweep["ppc"]:

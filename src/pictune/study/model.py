@@ -13,12 +13,10 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ..grid import dims
 from ..scenes import get_scene
 from .columns import error_columns
 from .ids import exact_id, short
-
-# Spatial dimensions of each grid a scene may run on (config key scenes.<name>.grid).
-GRID_DIMS = {"1d": 1, "rz": 2, "xyz": 3}
 
 
 @dataclass(frozen=True)
@@ -46,7 +44,7 @@ class Point:
     @property
     def dims(self) -> int:
         """Spatial dimensions of the run's grid: cells (L / h)^dims, particles ppc (L / h)^dims."""
-        return GRID_DIMS[self.grid]
+        return dims(self.grid)
 
     @property
     def adaptive(self) -> bool:
@@ -171,4 +169,4 @@ class ScenePlan:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-__all__ = ["GRID_DIMS", "Point", "Pair", "ScenePlan"]
+__all__ = ["Point", "Pair", "ScenePlan"]
