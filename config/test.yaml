@@ -1,5 +1,6 @@
 # A tiny study for the tests: both kinds of reference, a scene without a shock, a stable and an
-# unstable corner of the sweep. Runs in seconds.
+# unstable corner of the sweep, a scene on the (r, z) grid and its carry-over table. Runs in
+# seconds.
 batch_size: 4
 # The paper's PIC and one blend of PIC and FLIP; paper and acoustic sweep both, the others PIC only.
 variants:
@@ -61,3 +62,28 @@ scenes:
       h: [0.1]
       sigma: [0.01, 2.0]
       ppc: [1]
+  # The paper's explosion on a 10 x 10 (r, z) grid to t = 0.15 and the same sweep in 1-D (by the
+  # YAML alias): the multi-D path, its figure and the carry-over table through the workflow (and on
+  # SLURM: make test-cluster).
+  paper_rz:
+    problem: paper
+    grid: rz
+    overrides: {t_end: 0.15}
+    reference: {method: lagrangian, cells: 400}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.05
+    carry_over: {from: paper_rz_1d}
+    sweep: &paper_rz_sweep
+      variants: [pic]
+      h: [0.1]
+      sigma: [0.1, 0.2]
+      ppc: [4]
+  paper_rz_1d:
+    problem: paper
+    overrides: {t_end: 0.15}
+    reference: {method: lagrangian, cells: 400}
+    metrics: [shock_radius, cavity, profiles]
+    metric_options: {shock_from: 0.1}
+    snapshot_dt: 0.05
+    sweep: *paper_rz_sweep

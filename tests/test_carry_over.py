@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from pictune.study import carry_over
+from pictune.study.checks import counterpart_ppc
 from pictune.study.errors import ConfigError
 from pictune.study.headline import scene_lines
 from pictune.study.plan import plan
@@ -71,7 +72,7 @@ def test_the_per_axis_rule_asks_for_s_particles_in_1d_and_a_bad_rule_is_refused(
     refused(study(md=md), "h 0.05", "ppc 2")  # the 1-D scene sweeps ppc 4 only; per_axis wants 2
     ok = plan(study(md=md, one={"sweep": {**SCENE["sweep"], "ppc": [2]}}))
     assert ok["md"].carry_over["ppc"] == "per_axis"
-    assert carry_over.counterpart_ppc(27, "xyz", "per_axis") == 3 and carry_over.counterpart_ppc(9, "rz") == 9
+    assert counterpart_ppc(27, "xyz", "per_axis") == 3 and counterpart_ppc(9, "rz") == 9
     refused(study(md={"carry_over": {"from": "one", "ppc": "cells"}}), "scenes.md.carry_over.ppc", "'cells'", "total")
 
 

@@ -345,7 +345,8 @@ def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp
     from pictune.study.plan import plan
     from pictune.study.schema import validate
 
-    # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 1.2e9 particle-steps
+    # sigma 2 fails at once; sigma 0.02 on 1600 cells x 16 ppc is 46667 steps of 25600 particles:
+    # 1.19e9 particle-steps at 100 ns and 46667 steps at 50 us, 119.5 + 2.3 + 0.5 s = 122 s planned
     cfg = _one_batch({"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]})
     p = plan(validate(cfg, root=ROOT), root=tmp_path)["paper"]
     ((batch, points),) = p.batches.items()
@@ -359,7 +360,7 @@ def test_a_batch_keeps_within_its_time_limit_and_records_what_it_did_not_run(tmp
         rows = df.set_index("sigma")
         assert rows.loc[2.0, "status"] != sweep.NOT_RUN and rows.loc[2.0, "run_file"]
         assert rows.loc[0.02, "status"] == sweep.NOT_RUN
-        assert "planned cost (120 s at most) exceeds what is left" in rows.loc[0.02, "failure_reason"]
+        assert "planned cost (122 s at most) exceeds what is left" in rows.loc[0.02, "failure_reason"]
         assert "the job's time limit (30 s)" in rows.loc[0.02, "failure_reason"]
         assert "--set-resources sweep_batch:runtime" in rows.loc[0.02, "failure_reason"]
     a, b = (next((tmp_path / f"runs{i}").glob("*.nc")) for i in (0, 1))

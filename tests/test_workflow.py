@@ -86,12 +86,14 @@ def _dry(dry_runs, name):
 # The jobs of config/test.yaml, counted by hand from that file (batch_size 4; every point is
 # expected to take well under a second, so batch_seconds never splits a batch there):
 TEST_YAML_JOBS = {
-    "reference": 3,  # paper, stiff, extremes; acoustic and sedov are judged by their exact solutions
+    # paper, stiff, extremes, paper_rz, paper_rz_1d; acoustic and sedov are judged by their exact solutions
+    "reference": 5,
     # paper: one per variant (pic, blend; 4 points each); acoustic: one per variant (3 points);
-    # stiff, sedov, extremes: PIC only, one each (2 points)
-    "sweep_batch": 7,
-    "metrics": 5,  # one per scene
-    **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes")},
+    # stiff, sedov, extremes, paper_rz, paper_rz_1d: PIC only, one each (2 points)
+    "sweep_batch": 9,
+    "metrics": 7,  # one per scene
+    **{f"figures_{s}": 1 for s in ("paper", "acoustic", "stiff", "sedov", "extremes", "paper_rz", "paper_rz_1d")},
+    "carry_over": 1,  # paper_rz from paper_rz_1d
     # paper: (variant, h, ppc) = (pic or blend, 0.02 or 0.01, 4), a job per variant (its two
     # bisections are expected to take well under batch_seconds)
     "boundary_batch": 2,
@@ -257,6 +259,21 @@ def test_a_scene_without_shock_has_no_shock_columns_or_maps(study):
     assert not (study / "results" / "acoustic" / "reference.nc").exists()  # the exact solution serves
 
 
+def test_the_rz_scene_has_its_picture_and_its_carry_over_table(study):
+    """paper_rz (10 x 10 cells) ran on the (r, z) grid; its carry-over table has a row for its one
+    (variant, h, ppc) and one over the sweep, both from the two scenes' metrics tables."""
+    rz = pd.read_csv(study / "results" / "paper_rz" / "metrics.csv")
+    assert len(rz) == 2 and set(rz["grid"]) == {"rz"} and (rz["particles"] == 400).all()
+    one = pd.read_csv(study / "results" / "paper_rz_1d" / "metrics.csv")
+    assert len(one) == 2 and (one["particles"] == 40).all()
+    table = pd.read_csv(study / "results" / "paper_rz" / "carry_over.csv")
+    assert list(table["kind"]) == ["pair", "overall"] and set(table["sigma_1d"].dropna()) <= {0.1, 0.2}
+    assert (study / "reports" / "paper_rz" / "carry_over.md").read_text().startswith("# Scene paper_rz")
+    picture = study / "reports" / "paper_rz" / "multid_pic.png"
+    assert picture.read_bytes()[:8] == PNG and picture.stat().st_size > 5000
+    assert "Carry-over from paper_rz_1d" in (study / "reports" / "headline.rst").read_text()
+
+
 def test_second_run_executes_nothing(study):
     again = snakemake(study, "-n", config=study / "test.yaml")
     assert again.returncode == 0
@@ -298,7 +315,8 @@ def test_report_renders(study):
     # valid reStructuredText: no warning (Snakemake adds the scenes' link targets)
     from docutils.core import publish_parts
 
-    targets = "".join(f"\n.. _{scene}: #\n" for scene in ("paper", "acoustic", "stiff", "sedov", "extremes"))
+    scenes = yaml.safe_load((study / "test.yaml").read_text())["scenes"]
+    targets = "".join(f"\n.. _{scene}: #\n" for scene in scenes)
     publish_parts(front + targets, writer="html", settings_overrides={"halt_level": 2, "report_level": 5})
 
 

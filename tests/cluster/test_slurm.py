@@ -97,7 +97,7 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
     local, cluster, out = local_and_cluster
     assert "slurm" in (out.stdout + out.stderr).lower()  # the jobs went through the executor
     a, b = _tables(local), _tables(cluster)
-    assert a.keys() == b.keys() and len(a) == 5
+    assert a.keys() == b.keys() and len(a) == 7  # the tiny (r, z) scene and its 1-D twin among them
     skip = {"wall_seconds", "run_mtime_ns", "run_bytes"}  # timing and file stamps differ by nature
     for scene in a:
         x, y = a[scene], b[scene]
@@ -110,7 +110,7 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
                 np.testing.assert_allclose(x[col], y[col], rtol=1e-12, atol=0, equal_nan=True, err_msg=f"{scene}.{col}")
             else:
                 assert x[col].fillna("").astype(str).equals(y[col].fillna("").astype(str)), (scene, col)
-    for f in ("results/paper/boundary.csv", "results/paper/tuning.csv"):
+    for f in ("results/paper/boundary.csv", "results/paper/tuning.csv", "results/paper_rz/carry_over.csv"):
         x, y = pd.read_csv(local / f), pd.read_csv(cluster / f)
         if "kind" in x:  # the tuning's cheapest runs are chosen by wall time: only the best runs are exact
             x, y = (d[d["kind"] == "best_for_ppc"].reset_index(drop=True) for d in (x, y))
@@ -120,7 +120,8 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
             if c not in skip and (pd.api.types.is_float_dtype(x[c]) or pd.api.types.is_integer_dtype(x[c]))
         ]
         np.testing.assert_allclose(x[cols], y[cols], rtol=1e-12, equal_nan=True, err_msg=f)
-    for f in ("reports/headline.rst", "reports/paper/fig2_t035.png", "results/paper/metrics.nc"):
+    for f in ("reports/headline.rst", "reports/paper/fig2_t035.png", "results/paper/metrics.nc",
+              "reports/paper_rz/multid_pic.png"):  # fmt: skip
         assert (cluster / f).is_file(), f
 
 
@@ -258,7 +259,7 @@ def _one_batch(sweep):
 
 def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_runtime_finishes(tmp_path):
     """A batch asked to fit in 1 minute (--set-resources) solves the point that fits and records the
-    other (1.2e9 particle-steps, 120 s at most by the plan) as not_run with the reason: the study
+    other (1.2e9 particle-steps and 46667 steps, 122 s at most by the plan) as not_run with the reason: the study
     completes. Run again with the plan's runtime, the batch reruns (its runtime is a param), takes
     the solved point from the cache and solves the other."""
     cfg = _one_batch({"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]})

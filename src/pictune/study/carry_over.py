@@ -5,7 +5,8 @@ A multi-D scene names a 1-D scene of the same study (``carry_over: {from: <scene
 the same problem at the same (variant, h, sigma) and at the counterpart of each ppc: the same
 particles per cell in total (``ppc: total``, the default: the same cost per cell), or the same
 particles along each axis (``ppc: per_axis``: s for s^D, the same particle spacing along a ray).
-:func:`counterpart_ppc` is that mapping and :func:`check` the plan's check of it.
+:func:`pictune.study.checks.counterpart_ppc` is that mapping and
+:func:`pictune.study.checks.carry_over` the plan's check of it.
 
 Per (variant, h, ppc) the table gives the sigma that the 1-D sweep tunes (the smallest combined
 error of its stable runs), the multi-D run at that sigma (stable or not, its combined error and
@@ -28,71 +29,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..grid import dims
 from . import output
 from .analysis import _markdown, _table, combined_error, summary_html
-from .errors import invalid
+from .checks import CARRY_OVER_DEFAULTS as DEFAULTS
+from .checks import counterpart_ppc
 from .model import ScenePlan
 from .tables import write_csv
 
-RULES = ("total", "per_axis")
-DEFAULTS = {"ppc": "total", "tolerance": 0.1}
 KEY = ["variant", "h", "ppc"]
-
-
-def counterpart_ppc(ppc: int, grid: str, rule: str = "total") -> int:
-    """The 1-D ppc whose runs stand for a multi-D ppc (s^D on ``grid``): ``ppc`` itself under the
-    rule 'total', s under 'per_axis'."""
-    if rule == "total":
-        return int(ppc)
-    return int(round(ppc ** (1.0 / dims(grid))))
-
-
-def _sigmas(plan: ScenePlan) -> dict:
-    """{(variant, h, ppc): set of sigma (rounded to 12 digits)} of every point of ``plan``."""
-    out = {}
-    for p in plan.points:
-        out.setdefault((p.variant, p.h, p.ppc), set()).add(round(p.sigma, 12))
-    return out
-
-
-def check(key: str, plan: ScenePlan, plans: dict) -> dict:
-    """The checked ``carry_over`` settings of multi-D scene ``plan`` against the study's ``plans``:
-    the source scene exists, is 1-D, solves the same problem with the same overrides, and sweeps
-    every (variant, h, sigma) of ``plan`` at the counterpart ppc. Raises
-    :class:`~pictune.study.errors.ConfigError` naming the key, the value and what is valid."""
-    cfg = {**DEFAULTS, **plan.carry_over}
-    source = cfg.get("from")
-    if not plan.multid:
-        raise invalid(f"{key}.carry_over", dict(plan.carry_over), "only on a scene whose grid is 'rz' or 'xyz'")
-    if cfg["ppc"] not in RULES:
-        raise invalid(f"{key}.carry_over.ppc", cfg["ppc"], ", ".join(RULES))
-    if not (isinstance(cfg["tolerance"], (int, float)) and cfg["tolerance"] >= 0):
-        raise invalid(f"{key}.carry_over.tolerance", cfg["tolerance"], "a number >= 0 (relative)")
-    one_d = [n for n, p in plans.items() if not p.multid]
-    if source not in plans or plans[source].multid:
-        valid = f"an enabled 1-D scene of this study: {', '.join(one_d) or 'none'}"
-        raise invalid(f"{key}.carry_over.from", source, valid)
-    src = plans[source]
-    if (src.problem, src.overrides) != (plan.problem, plan.overrides):
-        raise invalid(
-            f"{key}.carry_over.from",
-            source,
-            f"a 1-D scene of the same problem and overrides ({plan.problem!r}, {plan.overrides}); "
-            f"{source!r} solves ({src.problem!r}, {src.overrides})",
-        )
-    have = _sigmas(src)
-    for (variant, h, ppc), sigmas in sorted(_sigmas(plan).items()):
-        ppc1 = counterpart_ppc(ppc, plan.grid, cfg["ppc"])
-        missing = sorted(sigmas - have.get((variant, h, ppc1), set()))
-        if missing:
-            raise invalid(
-                f"{key}.carry_over.from",
-                source,
-                f"a 1-D scene that sweeps every point of {plan.name!r} at its counterpart ppc ({cfg['ppc']}); "
-                f"{source!r} has no run of variant {variant!r} at h {h:g}, ppc {ppc1}, sigma {missing[0]:g}",
-            )
-    return cfg
 
 
 def _errors(df: pd.DataFrame, columns) -> pd.DataFrame:
@@ -255,4 +199,4 @@ def write(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, o
     return df
 
 
-__all__ = ["RULES", "DEFAULTS", "counterpart_ppc", "check", "table", "verdict", "write"]
+__all__ = ["table", "verdict", "write"]

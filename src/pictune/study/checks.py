@@ -137,6 +137,67 @@ def grid(key: str, sc: dict, scene, sweep: dict) -> str:
     return value
 
 
+# A multi-D scene's carry-over (config key carry_over, pictune.study.carry_over): the 1-D ppc that
+# stands for a multi-D ppc s^D, and the defaults.
+CARRY_OVER_RULES = ("total", "per_axis")
+CARRY_OVER_DEFAULTS = {"ppc": "total", "tolerance": 0.1}
+
+
+def counterpart_ppc(ppc: int, grid: str, rule: str = "total") -> int:
+    """The 1-D ppc whose runs stand for a multi-D ppc (s^D on ``grid``): ``ppc`` itself under the
+    rule 'total', s under 'per_axis'."""
+    if rule == "total":
+        return int(ppc)
+    return int(round(ppc ** (1.0 / dims(grid))))
+
+
+def _sigmas(plan) -> dict:
+    """{(variant, h, ppc): set of sigma (rounded to 12 digits)} of every point of ``plan``."""
+    out = {}
+    for p in plan.points:
+        out.setdefault((p.variant, p.h, p.ppc), set()).add(round(p.sigma, 12))
+    return out
+
+
+def carry_over(key: str, plan, plans: dict) -> dict:
+    """The checked ``carry_over`` settings of multi-D scene ``plan`` against the study's ``plans``:
+    the source scene exists, is 1-D, solves the same problem with the same overrides, and sweeps
+    every (variant, h, sigma) of ``plan`` at the counterpart ppc. Raises
+    :class:`~pictune.study.errors.ConfigError` naming the key, the value and what is valid."""
+    cfg = {**CARRY_OVER_DEFAULTS, **plan.carry_over}
+    source = cfg.get("from")
+    if not plan.multid:
+        raise invalid(f"{key}.carry_over", dict(plan.carry_over), "only on a scene whose grid is 'rz' or 'xyz'")
+    if cfg["ppc"] not in CARRY_OVER_RULES:
+        raise invalid(f"{key}.carry_over.ppc", cfg["ppc"], ", ".join(CARRY_OVER_RULES))
+    if not (isinstance(cfg["tolerance"], (int, float)) and cfg["tolerance"] >= 0):
+        raise invalid(f"{key}.carry_over.tolerance", cfg["tolerance"], "a number >= 0 (relative)")
+    one_d = [n for n, p in plans.items() if not p.multid]
+    if source not in plans or plans[source].multid:
+        valid = f"an enabled 1-D scene of this study: {', '.join(one_d) or 'none'}"
+        raise invalid(f"{key}.carry_over.from", source, valid)
+    src = plans[source]
+    if (src.problem, src.overrides) != (plan.problem, plan.overrides):
+        raise invalid(
+            f"{key}.carry_over.from",
+            source,
+            f"a 1-D scene of the same problem and overrides ({plan.problem!r}, {plan.overrides}); "
+            f"{source!r} solves ({src.problem!r}, {src.overrides})",
+        )
+    have = _sigmas(src)
+    for (variant, h, ppc), sigmas in sorted(_sigmas(plan).items()):
+        ppc1 = counterpart_ppc(ppc, plan.grid, cfg["ppc"])
+        missing = sorted(sigmas - have.get((variant, h, ppc1), set()))
+        if missing:
+            raise invalid(
+                f"{key}.carry_over.from",
+                source,
+                f"a 1-D scene that sweeps every point of {plan.name!r} at its counterpart ppc ({cfg['ppc']}); "
+                f"{source!r} has no run of variant {variant!r} at h {h:g}, ppc {ppc1}, sigma {missing[0]:g}",
+            )
+    return cfg
+
+
 def project_file(key, path, root) -> Path:
     """A path inside the project (relative to ``root``, the project folder) that exists."""
     root = Path(root or ".").resolve()

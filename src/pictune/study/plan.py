@@ -37,9 +37,7 @@ def plan(config: dict, root: Path | None = None) -> dict:
         raise ConfigError("config key 'scenes': no scene is enabled; enable at least one")
     for name, sp in plans.items():  # a multi-D scene's 1-D source must be planned first
         if sp.carry_over is not None:
-            from .carry_over import check  # pandas: only for a study that asks for a carry-over
-
-            sp.carry_over = check(f"scenes.{name}", sp, plans)
+            sp.carry_over = checks.carry_over(f"scenes.{name}", sp, plans)
     return plans
 
 
