@@ -40,8 +40,10 @@ report: reports/report.html
 reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/*.md) $(CONFIG)
 	$(SNAKEMAKE) --report $@
 
+# The test files run side by side on the machine's cores (pytest-xdist; a file's tests stay in one
+# worker, so a module's fixtures are made once): a test suite of mostly one-core work.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(CORES) --dist loadfile
 
 # A real single-node SLURM on this machine (root, Debian's packages), the test study through the
 # executor plugin against a local run, then the daemons stopped (tests/cluster/run.sh).

@@ -32,7 +32,7 @@ def test_study_md_gives_the_figure_formats_the_configs_ask_for():
 
 
 def test_verification_md_says_once_what_make_test_runs_as_the_makefile_runs_it():
-    """docs/verification.md's intro: `make test` runs `pytest -q` on `tests/`, the slow tests
+    """docs/verification.md's intro: `make test` runs pytest (with its options) on `tests/`, the slow tests
     included. Said once (the intro said it twice), and true of the Makefile's test recipe and of
     pytest's settings in pyproject.toml (no marker deselects the slow tests)."""
     text = re.sub(r"\s+", " ", (ROOT / "docs" / "verification.md").read_text())
