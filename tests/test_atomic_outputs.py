@@ -334,18 +334,34 @@ def test_a_crash_in_any_write_leaves_each_output_old_or_new(writer, inputs, tmp_
 IN_PLACE = {
     "Path.write_text": lambda path: path.write_text("<html>new page</html>\n" * 100),
     "DataFrame.to_csv": lambda path: pd.DataFrame({"a": range(1000)}).to_csv(path, index=False),
-    "pictune.plots.save": lambda path: plots.save(plt.subplots()[0], path, False),
+    "Figure.savefig": lambda path: plt.subplots()[0].savefig(path),
 }
 
 
 @pytest.mark.parametrize("how", list(IN_PLACE))
 def test_the_injected_crash_catches_an_in_place_write(how, tmp_path):
     """The test above can fail: a file written in place is left neither old nor new by the crash."""
-    path = tmp_path / ("x.png" if "save" in how else "x.txt")
+    path = tmp_path / ("x.png" if "savefig" in how else "x.txt")
     path.write_bytes(b"the old file\n")
     with crash_at(1), pytest.raises(InjectedCrash):
         IN_PLACE[how](path)
     assert path.read_bytes() != b"the old file\n"
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_plots_save_which_pictune_plot_calls_leaves_each_file_old_or_new(n, tmp_path):
+    """pictune.plots.save (the CLI's `pictune plot` and every study figure) under a crash in its
+    first (the PNG) or second (the PDF) file: that file is the old one, the one before it new, and
+    no temporary file is left."""
+    old = {ext: f"the old {ext}\n".encode() for ext in ("png", "pdf")}
+    for ext, data in old.items():
+        (tmp_path / f"x.{ext}").write_bytes(data)
+    with crash_at(n), pytest.raises(InjectedCrash):
+        plots.save(plt.subplots()[0], tmp_path / "x.png")
+    assert (tmp_path / "x.pdf").read_bytes() == old["pdf"]
+    png = (tmp_path / "x.png").read_bytes()
+    assert png == old["png"] if n == 1 else png.startswith(b"\x89PNG")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.pdf", "x.png"]
 
 
 def test_a_write_removes_the_temporaries_a_killed_writer_left(tmp_path):
@@ -360,9 +376,10 @@ def test_a_write_removes_the_temporaries_a_killed_writer_left(tmp_path):
     assert (tmp_path / "metrics.csv").read_text() == "a\n1\n"
 
 
-def test_a_figure_saved_atomically_has_the_bytes_plots_save_writes(tmp_path):
-    """pictune.study.figures.save only moves pictune.plots.save's files into place: the same PNG and
-    PDF bytes."""
+def test_a_figure_saved_atomically_has_the_bytes_savefig_writes_in_place(tmp_path):
+    """pictune.plots.save (and the study's figures.save, which calls it) writes through a temporary
+    file with the format given, not taken from the name: the same PNG and PDF bytes as matplotlib's
+    savefig writes to the named files with the same options."""
 
     def figure():
         fig, ax = plt.subplots(figsize=(3, 2))
@@ -370,7 +387,14 @@ def test_a_figure_saved_atomically_has_the_bytes_plots_save_writes(tmp_path):
         ax.set_title("a figure")
         return fig
 
-    plots.save(figure(), tmp_path / "direct.png")
-    figures.save(figure(), tmp_path / "atomic.png")
+    fig = figure()
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+    fig.savefig(tmp_path / "direct.png", metadata={"Software": None}, bbox_inches=bbox)
+    fig.savefig(tmp_path / "direct.pdf", metadata={"CreationDate": None, "Producer": None, "Creator": None},
+                bbox_inches=bbox)  # fmt: skip
+    plt.close(fig)
+    plots.save(figure(), tmp_path / "atomic.png")
+    figures.save(figure(), tmp_path / "study.png")
     for ext in ("png", "pdf"):
-        assert (tmp_path / f"atomic.{ext}").read_bytes() == (tmp_path / f"direct.{ext}").read_bytes()
+        direct = (tmp_path / f"direct.{ext}").read_bytes()
+        assert (tmp_path / f"atomic.{ext}").read_bytes() == direct == (tmp_path / f"study.{ext}").read_bytes()

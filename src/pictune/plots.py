@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .atomic import atomic_write  # noqa: E402
 from .results import profile  # noqa: E402
 
 STYLE = {
@@ -50,20 +51,26 @@ COLOURS = ("k", "tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 def save(fig, out_png, out_pdf=None, tight=True):
     """Write PNG and PDF without timestamps: the PDF next to the PNG unless given, none when
-    ``out_pdf`` is False. ``tight``: crop to the drawn content (one layout pass more); a figure
-    laid out with fixed margins saves without it."""
+    ``out_pdf`` is False; each atomically (:func:`pictune.atomic.atomic_write`: a crash leaves the
+    old file or the new one, never a half-written one), making the folder. ``tight``: crop to the
+    drawn content (one layout pass more); a figure laid out with fixed margins saves without it.
+    The figure is closed, whatever happens."""
     out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    bbox = None
-    if tight:
-        # The tight bounding box once for both files (bbox_inches="tight" would lay the figure out
-        # again for each), padded as savefig pads it.
-        bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
-    fig.savefig(out_png, metadata={"Software": None}, bbox_inches=bbox)
-    if out_pdf is not False:
-        out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
-        fig.savefig(out_pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None}, bbox_inches=bbox)
-    plt.close(fig)
+    try:
+        bbox = None
+        if tight:
+            # The tight bounding box once for both files (bbox_inches="tight" would lay the figure
+            # out again for each), padded as savefig pads it.
+            bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+        # the format given: the temporary file's name has no suffix to take it from
+        png = {"format": "png", "metadata": {"Software": None}, "bbox_inches": bbox}
+        atomic_write(out_png, lambda tmp: fig.savefig(tmp, **png), make_folder=True)
+        if out_pdf is not False:
+            out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
+            pdf = {"format": "pdf", "metadata": {"CreationDate": None, "Producer": None, "Creator": None}}
+            atomic_write(out_pdf, lambda tmp: fig.savefig(tmp, **pdf, bbox_inches=bbox), make_folder=True)
+    finally:
+        plt.close(fig)
 
 
 def variant_label(attrs) -> str:

@@ -8,8 +8,6 @@ deterministic content, each file atomically (:func:`save`).
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -29,19 +27,15 @@ from .columns import label as column_label  # noqa: E402
 
 
 def save(fig, out_png, out_pdf=None, tight=True) -> None:
-    """:func:`pictune.plots.save` (PNG, and PDF beside it unless ``out_pdf`` is False), each file
-    written atomically: drawn by it into a private temporary folder (it takes a file's format from
-    its suffix, which the atomic write's temporary names lack), then copied into place through
-    :func:`pictune.study.output.write`. A crash leaves each file old or new, never half-written."""
+    """:func:`pictune.plots.save` (PNG, and PDF beside it unless ``out_pdf`` is False, each written
+    atomically: a crash leaves each file old or new, never half-written), after removing what a
+    killed writer of the same files left (:func:`pictune.study.output.clear`)."""
     out_png = Path(out_png)
     out_pdf = False if out_pdf is False else Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
-    with tempfile.TemporaryDirectory(prefix="pictune-figure-") as folder:
-        drawn = {out_png: Path(folder) / "figure.png"}
-        if out_pdf:
-            drawn[out_pdf] = Path(folder) / "figure.pdf"
-        plots.save(fig, drawn[out_png], drawn.get(out_pdf, False), tight=tight)
-        for out, src in drawn.items():
-            output.write(out, lambda tmp, src=src: shutil.copyfile(src, tmp))
+    for out in (out_png, out_pdf):
+        if out:
+            output.clear(out)
+    plots.save(fig, out_png, out_pdf, tight=tight)
 
 
 STATUS_STYLE = {

@@ -16,11 +16,16 @@ from pathlib import Path
 from ..atomic import atomic_write, remove_leftovers
 
 
-def write(path, write_to: Callable[[Path], object]) -> Path:
-    """Produce ``path`` by ``write_to(tmp)`` into a temporary file, then rename it (making the folder)."""
+def clear(path) -> None:
+    """Remove the temporary files a killed writer of ``path`` left beside it."""
     path = Path(path)
     if path.parent.is_dir():
         remove_leftovers(path.parent, path.name)
+
+
+def write(path, write_to: Callable[[Path], object]) -> Path:
+    """Produce ``path`` by ``write_to(tmp)`` into a temporary file, then rename it (making the folder)."""
+    clear(path)
     return atomic_write(path, write_to, make_folder=True)
 
 
@@ -29,4 +34,4 @@ def write_text(path, text: str) -> Path:
     return write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
-__all__ = ["write", "write_text"]
+__all__ = ["clear", "write", "write_text"]
