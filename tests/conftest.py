@@ -27,3 +27,16 @@ def paper_refs():
 @pytest.fixture
 def scene():
     return get_scene
+
+
+# The files whose tests take minutes of a core (their studies and fixtures: measured 75 to 200 s each
+# in a serial run of a fresh clone, `pytest --durations=80`, at a load of 2), first in the order the
+# tests run, heaviest first: `make test` runs the files side by side (pytest-xdist, --dist loadfile,
+# which hands files to the workers in this order), so the long ones start at once and the two workers
+# end together instead of one finishing the alphabetically last file alone.
+FIRST = ("test_workflow.py", "test_integrity.py", "test_analysis.py", "test_robustness.py", "test_limits.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(FIRST)))  # stable: the rest keep their order
