@@ -79,13 +79,19 @@ def _tables(work):
 
 @pytest.fixture(scope="module")
 def local_and_cluster(tmp_path_factory):
-    """config/test.yaml run locally and on the cluster, each in a fresh folder (timed)."""
-    config = ROOT / "config" / "test.yaml"
+    """config/test.yaml run locally and on the cluster, each in a fresh folder (timed), without the
+    1-D twin of its (r, z) scene and so without the carry-over table: five jobs fewer (measured
+    with them: the test study's 39 jobs took 609 s on SLURM, two at a time, against 104 s locally;
+    the carry-over runs through the workflow in tests/test_workflow.py)."""
+    cfg = yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+    del cfg["scenes"]["paper_rz_1d"], cfg["scenes"]["paper_rz"]["carry_over"]
+    config = tmp_path_factory.mktemp("config") / "test.yaml"
+    config.write_text(yaml.safe_dump(cfg))
     local, cluster = tmp_path_factory.mktemp("local"), tmp_path_factory.mktemp("cluster")
     t0 = time.perf_counter()
     a = _snakemake(local, config, cluster=False)
     t1 = time.perf_counter()
-    b = _snakemake(cluster, config)
+    b = _snakemake(cluster, config, timeout=1800)  # a hang guard: 609 s measured, twice that on a slow day
     t2 = time.perf_counter()
     assert a.returncode == 0, a.stderr[-3000:]
     assert b.returncode == 0, b.stderr[-3000:]
@@ -97,7 +103,7 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
     local, cluster, out = local_and_cluster
     assert "slurm" in (out.stdout + out.stderr).lower()  # the jobs went through the executor
     a, b = _tables(local), _tables(cluster)
-    assert a.keys() == b.keys() and len(a) == 7  # the tiny (r, z) scene and its 1-D twin among them
+    assert a.keys() == b.keys() and len(a) == 6  # the tiny (r, z) scene among them
     skip = {"wall_seconds", "run_mtime_ns", "run_bytes"}  # timing and file stamps differ by nature
     for scene in a:
         x, y = a[scene], b[scene]
@@ -110,7 +116,7 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
                 np.testing.assert_allclose(x[col], y[col], rtol=1e-12, atol=0, equal_nan=True, err_msg=f"{scene}.{col}")
             else:
                 assert x[col].fillna("").astype(str).equals(y[col].fillna("").astype(str)), (scene, col)
-    for f in ("results/paper/boundary.csv", "results/paper/tuning.csv", "results/paper_rz/carry_over.csv"):
+    for f in ("results/paper/boundary.csv", "results/paper/tuning.csv"):
         x, y = pd.read_csv(local / f), pd.read_csv(cluster / f)
         if "kind" in x:  # the tuning's cheapest runs are chosen by wall time: only the best runs are exact
             x, y = (d[d["kind"] == "best_for_ppc"].reset_index(drop=True) for d in (x, y))
