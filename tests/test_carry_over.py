@@ -9,6 +9,7 @@ import copy
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import run_scene
 
 from pictune.study import carry_over
 from pictune.study.checks import counterpart_ppc
@@ -16,8 +17,6 @@ from pictune.study.errors import ConfigError
 from pictune.study.headline import scene_lines
 from pictune.study.plan import plan
 from pictune.study.schema import validate
-from pictune.study.sweep import run_batch, run_reference
-from pictune.study.tables import aggregate
 
 SCENE = {
     "problem": "paper",
@@ -162,17 +161,7 @@ def test_a_tiny_rz_scene_and_its_1d_source_give_the_numbers_of_their_metrics_row
     short["sweep"] = {"h": [0.1], "sigma": [0.1, 0.2], "ppc": [4]}
     short["metrics"] = ["shock_radius", "cavity", "profiles"]  # its noise columns came out NaN on this 10-cell grid
     plans = plan(study(md=short, one=short))
-    tables = {}
-    for name, sp in plans.items():
-        folder = tmp_path / name
-        ref = folder / "reference.nc"
-        run_reference(sp, ref, cache=tmp_path / "cache")
-        manifests = []
-        for batch in sp.batches:
-            out = folder / "batches" / f"{batch}.csv"
-            run_batch(sp, batch, out, folder / "runs" / batch, reference_file=ref, cache=tmp_path / "cache")
-            manifests.append(out)
-        tables[name] = aggregate(sp, manifests, folder / "metrics.csv")
+    tables = {name: run_scene(sp, tmp_path / name, tmp_path / "cache") for name, sp in plans.items()}
     out = tmp_path / "out"
     df = carry_over.write(plans["md"], plans["one"], tmp_path / "md" / "metrics.csv", tmp_path / "one" / "metrics.csv",
                           out / "carry_over.csv", out / "carry_over.md", out / "carry_over.html")  # fmt: skip

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import run_scene
 
 from pictune.params import MULTID
 from pictune.study import resources
@@ -17,8 +18,6 @@ from pictune.study.cube import open_cube, write_cube
 from pictune.study.errors import ConfigError
 from pictune.study.plan import plan
 from pictune.study.schema import validate
-from pictune.study.sweep import run_batch, run_reference
-from pictune.study.tables import aggregate
 from pictune.views import describe
 
 SCENE = {
@@ -132,14 +131,7 @@ def tiny_rz(tmp_path_factory):
     folder = tmp_path_factory.mktemp("tiny_rz")
     cfg = config(grid="rz", overrides={"t_end": 0.15}, metric_options={"shock_from": 0.1}, snapshot_dt=0.05)
     sp = plan(cfg)["s"]
-    ref = folder / "reference.nc"
-    run_reference(sp, ref, cache=folder / "cache")
-    manifests = []
-    for batch in sp.batches:
-        out = folder / "batches" / f"{batch}.csv"
-        run_batch(sp, batch, out, folder / "runs" / batch, reference_file=ref, cache=folder / "cache")
-        manifests.append(out)
-    df = aggregate(sp, manifests, folder / "metrics.csv")
+    df = run_scene(sp, folder, folder / "cache")
     write_cube(sp, folder / "metrics.csv", folder / "metrics.nc")
     return sp, df, open_cube(folder / "metrics.nc")
 
