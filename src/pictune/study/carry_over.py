@@ -31,7 +31,6 @@ import pandas as pd
 
 from . import output
 from .analysis import _markdown, _table, combined_error, summary_html
-from .checks import CARRY_OVER_DEFAULTS as DEFAULTS
 from .checks import counterpart_ppc
 from .model import ScenePlan
 from .tables import write_csv
@@ -57,10 +56,10 @@ def _largest_stable(df: pd.DataFrame) -> float:
     return float(s.max()) if len(s) else np.nan
 
 
-def _sigma_max(boundary_csv, variant, h, ppc) -> float:
-    if boundary_csv is None:
+def _sigma_max(b, variant, h, ppc) -> float:
+    """sigma_max of (variant, h, ppc) in boundary table ``b`` (None: the scene does not bisect)."""
+    if b is None:
         return np.nan
-    b = pd.read_csv(boundary_csv)
     row = b[(b["variant"] == variant) & np.isclose(b["h"], h) & (b["ppc"] == ppc)]
     return float(row["sigma_max"].iloc[0]) if len(row) else np.nan
 
@@ -92,13 +91,12 @@ def table(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, b
     combined error. Rows ``pair`` (one per (variant, h, ppc) of ``plan``) and ``overall`` (one per
     variant); the grid's columns are named ``..._at_1d`` (the multi-D run at the 1-D tuned point)
     and ``..._tuned`` (the multi-D tuned run)."""
-    cfg = {**DEFAULTS, **plan.carry_over}
+    cfg = plan.carry_over  # checked, defaults filled (pictune.study.checks.carry_over)
     columns = [c for c in plan.error_columns if c in source.error_columns]
     anisotropy = [c for c in plan.error_columns if c.startswith("anisotropy_")]
     md = _errors(pd.read_csv(metrics_csv), columns)
     od = _errors(pd.read_csv(source_metrics_csv), columns)
     # the 1-D runs that stand for the multi-D points: the counterpart ppc, the multi-D sweep's sigmas
-    od = od.assign(ppc_1d=od["ppc"])
     pairs = md[KEY].drop_duplicates()
     counterpart = {ppc: counterpart_ppc(ppc, plan.grid, cfg["ppc"]) for ppc in pairs["ppc"].unique()}
     shadow = []
@@ -118,6 +116,7 @@ def table(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, b
         ]
         return None if hit.empty else hit.iloc[0]
 
+    bounds = [None if f is None else pd.read_csv(f) for f in (source_boundary_csv, boundary_csv)]
     rows = []
     for (variant, h, ppc), sub in md.groupby(KEY, sort=False):
         one = od[(od["variant"] == variant) & np.isclose(od["h"], h) & (od["ppc"] == ppc)]
@@ -126,8 +125,8 @@ def table(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, b
         row["ppc_1d"] = counterpart[ppc]  # the 1-D runs' own ppc (ppc_1d above names the multi-D point's)
         row["sigma_stable_1d"] = _largest_stable(one)
         row["sigma_stable_2d"] = _largest_stable(sub)
-        row["sigma_max_1d"] = _sigma_max(source_boundary_csv, variant, h, counterpart[ppc])
-        row["sigma_max_2d"] = _sigma_max(boundary_csv, variant, h, ppc)
+        row["sigma_max_1d"] = _sigma_max(bounds[0], variant, h, counterpart[ppc])
+        row["sigma_max_2d"] = _sigma_max(bounds[1], variant, h, ppc)
         rows.append(row)
     for variant in plan.variants:
         sub, one = md[md["variant"] == variant], od[od["variant"] == variant]
@@ -145,7 +144,7 @@ def table(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, b
 def verdict(df: pd.DataFrame, plan: ScenePlan) -> list[str]:
     """The table's answer in sentences: per variant, at how many (h, ppc) the 1-D sigma carries
     over, and how the 1-D tuned run does on the grid against the grid's own."""
-    tol = {**DEFAULTS, **plan.carry_over}["tolerance"]
+    tol = plan.carry_over["tolerance"]
     lines = []
     for variant, sub in df.groupby("variant", sort=False):
         pairs = sub[sub["kind"] == "pair"]
@@ -174,7 +173,7 @@ def write(plan: ScenePlan, source: ScenePlan, metrics_csv, source_metrics_csv, o
     """Write the carry-over table (CSV) and its page (Markdown and HTML, for the report)."""
     df, columns = table(plan, source, metrics_csv, source_metrics_csv, boundary_csv, source_boundary_csv)
     write_csv(df, out_csv)
-    cfg = {**DEFAULTS, **plan.carry_over}
+    cfg = plan.carry_over
     g = plan.grid
     rule = "the same particles per cell in total" if cfg["ppc"] == "total" else "the same particles along each axis"
     blocks = [
