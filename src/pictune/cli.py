@@ -1,4 +1,4 @@
-"""Command line: ``pictune run``, ``pictune info``, ``pictune plot``, ``pictune scenes``.
+"""Command line: ``pictune run``, ``pictune info``, ``pictune plot``, ``pictune budget``, ``pictune scenes``.
 
     pictune run --scene paper --method pic --h 0.005 --tau 0.0005 --ppc 8 --out run.nc
     pictune run --scene paper --method lagrangian --cells 2000 --out ref.nc
@@ -7,6 +7,8 @@
     pictune run --scene paper --method pic --geometry rz --h 0.01 --tau 0.0012 --ppc 4 --out rz.nc
     pictune plot rz.nc ref.nc --field density --out rz.png
     pictune scenes
+    pictune budget --scene paper --set t_end=0.35 --metric-option shock_from=0.1 --h 0.0025 \
+        --tau 0.000525 --ppc 16 --cache budget-refs --out budget.csv
 
 Invalid input gives a one-line error naming the option and what is valid, exit status 2, and no
 file is written. The result file is written atomically.
@@ -20,6 +22,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .budget import PROBES
 from .grid import AXES
 from .params import METHODS, REQUIRED, ParameterError, resolve
 from .scenes import SceneError, get_scene, scene_names, valid_overrides
@@ -44,15 +47,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a scene parameter, e.g. --set A=100 --set t_end=0.2 (repeatable)",
     )
-    seen = {}
-    for table in METHODS.values():
-        for name, p in table.items():
-            seen.setdefault(name, p)
-    for name, p in seen.items():
-        default = "" if p.default is REQUIRED else f" (default {p.default})"
-        # --geometry rz|xyz is the grid's other name (the multi-D grids: pictune.multid)
-        flags = ("--grid", "--geometry") if name == "grid" else (f"--{name.replace('_', '-')}",)
-        r.add_argument(*flags, dest=name, default=None, help=p.description + default)
+    _method_options(r, METHODS.values())
     i = sub.add_parser("info", help="a result file's parameters, verdict and provenance in a few lines")
     i.add_argument("run", help="result file (netCDF4, from pictune run or a study)")
     p = sub.add_parser("plot", help="the profiles of one or more result files at one time (as the paper's Fig. 2)")
@@ -78,7 +73,43 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, help="figure file (.png; a .pdf is written beside it)")
     sub.add_parser("scenes", help="list the scenes and their parameters")
+    b = sub.add_parser(
+        "budget",
+        help="the error budget of one PIC run against a Lagrangian reference: one controlled run per source "
+        "(pictune.budget)",
+    )
+    b.add_argument("--scene", required=True, help=f"one of: {', '.join(scene_names())}")
+    b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene parameter")
+    b.add_argument("--reference-cells", type=int, default=4000, help="zones of the Lagrangian reference (default 4000)")
+    b.add_argument(
+        "--probes",
+        default=",".join(PROBES),
+        help=f"comma-separated, any of: {', '.join(PROBES)} (default all; pictune.budget says what each switches)",
+    )
+    b.add_argument(
+        "--metric-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a detector option as in a scene's metric_options, e.g. shock_from=0.1 (repeatable)",
+    )
+    b.add_argument("--cache", default=None, help="folder for the reference runs, reused when there (default: none)")
+    b.add_argument("--out", default=None, help="CSV file of the rows (written atomically); the table is printed")
+    _method_options(b, [METHODS["pic"]])
     return ap
+
+
+def _method_options(parser, tables) -> None:
+    """The options of the methods' parameters (pictune.params) on ``parser``."""
+    seen = {}
+    for table in tables:
+        for name, p in table.items():
+            seen.setdefault(name, p)
+    for name, p in seen.items():
+        default = "" if p.default is REQUIRED else f" (default {p.default})"
+        # --geometry rz|xyz is the grid's other name (the multi-D grids: pictune.multid)
+        flags = ("--grid", "--geometry") if name == "grid" else (f"--{name.replace('_', '-')}",)
+        parser.add_argument(*flags, dest=name, default=None, help=p.description + default)
 
 
 def _scene_overrides(items):
@@ -150,6 +181,52 @@ def _run(args) -> int:
         f"{out}: {a['status']}{' (' + a['failure_reason'] + ')' if a['failure_reason'] else ''}, "
         f"{a['steps']} steps, {a['wall_seconds']:.3f} s"
     )
+    return 0
+
+
+def _budget(args) -> int:
+    import pandas as pd
+
+    from .atomic import atomic_write
+    from .budget import Budget, BudgetError, budget, markdown
+    from .metrics import DEFAULTS
+
+    try:
+        scene = get_scene(args.scene, **_scene_overrides(args.set))
+    except SceneError as exc:
+        raise CLIError(f"--scene: {exc}") from None
+    given = {name: getattr(args, name) for name in METHODS["pic"] if getattr(args, name) is not None}
+    try:
+        params = resolve("pic", given)
+    except ParameterError as exc:
+        raise CLIError(f"--{exc.key.replace('_', '-')}: {exc}") from None
+    if params["grid"] != "1d":
+        raise CLIError(f"--grid {params['grid']!r} is invalid for budget; valid: '1d' (the reference is 1-D)")
+    options = {}
+    for item in args.metric_option:
+        key, sep, value = item.partition("=")
+        valid = (*DEFAULTS, "shock_from")
+        if key not in valid or not sep:
+            raise CLIError(f"--metric-option {item!r} is invalid; valid: KEY=VALUE with KEY one of {', '.join(valid)}")
+        try:
+            options[key] = float(value)
+        except ValueError:
+            raise CLIError(f"--metric-option {key}={value!r} is invalid; the value must be a number") from None
+    if args.reference_cells < 2:
+        raise CLIError(f"--reference-cells {args.reference_cells} is invalid; valid: an integer of at least 2")
+    probes = [p for p in args.probes.split(",") if p]
+    bad = [p for p in probes if p not in PROBES]
+    if bad or not probes:
+        raise CLIError(f"--probes {args.probes!r} is invalid; valid: a comma-separated list of {', '.join(PROBES)}")
+    out = _check_out(args.out) if args.out else None
+    try:
+        rows = budget(Budget(scene, params, args.reference_cells, options, args.cache), probes)
+    except BudgetError as exc:
+        raise CLIError(f"--probes: {exc}") from None
+    print(markdown(rows))
+    if out is not None:
+        atomic_write(out, lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False))
+        print(f"{out}: {len(rows)} rows")
     return 0
 
 
@@ -248,7 +325,7 @@ def _plot(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    commands = {"run": _run, "info": _info, "plot": _plot, "scenes": lambda _: _scenes()}
+    commands = {"run": _run, "info": _info, "plot": _plot, "budget": _budget, "scenes": lambda _: _scenes()}
     try:
         return commands[args.command](args)
     except CLIError as exc:
