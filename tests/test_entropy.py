@@ -210,3 +210,110 @@ def test_the_adiabat_carrier_agrees_in_detail_with_the_lagrangian_reference():
                                            "central_temperature", "central_entropy")}  # fmt: skip
     assert max(errors.values()) < 0.01 and not row["noisy"], errors
     assert errors["central_entropy"] < 1e-3  # nothing carries the cavity's heat away (PIC: 6.6% in the paper study)
+
+
+# ---- the drift correction (drift_correction) ------------------------------------------------
+
+
+def _push3(press, x, h, n, drift=1.0, tau=0.01):
+    """The moving velocities :func:`pictune.kernels.entropy._block3` gives particles at ``x`` on a
+    planar grid of ``n`` cells at rest (theta = 0, rho = 1) with cell pressures ``press``."""
+    from pictune.kernels.weights import particle_weights3
+
+    count = x.size
+    cell, frac, frac2 = np.empty(count, np.int64), np.empty(count), np.empty(count)
+    particle_weights3(x, h, n * h, n, False, 2, cell, frac, frac2)
+    pgrad = np.zeros(n)
+    pgrad[1:-1] = (press[2:] - press[:-2]) / (2 * h)
+    zero, one = np.zeros(n), np.ones(n)
+    push, es, up, ap = np.empty(count), np.empty(count), np.zeros(count), np.zeros(count)
+    ke._block3(x, np.ones(count), up, ap, cell, frac, frac2, push, es, 0, count, zero, zero, zero, zero, zero, zero,
+               0.0, False, press, pgrad, one, drift, h, tau)  # fmt: skip
+    return push
+
+
+def test_the_drift_correction_leaves_a_smooth_pressure_alone_and_restores_the_odd_even_mode():
+    """Quadratic kernel, planar, interior particles. A linear pressure: the kernel interpolant's
+    gradient at the particle and the interpolated central difference are both the slope, so the
+    push is zero to round-off. The odd-even mode P_i = 1 + d (-1)^i, which the central difference
+    does not see (G = 0): a particle right of a high-pressure cell's centre moves right, towards
+    the low-pressure cell, by c tau |G_p| / rho, with G_p = 2 d xi' / h from the B-spline's slopes."""
+    h, n = 0.1, 20
+    x = np.linspace(0.35, 1.65, 27) + 1e-3  # within the interior, off the cells' centres and faces
+    centres = (np.arange(n) + 0.5) * h
+    assert np.max(np.abs(_push3(2.0 + 3.0 * centres, x, h, n))) < 1e-12
+    d = 0.01
+    odd_even = 1.0 + d * (-1.0) ** np.arange(n)
+    push = _push3(odd_even, x, h, n)
+    own = np.floor(x / h).astype(int)  # the cell that holds the particle
+    off = x / h - (own + 0.5)  # offset from its centre, in cells
+    high = odd_even[own] > 1.0
+    away = np.where(high, np.sign(off), -np.sign(off))  # out of a high cell, into a low one
+    assert np.all(np.sign(push) == away)
+    assert np.allclose(np.abs(push), 0.01 * 2 * d * 2 * np.abs(off) / h, rtol=1e-12)
+    assert np.array_equal(_push3(odd_even, x, h, n, drift=0.0), np.zeros(x.size))
+
+
+def test_the_drift_correction_keeps_mass_and_every_adiabat_of_a_shock_free_run():
+    """It moves positions only: the acoustic pulse's particles keep their A bit for bit and the
+    mass to round-off, and the run differs from the uncorrected one (the correction acts)."""
+    scene = get_scene("acoustic")
+    h = 0.01
+    tau = 0.5 * h / scene.ambient_sound_speed
+    start = np.sort(pic.initial_state(scene, h, 4, energy_carrier="entropy", kernel="quadratic").qp)
+    runs = {}
+    for c in (0.0, 1.0):
+        p = resolve("pic", dict(h=h, tau=tau, ppc=4, energy_carrier="entropy", kernel="quadratic",
+                                drift_correction=c))  # fmt: skip
+        s = pic.initial_state(scene, h, 4, energy_carrier="entropy", kernel="quadratic")
+        m0 = s.m.sum()
+        args = (*s.particles(), s.rho, s.v, s.eps, s.area, s.vol, h, scene.length)
+        scheme = (scene.gamma, s.sph, True, 0.0, False, pic.KERNELS["quadratic"], False)
+        e0 = k.total_energy(s.rho, s.v, s.eps, s.vol)
+        work = s.work(True, p["shock_threshold"], p["shock_width"], 1, p["drift_correction"])
+        assert k.advance(*args, tau, *scheme, 150, e0, 1.0, *work) == (k.OK, 150)
+        assert s.stats[1] == 0 and np.array_equal(np.sort(s.qp), start)
+        assert abs(s.m.sum() / m0 - 1.0) < 1e-14
+        runs[c] = s.x.copy()
+    assert np.max(np.abs(runs[1.0] - runs[0.0])) > 0.0
+
+
+def test_the_drift_correction_keeps_the_fine_grid_cavity_and_agrees_in_detail():
+    """The finding of docs/findings.md ("The drift correction"): the entropy carrier with the half
+    blend at h = 0.0005 (2000 cells), courant 0.6, ppc 8, t = 0.2. Without the correction the hot
+    cavity's odd-even mode grows from t = 0.06 (measured at t = 0.2: noisy, central temperature
+    32% and entropy 37% off; nonphysical by t = 0.23); with drift_correction 1 every one of the
+    six quantities is within 1% of the Lagrangian reference (measured against 4000 zones: 0.04,
+    0.59, 0.06, 0.28, 0.18, 0.01%) and the run is not noisy. Bound: the criterion itself; the
+    front speed's margin is the smallest. The reference has 2000 zones here: its own error against
+    4000 zones at t = 0.2 is 0.11% in the front speed and under 0.005% in the others (measured by
+    `pictune budget --reference-cells 2000 --probes member,reference`; the member's front speed is
+    then 0.48% off)."""
+    from pictune.study.evaluate import evaluate, lagrangian_reference
+
+    scene = get_scene("paper", t_end=0.2)
+    opts = {"shock_from": 0.1}
+    ref = lagrangian_reference(run(scene, "lagrangian", cells=2000), scene, opts)
+    member = dict(energy_carrier="entropy", transfer="blend", flip_fraction=0.5, kernel="quadratic")
+    keys = ("shock_radius", "front_speed", "cavity_radius", "central_density", "central_temperature",
+            "central_entropy")  # fmt: skip
+    rows = {}
+    for c in (0.0, 1.0):
+        ds = run(scene, "pic", h=0.0005, ppc=8, timestep="adaptive", courant=0.6, drift_correction=c, **member)
+        rows[c] = evaluate(ds, scene, ref, ["shock_radius", "front_speed", "cavity", "noise"], opts)
+    errors = {k: rows[1.0][f"{k}_err"] for k in keys}
+    assert max(errors.values()) < 0.01 and not rows[1.0]["noisy"], errors
+    assert rows[0.0]["noisy"] and rows[0.0]["central_temperature_err"] > 0.1, rows[0.0]
+
+
+def test_the_drift_correction_is_refused_where_it_does_not_apply():
+    for bad, named in (
+        (dict(drift_correction=1.0), "energy_carrier = 'entropy'"),
+        (dict(energy_carrier="entropy", drift_correction=-1.0), "drift_correction = -1.0 is invalid"),
+        (dict(energy_carrier="entropy", drift_correction=1.0, grid="rz", ppc=4), "not extended to grid"),
+    ):
+        with pytest.raises(ParameterError, match=named) as info:
+            resolve("pic", dict(dict(h=0.02, tau=0.002, ppc=4), **bad))
+        assert info.value.key == "drift_correction"
+    assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4))["drift_correction"] is None
+    assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4, energy_carrier="entropy"))["drift_correction"] == 0.0

@@ -216,6 +216,18 @@ PIC = {
             maximum=8,
         ),
         Param(
+            "drift_correction",
+            0.0,
+            float,
+            "coefficient c of the entropy carrier's drift correction: each particle moves with "
+            "I[v] - c tau (G_p - I[G]) / I[rho], G_p the gradient at the particle of the kernel's interpolant of "
+            "the grid pressure and G the cells' central difference, which pushes the particles out of the cells "
+            "of an odd-even pressure mode that stage one's central gradient does not see (0: none, the paper's "
+            "push; 1: the full difference); only with energy_carrier='entropy' (pictune.kernels.entropy)",
+            minimum=0,
+            maximum=4,
+        ),
+        Param(
             "grid",
             "1d",
             str,
@@ -327,6 +339,12 @@ MULTID = {
 
 def _check_multid(out: dict) -> None:
     """Refuse, by name, what the multi-D solver does not extend."""
+    if out.get("drift_correction"):
+        raise ParameterError(
+            "drift_correction",
+            f"drift_correction = {out['drift_correction']!r} is not extended to grid = {out['grid']!r}; "
+            "valid there: 0 (the multi-D entropy carrier moves its particles with I[v] alone)",
+        )
     for key, valid in MULTID.items():
         if out[key] not in valid:
             raise ParameterError(
@@ -366,8 +384,8 @@ def resolve(method: str, params: dict) -> dict:
     if method == "pic":
         _check_resampling(params, out)
         _only_with(params, out, ("xpic_order",), "transfer", ("xpic",), "transfer = 'xpic'")
-        _only_with(params, out, ("shock_threshold", "shock_width"), "energy_carrier", ("entropy",),
-                   "energy_carrier = 'entropy'")  # fmt: skip
+        _only_with(params, out, ("shock_threshold", "shock_width", "drift_correction"), "energy_carrier",
+                   ("entropy",), "energy_carrier = 'entropy'")  # fmt: skip
         if out["energy_carrier"] == "entropy" and out["transfer"] == "apic":
             raise ParameterError(
                 "transfer",

@@ -49,7 +49,7 @@ _FAST = {"cache": True, "error_model": "numpy"}
 
 @njit(**_FAST)
 def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
-            flip):  # fmt: skip
+            flip, press, pgrad, rho, drift, h, tau):  # fmt: skip
     """Take and deposit of the two-cell kernels for particles lo to hi - 1 (the take before their
     move, the deposit after it: the caller moves and weighs them in between, see
     :func:`entropy_stage_two`). Take: the velocity (PIC, or a blend with the FLIP fraction alpha),
@@ -77,6 +77,12 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
         ap[p] += wl * da0 + wr * da1
         es[p - lo] = wl * en0 + wr * en1
         push[p - lo] = wl * t0 + wr * t1
+        if drift > 0.0 and k + 1 < n:
+            # the linear interpolant's gradient at the particle against the interpolated central one
+            rp = wl * rho[k] + wr * rho[k + 1]
+            if rp > 0.0:
+                gc = (press[k + 1] - press[k]) / h
+                push[p - lo] -= drift * tau * (gc - (wl * pgrad[k] + wr * pgrad[k + 1])) / rp
 
 
 @njit(**_FAST)
@@ -120,9 +126,12 @@ def _add2(k, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot):
 
 @njit(**_FAST)
 def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
-            flip):  # fmt: skip
+            flip, press, pgrad, rho, drift, h, tau):  # fmt: skip
     """:func:`_block2`'s take with the three-cell weights (w0, w1, 1 - w0 - w1) at cells k, k + 1,
-    k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k."""
+    k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k. The
+    drift correction uses the planar quadratic B-spline's slopes at the particle's offset xi from the
+    middle cell's centre, -(1/2 - xi), -2 xi, 1/2 + xi (over h), also where the spherical weights
+    differ from the planar ones (near r = 0): it acts on the grid-scale mode, where both agree in sign."""
     n = v_new.shape[0]
     beta = 1.0 - alpha
     last = -1
@@ -148,6 +157,13 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
         ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
         es[p - lo] = w0 * en[0] + w1 * en[1] + w2 * en[2]
         push[p - lo] = w0 * th[0] + w1 * th[1] + w2 * th[2]
+        if drift > 0.0 and k + 2 < n:
+            rp = w0 * rho[k] + w1 * rho[k + 1] + w2 * rho[k + 2]
+            if rp > 0.0:
+                xi = x[p] / h - (k + 1.5)
+                gc = (-(0.5 - xi) * press[k] - 2.0 * xi * press[k + 1] + (0.5 + xi) * press[k + 2]) / h
+                gw = w0 * pgrad[k] + w1 * pgrad[k + 1] + w2 * pgrad[k + 2]
+                push[p - lo] -= drift * tau * (gc - gw) / rp
 
 
 @njit(cache=True, inline="always")
@@ -198,7 +214,7 @@ def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, e
 @njit(**_FAST)
 def entropy_stage_two(
     x, m, up, ap, cell, frac, frac2, push, es, v_old, v_new, theta, a_old, a_new, e_new, alpha, h, length, tau, sph,
-    kernel, mass, mom, atot, etot,
+    kernel, mass, mom, atot, etot, rho, eps, gamma, drift, press, pgrad,
 ):  # fmt: skip
     """Stage two of the entropy carrier, block by block (:data:`pictune.kernels.transfer.BLOCK`
     particles: take, move, weigh and deposit while the block is in cache).
@@ -216,6 +232,16 @@ def entropy_stage_two(
     alpha : the FLIP fraction of the velocity transfer (0: PIC).
     kernel : 0 the top-hat, 1 NGP, 2 the quadratic B-spline.
     mass, mom, atot, etot : (n,) output: the deposited mass, momentum, m A and shadow energy.
+    rho, eps, gamma : the grid's density and specific internal energy at t^n (stage one's state).
+    drift : the drift correction's coefficient c (0: none, the paper's push). With c > 0 a particle
+        moves with I[theta] - c tau (G_p - I[G]) / I[rho], where G_p is the gradient at the
+        particle of the kernel's interpolant of the grid pressure P = (gamma - 1) rho eps and G the
+        central difference (P_{i+1} - P_{i-1}) / 2h of the cells. For a smooth P the two agree to
+        O(h^2); for the odd-even mode P_i = (-1)^i d, which the central gradient of stage one does
+        not see, G = 0 and G_p moves the particles out of the high-pressure cells (the mode's
+        restoring force). Only positions change: momentum, mass and the particles' A are
+        untouched. Not applied where the kernel reaches the last cell (the wall's clipped weights).
+    press, pgrad : (n,) work: P and G (filled when drift > 0).
 
     Returns
     -------
@@ -230,17 +256,24 @@ def entropy_stage_two(
     etot[:] = 0.0
     escaped = 0
     down = 0
+    if drift > 0.0:
+        for i in range(n):
+            press[i] = (gamma - 1.0) * rho[i] * eps[i]
+        pgrad[0] = 0.0
+        pgrad[n - 1] = 0.0
+        for i in range(1, n - 1):
+            pgrad[i] = (press[i + 1] - press[i - 1]) / (2.0 * h)
     for lo in range(0, count, BLOCK):
         hi = min(lo + BLOCK, count)
         if kernel == 2:
             _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new,
-                    alpha, flip)  # fmt: skip
+                    alpha, flip, press, pgrad, rho, drift, h, tau)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
             _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
             _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot)
         else:
             _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
-                    flip)  # fmt: skip
+                    flip, press, pgrad, rho, drift, h, tau)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
             if kernel == 1:
                 _weigh_ngp(x, cell, frac, lo, hi, h, n)

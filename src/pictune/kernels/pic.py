@@ -288,15 +288,16 @@ def total_energy(rho, v, eps, vol):
 # Rows of the (AUX_ROWS, n) work array ``aux`` of :func:`step`: the entropy carrier's grid values
 # (pictune.kernels.entropy) and XPIC's (pictune.kernels.xpic). Rows 0 and 1 carry state from one
 # step to the next with the entropy carrier (the grid's A before and after the shock increment).
-A_OLD, A_NEW, E_OLD, E_NEW, SHADOW, PRESS, RAW, FLAGS, V_TAKE, Q_TAKE, GV, GQ, XMASS, NV, NQ = range(15)
-AUX_ROWS = 15
+(A_OLD, A_NEW, E_OLD, E_NEW, SHADOW, PRESS, RAW, FLAGS, V_TAKE, Q_TAKE, GV, GQ, XMASS, NV, NQ, DRIFT_P,
+ DRIFT_G) = range(17)  # fmt: skip
+AUX_ROWS = 17
 
 
 @njit(cache=True)
 def step(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
     alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux, entropy,
-    shock_threshold, shock_width, xpic_order, stats,
+    shock_threshold, shock_width, xpic_order, drift, stats,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -331,7 +332,8 @@ def step(
             shadow[i] = 0.5 * v_new[i] * v_new[i]
         code, ordered = entropy_stage_two(
             x, m, up, qp, cell, frac, frac2, push, es, v, v_take, v_new, aux[A_OLD], aux[A_NEW], shadow, alpha, h,
-            length, tau, sph, kernel, mass, mom, etot, aux[SHADOW],
+            length, tau, sph, kernel, mass, mom, etot, aux[SHADOW], rho, eps, gamma, drift, aux[DRIFT_P],
+            aux[DRIFT_G],
         )  # fmt: skip
     else:
         code, ordered = stage_two(
@@ -378,7 +380,7 @@ def max_signal_speed(rho, v, eps, gamma):
 def advance(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
     alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux,
-    entropy, shock_threshold, shock_width, xpic_order, stats,
+    entropy, shock_threshold, shock_width, xpic_order, drift, stats,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -412,6 +414,8 @@ def advance(
     shock_threshold, shock_width : the entropy carrier's shock detector
         (:func:`pictune.kernels.entropy.shock_flags`).
     xpic_order : m of XPIC(m) (:mod:`pictune.kernels.xpic`; 1 for every other transfer).
+    drift : the entropy carrier's drift correction (:func:`pictune.kernels.entropy.entropy_stage_two`;
+        0 none).
     stats : (2,) accumulated by the entropy carrier: the internal energy its shock switch added and
         the number of flagged cell-steps.
 
@@ -425,7 +429,7 @@ def advance(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
         )  # fmt: skip
         if code != OK:
             return code, k + completed
@@ -436,7 +440,7 @@ def advance(
 def advance_to(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
     paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, mass, mom,
-    etot, q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
+    etot, q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
     (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
@@ -459,7 +463,7 @@ def advance_to(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, stats,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
         )  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
