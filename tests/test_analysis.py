@@ -164,7 +164,38 @@ def test_agreement_in_detail_picks_the_cheapest_clean_run_within_tolerance(tmp_p
     plan = _plan()
     plan.variants = {"pic": (), "flip": (("transfer", "flip"),)}
     t = analysis.variants_table(plan, path).set_index("variant")
-    assert t.loc["pic", "agreement"] == "h=0.01 tau=0.0005 ppc=4" and t.loc["pic", "agreement_seconds"] == 0.9
+    assert t.loc["pic", "agreement"] == "h=0.01 tau=0.0005 ppc=4 (unconfirmed: no finer h in the sweep)"
+    assert t.loc["pic", "agreement_seconds"] == 0.9 and t.loc["pic", "agreement_runs"] == 2
     assert t.loc["pic", "best"] == "h=0.01 tau=0.0004 ppc=4"  # smallest combined error
     assert t.loc["flip", "agreement"] == "none"
     assert t.loc["flip", "fails"] == "closest h=0.01 tau=0.001 ppc=4: shock_radius_err 0.03"
+
+
+def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_the_finer_h_confirms(tmp_path):
+    """With metric_options.also_at [0.1], a run agrees only if its errors at t = 0.1 are within the
+    tolerance and it is not noisy there either; the answer is the cheapest agreeing run whose next
+    finer h (same sigma and ppc) agrees too, and an agreeing run whose finer h fails is passed over
+    however cheap; the sigma range is that of the agreeing runs at the chosen (h, ppc)."""
+    cols = ["variant", "h", "sigma", "wall_seconds", "shock_radius_err", "front_speed_err",
+            "shock_radius_err_at_0.1", "front_speed_err_at_0.1", "noisy", "noisy_at_0.1"]  # fmt: skip
+    rows = [
+        ("pic", 0.02, 0.5, 0.1, 0.005, 0.005, 0.005, 0.005, False, False),  # agrees; its finer h (0.01, 0.5) fails
+        ("pic", 0.01, 0.5, 0.2, 0.005, 0.005, 0.020, 0.005, False, False),  # off at t = 0.1
+        ("pic", 0.02, 0.8, 0.3, 0.005, 0.005, 0.005, 0.005, False, False),  # agrees, confirmed by (0.01, 0.8)
+        ("pic", 0.01, 0.8, 0.6, 0.004, 0.004, 0.004, 0.004, False, False),  # agrees (finest h: unconfirmed)
+        ("pic", 0.02, 0.9, 0.05, 0.005, 0.005, 0.005, 0.005, False, True),  # noisy at t = 0.1 only
+        ("pic", 0.02, 1.0, 0.4, 0.009, 0.009, 0.009, 0.009, False, False),  # agrees, confirmed, dearer
+        ("pic", 0.01, 1.0, 0.8, 0.009, 0.009, 0.009, 0.009, False, False),
+    ]
+    df = pd.DataFrame(rows, columns=cols).assign(scene="t", method="pic", tau=np.nan, ppc=4, status="ok",
+                                                 run_file="x")  # fmt: skip
+    path = tmp_path / "metrics.csv"
+    df.to_csv(path, index=False)
+    plan = _plan()
+    plan.options = {**plan.options, "also_at": [0.1]}
+    t = analysis.variants_table(plan, path).set_index("variant")
+    assert t.loc["pic", "agreement"] == "h=0.02 courant=0.8 ppc=4"
+    assert t.loc["pic", "agreement_runs"] == 5 and t.loc["pic", "agreement_sigma"] == "0.5 to 1"
+    frame = analysis.agreement_frame(plan, df, 0.01)
+    assert list(frame["agrees"]) == [True, False, True, True, False, True, True]
+    assert list(frame["confirmed"]) == [False, False, True, False, False, True, False]

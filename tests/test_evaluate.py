@@ -208,3 +208,43 @@ def test_the_default_combined_error_counts_the_central_values_and_the_noise(tmp_
     assert best["run_file"] == "quiet"
     want = math.sqrt((9 * 0.01**2 + 0.001**2 + 0.002**2) / 11)
     assert best["combined_error"] == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("step", [{"tau": 0.002}, {"timestep": "adaptive", "courant": 0.6}])
+def test_also_at_measures_the_run_up_to_each_time_as_a_run_that_ended_there(tmp_path, step):
+    """metric_options.also_at: the columns at t = 0.1 of a run to 0.35 are those of a separate run
+    that ends at t = 0.1, against the reference run to 0.1, bit for bit (both time-step policies land
+    on every snapshot time), for the fixed and the adaptive step."""
+    from pictune.results import write
+    from pictune.study.columns import at_column
+    from pictune.study.evaluate import evaluate_point
+
+    cfg = _cfg("paper", "lagrangian", metric_options={"shock_from": 0.05, "also_at": [0.1]}, snapshot_dt=0.05)
+    sp = plan(validate(cfg, root=ROOT))["s"]
+    scene = sp.scene()
+    write(run(scene, "lagrangian", cells=200), tmp_path / "ref.nc")
+    ref = reference_values(sp, scene, tmp_path / "ref.nc")
+    row = evaluate_point(sp, run(scene, "pic", h=0.02, ppc=4, **step), scene, ref)
+    early = get_scene("paper", t_end=0.1, snapshots=[t for t in scene.snapshots if t <= 0.1])
+    ref_early = lagrangian_reference(run(early, "lagrangian", cells=200), early, sp.options)
+    own = evaluate(run(early, "pic", h=0.02, ppc=4, **step), early, ref_early, sp.metrics, sp.options)
+    cols = [c for c in analysis.AGREEMENT if c in sp.error_columns] + ["noisy"]
+    assert len(cols) == 7
+    for c in cols:
+        assert row[at_column(c, 0.1)] == own[c] or (np.isnan(own[c]) and np.isnan(row[at_column(c, 0.1)])), c
+    assert row["central_density_err"] != row[at_column("central_density_err", 0.1)]  # another time
+
+
+@pytest.mark.parametrize(
+    "times, named", [([0.12], "a snapshot time"), ([0.35], "before t_end"), ([0.1, 0.1], "distinct")]
+)
+def test_also_at_is_refused_by_name_when_it_is_not_an_earlier_snapshot(times, named):
+    cfg = _cfg("paper", "lagrangian", metric_options={"also_at": times}, snapshot_dt=0.05)
+    with pytest.raises(ConfigError, match=rf"scenes\.s\.metric_options\.also_at.*{named}"):
+        plan(validate(cfg, root=ROOT))
+
+
+def test_also_at_is_refused_on_a_multid_scene():
+    cfg = _cfg("paper", "lagrangian", grid="rz", metric_options={"also_at": [0.1]}, snapshot_dt=0.05)
+    with pytest.raises(ConfigError, match=r"scenes\.s\.metric_options\.also_at.*only on a 1-D scene"):
+        plan(validate(cfg, root=ROOT))

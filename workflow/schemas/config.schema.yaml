@@ -113,6 +113,16 @@ $defs:
         type: number
         minimum: 0
         default: 0.0
+      also_at:
+        description: >
+          Earlier snapshot times (each a snapshot of the scene, before its end time) at which the
+          quantities of agreement in detail and the noise are measured again, on the same runs up to
+          that time against the reference up to that time: the columns <quantity>_err_at_<t> and
+          noisy_at_<t> of the metrics table. With tuning, a run agrees in detail only if it agrees at
+          every one of these times too (1-D scenes).
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        default: []
       noise_threshold:
         description: >
           A stable run is noisy (column noisy) when its velocity_noise or density_noise, the RMS

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from . import output
-from .columns import METRIC_QUANTITIES, NOISE_COLUMNS
+from .columns import AGREEMENT, NOISE_COLUMNS, at_column
 from .model import ScenePlan
 from .tables import html_page, write_csv
 
@@ -127,9 +127,6 @@ def _table(df: pd.DataFrame, fmt="{:.3g}") -> pd.DataFrame:
 
 PAPER_METHOD = "the paper's method"
 
-# The quantities of "agreement in detail": each within the tuning's `agreement` of the reference.
-AGREEMENT = tuple(f"{q}_err" for m in ("shock_radius", "front_speed", "cavity") for q in METRIC_QUANTITIES[m])
-
 
 def noisy_flags(df: pd.DataFrame) -> pd.Series:
     """The ``noisy`` flag as booleans (the CSV holds text), the one reading of it (the summary's
@@ -143,7 +140,46 @@ def noisy_flags(df: pd.DataFrame) -> pd.Series:
 
 
 def _where(run) -> str:
-    return f"h={run['h']:g} tau={run['tau']:.3g} ppc={int(run['ppc'])}"
+    step = f"tau={run['tau']:.3g}" if np.isfinite(run["tau"]) else f"courant={run['sigma']:g}"
+    return f"h={run['h']:g} {step} ppc={int(run['ppc'])}"
+
+
+def agreement_frame(plan: ScenePlan, df: pd.DataFrame, tol: float) -> pd.DataFrame:
+    """Per run of ``df`` (a metrics table): ``excess``, the largest error over ``tol`` among the
+    criteria of agreement in detail (:data:`AGREEMENT` that the scene measures, at the end and at
+    each time of ``metric_options.also_at``); ``agrees``, whether it is at most 1 and the run is not
+    noisy at any of those times; and ``confirmed``, whether the run at the sweep's next finer h with
+    the same variant, sigma (or tau) and ppc agrees too (False where the sweep has no finer h)."""
+    times = plan.options.get("also_at", [])
+    base = [c for c in AGREEMENT if c in plan.error_columns]
+    criteria = base + [at_column(c, t) for t in times for c in base]
+    out = pd.DataFrame(index=df.index)
+    out["excess"] = df[criteria].div(tol).max(axis=1, skipna=False) if criteria else 0.0
+    noisy = noisy_flags(df)
+    for t in times:
+        col = at_column("noisy", t)
+        if "noisy" in df:  # a scene that measures noise measures it at every time
+            noisy = noisy | noisy_flags(df[[col]].rename(columns={col: "noisy"}))
+    out["noisy_any"] = noisy
+    out["agrees"] = (out["excess"] <= 1) & ~noisy
+    step = "tau" if plan.step_axis == "tau" else "sigma"
+    hs = sorted(df["h"].unique())
+    agreeing = {
+        (r.variant, round(float(r.h), 12), round(float(getattr(r, step)), 12), int(r.ppc))
+        for r in df[out["agrees"]].itertuples()
+    }
+
+    def finer(r):
+        smaller = [h for h in hs if h < r.h * (1 - 1e-9)]
+        if not smaller:
+            return None
+        return (r.variant, round(float(max(smaller)), 12), round(float(getattr(r, step)), 12), int(r.ppc)) in agreeing
+
+    check = [finer(r) for r in df.itertuples()]
+    out["has_finer"] = [c is not None for c in check]
+    out["confirmed"] = [bool(a) and bool(c) for a, c in zip(out["agrees"], check)]
+    out.attrs["criteria"] = criteria
+    return out
 
 
 def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFrame:
@@ -161,6 +197,8 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, columns)
     df["noisy_flag"] = noisy_flags(df)
+    verdicts = agreement_frame(plan, df, tol)
+    every = verdicts.attrs["criteria"]
     noise = [c for c in NOISE_COLUMNS if c in df]
     b = pd.read_csv(boundary_csv) if boundary_csv else None
     rows = []
@@ -177,18 +215,32 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
             row.update(best_combined_error=best["combined_error"], best_seconds=best["wall_seconds"])
             row.update({f"best_{c}": best[c] for c in [*criteria, *noise]})
         # The largest error over its tolerance, over the criteria (noise counts as failed when noisy).
-        excess = sub[criteria].div(tol).max(axis=1, skipna=False) if criteria else pd.Series(0.0, index=sub.index)
-        agree = sub[(excess <= 1) & ~sub["noisy_flag"]]
+        v = verdicts.loc[sub.index]
+        excess = v["excess"]
+        agree = sub[v["agrees"]]
+        confirmed = sub[v["confirmed"]]
+        row["agreement_runs"] = len(agree)
         if len(agree):
-            run = agree.loc[agree["wall_seconds"].idxmin()]
-            row.update(agreement=_where(run), agreement_seconds=run["wall_seconds"], fails="")
+            # the cheapest run whose next finer h agrees too; else the cheapest, said unconfirmed
+            pick = confirmed if len(confirmed) else agree
+            run = pick.loc[pick["wall_seconds"].idxmin()]
+            same = agree[np.isclose(agree["h"], run["h"]) & (agree["ppc"] == run["ppc"])]
+            why = "the next finer h does not agree" if v.loc[run.name, "has_finer"] else "no finer h in the sweep"
+            row.update(
+                agreement=_where(run) + ("" if len(confirmed) else f" (unconfirmed: {why})"),
+                agreement_seconds=run["wall_seconds"],
+                agreement_sigma=f"{same['sigma'].min():g} to {same['sigma'].max():g}",
+                fails="",
+            )
         else:
             closest = sub[np.isfinite(excess)]
             if len(closest):
                 near = closest.loc[excess[closest.index].idxmin()]
-                failed = [f"{c} {near[c]:.3g}" for c in criteria if near[c] > tol]
+                failed = [f"{c} {near[c]:.3g}" for c in every if near[c] > tol]
                 failed += (
-                    ["noisy (" + ", ".join(f"{c} {near[c]:.3g}" for c in noise) + ")"] if near["noisy_flag"] else []
+                    ["noisy (" + ", ".join(f"{c} {near[c]:.3g}" for c in noise) + ")"]
+                    if verdicts.loc[near.name, "noisy_any"]
+                    else []
                 )
                 row.update(
                     agreement="none", agreement_seconds=np.nan, fails=f"closest {_where(near)}: " + "; ".join(failed)
@@ -299,7 +351,16 @@ def summary(plan: ScenePlan, metrics_csv, boundary_csv, tuning_csv, claim_csv, o
         f"Per variant ({variant_list(plan)}): tau_max at the reference point, the best run (smallest "
         "combined error) with its errors, noise and cost, and the cheapest run that agrees in detail: "
         f"{', '.join(c for c in AGREEMENT if c in plan.error_columns)} each within {100 * tol:g}% of the "
-        "reference and not noisy. Where none does, the run closest to it and what it fails.",
+        "reference and not noisy"
+        + (
+            f", at t = {plan.scene().t_end:g} and at t = {', '.join(f'{t:g}' for t in plan.options['also_at'])} "
+            "(metric_options.also_at)"
+            if plan.options.get("also_at")
+            else ""
+        )
+        + ", preferring a run whose next finer h at the same step and ppc agrees too (agreement_runs: how many "
+        "runs agree; agreement_sigma: the sigma range of those at the chosen h and ppc). Where none does, the "
+        "run closest to it and what it fails.",
         "",
         _table(v),
         "",

@@ -90,6 +90,23 @@ def metric_options(key: str, config: dict, sc: dict, t_end: float) -> dict:
     return options
 
 
+def also_at(key: str, sp) -> None:
+    """metric_options.also_at: snapshot times of the scene before its end, on a 1-D scene. An empty
+    list is dropped from the options, so that a scene without it keeps its fingerprint."""
+    times = sp.options.pop("also_at", None) or []
+    if not times:
+        return
+    if sp.multid:
+        raise invalid(f"{key}.metric_options.also_at", times, "only on a 1-D scene (grid '1d')")
+    end = sp.snapshots[-1]
+    for t in times:
+        if t >= end or not any(abs(t - s) <= 1e-9 for s in sp.snapshots):
+            raise invalid(f"{key}.metric_options.also_at", t, f"a snapshot time of the scene before t_end = {end:g}")
+    if len(set(times)) != len(times):
+        raise invalid(f"{key}.metric_options.also_at", times, "distinct times")
+    sp.options["also_at"] = sorted(float(t) for t in times)
+
+
 def sweep(key: str, sweep: dict, length: float) -> None:
     """Non-empty h and ppc, exactly one of tau and sigma, and cell sizes that divide ``length``
     (:func:`pictune.grid.cell_count`)."""

@@ -39,9 +39,19 @@ COLUMNS = {
 }
 
 
+def at_column(column: str, t: float) -> str:
+    """The name of ``column`` measured at the earlier snapshot time t (``metric_options.also_at``)."""
+    return f"{column}_at_{t:g}"
+
+
 def describe(name: str) -> tuple[str, str]:
     """(units, long_name) of a metrics-table column: the table above, a relative error ``X_err`` of
-    a quantity X, or a PIC option (pictune.params.PIC) that a variant sets."""
+    a quantity X, either measured at an earlier time (:func:`at_column`), or a PIC option
+    (pictune.params.PIC) that a variant sets."""
+    base, sep, when = name.rpartition("_at_")
+    if sep and base and when.replace(".", "", 1).replace("e-", "", 1).isdigit():
+        units, long_name = describe(base)
+        return units, f"{long_name.replace(' at the end time', '')}, measured on the run up to t = {when}"
     if name in COLUMNS:
         return COLUMNS[name]
     if name.endswith("_err") and name[: -len("_err")] in COLUMNS:
@@ -64,6 +74,10 @@ METRIC_QUANTITIES = {
     "density_jump": ("density_jump",),
 }
 NOISE_COLUMNS = ("velocity_noise", "density_noise")
+# The quantities of "agreement in detail" (the paper's claim made a test): each within the tuning's
+# `agreement` of the reference, the run not noisy (pictune.study.analysis.variants_table); with
+# metric_options.also_at, also at each of those times.
+AGREEMENT = tuple(f"{q}_err" for m in ("shock_radius", "front_speed", "cavity") for q in METRIC_QUANTITIES[m])
 
 
 def metric_columns(metric: str, problem: str, reference_method: str) -> list:

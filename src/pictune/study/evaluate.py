@@ -11,12 +11,14 @@ relative and dimensionless, and ``noisy`` says whether either exceeds ``noise_th
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .. import metrics
 from ..problems import PROBLEMS, PROFILE_FIELDS, exact_reference
 from ..results import profile, read
-from .columns import METRIC_QUANTITIES, NOISE_COLUMNS
+from .columns import AGREEMENT, METRIC_QUANTITIES, NOISE_COLUMNS, at_column
 
 
 def _rel(value, ref):
@@ -57,12 +59,64 @@ def lagrangian_reference(ds, scene, options) -> dict:
     }
 
 
+def scene_up_to(scene, t: float):
+    """``scene`` ending at its snapshot time t."""
+    return dataclasses.replace(scene, t_end=float(t), snapshots=tuple(s for s in scene.snapshots if s <= t + 1e-9))
+
+
+def up_to(ds, scene, t: float):
+    """Run ``ds`` and its scene as they stood at snapshot time t: the snapshots up to t, and the
+    scene ending there (what a run that ended at t gives every detector; both time-step policies
+    land on every snapshot time, so it is that run)."""
+    times = ds["time"].values
+    j = int(np.argmin(np.abs(times - t)))
+    return ds.isel(time=slice(0, j + 1)), scene_up_to(scene, times[j])
+
+
 def reference_values(plan, scene, reference_file=None) -> dict:
     """The reference values of ``plan``'s scene: its exact solution, or measured on the
-    Lagrangian reference run in ``reference_file``."""
-    if plan.reference["method"] == "exact":
-        return exact_reference(scene, plan.options)
-    return lagrangian_reference(read(reference_file), scene, plan.options)
+    Lagrangian reference run in ``reference_file``; with ``metric_options.also_at``, the values at
+    each of those times under ``"at"`` (by time)."""
+    exact = plan.reference["method"] == "exact"
+    ds = None if exact else read(reference_file)
+
+    def values(sc, d):
+        return exact_reference(sc, plan.options) if exact else lagrangian_reference(d, sc, plan.options)
+
+    ref = values(scene, ds)
+    at = {}
+    for t in plan.options.get("also_at", []):
+        if exact:
+            at[t] = values(scene_up_to(scene, t), None)
+        else:
+            d, sc = up_to(ds, scene, t)
+            at[t] = values(sc, d)
+    if at:
+        ref["at"] = at
+    return ref
+
+
+def _at_base(plan) -> list:
+    return [c for c in AGREEMENT if c in plan.error_columns] + (["noisy"] if "noise" in plan.metrics else [])
+
+
+def at_columns(plan) -> list:
+    """The columns ``metric_options.also_at`` adds to a metrics row: the agreement quantities the scene
+    measures and ``noisy``, at each time (:func:`pictune.study.columns.at_column`)."""
+    return [at_column(c, t) for t in plan.options.get("also_at", []) for c in _at_base(plan)]
+
+
+def evaluate_at(ds, scene, ref: dict, plan) -> dict:
+    """The :func:`at_columns` of run ``ds``: its detectors on the run up to each time of
+    ``metric_options.also_at`` against the reference there (NaN for a run that did not finish)."""
+    base = _at_base(plan)
+    wanted = [m for m in plan.metrics if m in ("shock_radius", "front_speed", "cavity", "noise")]
+    row = {}
+    for t, r in ref.get("at", {}).items():
+        d, sc = up_to(ds, scene, t)
+        values = evaluate(d, sc, r, wanted, plan.options)
+        row.update({at_column(c, t): values.get(c, np.nan) for c in base})
+    return row
 
 
 def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
@@ -137,7 +191,7 @@ def evaluate_point(plan, ds, scene, ref: dict) -> dict:
     grid :func:`pictune.views.view_metrics` against the same 1-D reference ``ref`` (the angle
     average's columns under the 1-D names, each ray's as ``ray_<ray>_<column>``, the anisotropies)."""
     if not plan.multid:
-        return evaluate(ds, scene, ref, plan.metrics, plan.options)
+        return {**evaluate(ds, scene, ref, plan.metrics, plan.options), **evaluate_at(ds, scene, ref, plan)}
     from ..views import view_metrics  # pictune.views imports this module
 
     return view_metrics(ds, scene, ref, plan.metrics, plan.options)

@@ -69,6 +69,7 @@ def scene_plan(name: str, sc: dict, config: dict, variants: dict, root=None) -> 
     checks.sweep(key, sweep, scene.length)
     fixed = {k: check_option(f"{key}.sweep.pic", k, v) for k, v in sorted(sweep.get("pic", {}).items())}
     sp.grid = checks.grid(key, sc, scene, sweep)
+    checks.also_at(key, sp)
     if sp.multid:  # every point of every variant runs on the scene's grid (a 1-D scene's points stay as they were)
         fixed["grid"] = sp.grid
     speeds = scene.max_signal_speed(), scene.length, scene.t_end
