@@ -1,11 +1,12 @@
 # The default study (`make study`): the paper's explosion and the linear sound pulse, with sweeps
-# that cross the stability boundary, plus the stiff and extreme cases, Sedov and the stiff
-# explosions with both time-step policies, and the paper's explosion on the (r, z) grid. Planned:
-# 711 PIC runs (paper 432 = 3 variants x 144, paper_rz 12 = 2 variants x 6, paper_rz_1d 12,
-# acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20, sedov_adaptive
-# 18, extremes 12) in 32 batch jobs, 10 bisections of the adaptive step's Courant number
-# (stiff_a1e4_adaptive and sedov_adaptive) in 2 bisection jobs, 10 Lagrangian reference runs, and
-# paper_rz's carry-over table; 77 jobs in all.
+# that cross the stability boundary, agreement in detail at three times on fine grids, plus the
+# stiff and extreme cases, Sedov and the stiff explosions with both time-step policies, and the
+# paper's explosion on the (r, z) grid. Planned:
+# 720 PIC runs (paper 432 = 3 variants x 144, paper_agreement 9, paper_rz 12 = 2 variants x 6,
+# paper_rz_1d 12, acoustic 105, stiff 20 + 20 + 24 with a fixed step and 3 x 12 adaptive, sedov 20,
+# sedov_adaptive 18, extremes 12) in 33 batch jobs, 13 bisections of the adaptive step's Courant
+# number (stiff_a1e4_adaptive, sedov_adaptive and paper_agreement) in 3 bisection jobs, 11
+# Lagrangian reference runs, and paper_rz's carry-over table; 86 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x` (jobs) and the points of
 # pictune.study.plan.plan per scene; recount after changing a sweep. What it found, and how long
 # it takes: docs/findings.md.
@@ -24,6 +25,10 @@ variants:
   # Particles that keep their adiabat with the paper's top-hat kernel and PIC velocities: what the
   # (r, z) grid runs (the quadratic kernel does not extend to it yet).
   entropy: {energy_carrier: entropy}
+  # The member that agrees in detail at t = 0.1, 0.2 and 0.35 (docs/findings.md, "Agreement in
+  # detail at three times"): the same with an adaptive step and the drift correction.
+  entropy_drift: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic, timestep: adaptive,
+    drift_correction: 1.0}
   # The paper's PIC with an adaptive step, tau = sigma h / max(c + |v|) at every step (the sweep's
   # sigma is then that Courant number): what the Sedov blast needs (scene sedov_adaptive).
   adaptive: {timestep: adaptive}
@@ -46,6 +51,23 @@ scenes:
       # so the CFL limit of the initial state sits at sigma = 0.32.
       sigma: [0.05, 0.1, 0.2, 0.3, 0.4, 0.6]
       ppc: [4, 8, 16, 32]
+  # Agreement in detail at t = 0.1, 0.2 and 0.35 on three fine grids (the full study:
+  # config/agreement.yaml): every run measured at the end and, up to those times, at t = 0.1 and 0.2;
+  # the summary names the cheapest run that agrees at all three whose next finer h agrees too, and
+  # the bisected boundary of the Courant number.
+  paper_agreement:
+    problem: paper
+    reference: {method: lagrangian, cells: 4000}
+    metrics: [shock_radius, front_speed, cavity, profiles, noise]
+    metric_options: {shock_from: 0.1, also_at: [0.1, 0.2]}
+    snapshot_dt: 0.01
+    boundary: {enabled: true, tolerance: 0.05}
+    tuning: {enabled: true, reference_point: {h: 0.000625, ppc: 8}}
+    sweep:
+      variants: [entropy_drift]
+      h: [0.00125, 0.000625, 0.0005]
+      sigma: [0.6, 0.8, 1.0]
+      ppc: [8]
   # The paper's explosion on the axisymmetric (r, z) grid (docs/methods.md, "PIC on the (r, z) grid and
   # the 3-D octant"; the full multi-D study is config/multid.yaml): the paper's PIC and the adiabat
   # carrier against the same 1-D spherical reference, measured on the angle average and along the

@@ -187,8 +187,9 @@ def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_th
         ("pic", 0.02, 1.0, 0.4, 0.009, 0.009, 0.009, 0.009, False, False),  # agrees, confirmed, dearer
         ("pic", 0.01, 1.0, 0.8, 0.009, 0.009, 0.009, 0.009, False, False),
     ]
-    df = pd.DataFrame(rows, columns=cols).assign(scene="t", method="pic", tau=np.nan, ppc=4, status="ok",
-                                                 run_file="x")  # fmt: skip
+    df = pd.DataFrame(rows, columns=cols).assign(scene="t", method="pic", ppc=4, status="ok", run_file="x",
+                                                 timestep="adaptive")  # fmt: skip
+    df["tau"] = df["sigma"] * df["h"] / (5 / 3)  # nominal, as the study writes it for an adaptive step
     path = tmp_path / "metrics.csv"
     df.to_csv(path, index=False)
     plan = _plan()

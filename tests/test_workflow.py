@@ -123,7 +123,7 @@ def _header_counts(path) -> tuple[int, int]:
     return int(runs.group(1)), int(jobs.group(1))
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml", "multid.yaml"])
+@pytest.mark.parametrize("name", ["config.yaml", "paper.yaml", "multid.yaml", "agreement.yaml"])
 def test_dry_run_builds_the_dag_with_every_point_in_a_batch(dry_runs, name):
     """The shipped studies plan; every point of their sweeps (counted by arithmetic on the YAML
     file itself: per scene, variant and h, the tau or sigma values times the ppc values) is in

@@ -140,7 +140,9 @@ def noisy_flags(df: pd.DataFrame) -> pd.Series:
 
 
 def _where(run) -> str:
-    step = f"tau={run['tau']:.3g}" if np.isfinite(run["tau"]) else f"courant={run['sigma']:g}"
+    # an adaptive variant's rows carry its option timestep; their tau is nominal (sigma h / c0)
+    adaptive = str(run.get("timestep", "fixed")) == "adaptive"
+    step = f"courant={run['sigma']:g}" if adaptive else f"tau={run['tau']:.3g}"
     return f"h={run['h']:g} {step} ppc={int(run['ppc'])}"
 
 
