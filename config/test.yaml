@@ -12,7 +12,8 @@ scenes:
     problem: paper
     reference: {method: lagrangian, cells: 400}
     metrics: [shock_radius, front_speed, cavity, profiles, noise]
-    metric_options: {shock_from: 0.1}
+    # agreement in detail measured at t = 0.1 and 0.2 as well (the columns *_at_t0p1, *_at_t0p2)
+    metric_options: {shock_from: 0.1, also_at: [0.1, 0.2]}
     snapshot_dt: 0.05
     boundary: {enabled: true, tolerance: 0.05}
     tuning: {enabled: true, budgets: [0.1, 0.05]}

@@ -177,7 +177,7 @@ def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_th
     finer h (same sigma and ppc) agrees too, and an agreeing run whose finer h fails is passed over
     however cheap; the sigma range is that of the agreeing runs at the chosen (h, ppc)."""
     cols = ["variant", "h", "sigma", "wall_seconds", "shock_radius_err", "front_speed_err",
-            "shock_radius_err_at_0.1", "front_speed_err_at_0.1", "noisy", "noisy_at_0.1"]  # fmt: skip
+            "shock_radius_err_at_t0p1", "front_speed_err_at_t0p1", "noisy", "noisy_at_t0p1"]  # fmt: skip
     rows = [
         ("pic", 0.02, 0.5, 0.1, 0.005, 0.005, 0.005, 0.005, False, False),  # agrees; its finer h (0.01, 0.5) fails
         ("pic", 0.01, 0.5, 0.2, 0.005, 0.005, 0.020, 0.005, False, False),  # off at t = 0.1

@@ -58,7 +58,7 @@ def dry_runs(tmp_path_factory):
     seconds; they are started together when the first test asks, two at a time (the machine's two
     cores), and each test waits for its own and judges it. {name: (folder, finished process)}."""
     runs = {}
-    for name in ("test.yaml", "config.yaml", "paper.yaml", "multid.yaml"):
+    for name in ("test.yaml", "config.yaml", "paper.yaml", "multid.yaml", "agreement.yaml"):
         runs[name] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), ROOT / "config" / name)
     # the default study (no --configfile), as given and with one key overridden
     runs["default"] = (tmp_path_factory.mktemp("dry"), ("-n", "--quiet", "rules"), None)
@@ -211,6 +211,14 @@ def test_metrics_table(study):
     assert ok[err_cols].notna().all().all() and (ok[err_cols].abs() < float("inf")).all().all()
     assert (ok["wall_seconds"] > 0).all()
     assert df.loc[df["status"] != "ok", "failure_time"].notna().all()
+    # metric_options.also_at [0.1, 0.2]: the agreement quantities and the noise at those times too,
+    # other values than at the end (the cavity has grown)
+    quantities = ("shock_radius_err", "front_speed_err", "cavity_radius_err", "central_density_err",
+                  "central_temperature_err", "central_entropy_err", "noisy")  # fmt: skip
+    early = [f"{c}_at_t{t}" for t in ("0p1", "0p2") for c in quantities]
+    assert set(early) <= set(df.columns)
+    assert ok["central_density_err_at_t0p2"].notna().all()
+    assert (ok["central_density_err_at_t0p2"] != ok["central_density_err"]).all()
 
 
 @pytest.mark.parametrize("scene, axis", [("paper", "sigma"), ("sedov", "tau")])
@@ -238,6 +246,7 @@ def test_the_metrics_cube_holds_the_table(study, scene, axis):
                 assert np.array_equal(cell[col].item(), row[col], equal_nan=True), (col, row["run_file"])
         if scene == "paper":
             assert set(ds["noisy"].values[np.isfinite(ds["noisy"].values)]) <= {0.0, 1.0}
+            assert ds["central_entropy_err_at_t0p1"].attrs["long_name"].endswith("measured on the run up to t = 0.1")
             assert list(ds["transfer"].values) == ["pic", "blend"]  # the variants' options, along variant
             assert list(ds["flip_fraction"].values) == [0.0, 0.5]  # the alpha in use
             ds["shock_radius_err"].sel(variant="pic", ppc=4).plot()  # the documented one-liner works

@@ -117,9 +117,10 @@ $defs:
         description: >
           Earlier snapshot times (each a snapshot of the scene, before its end time) at which the
           quantities of agreement in detail and the noise are measured again, on the same runs up to
-          that time against the reference up to that time: the columns <quantity>_err_at_<t> and
-          noisy_at_<t> of the metrics table. With tuning, a run agrees in detail only if it agrees at
-          every one of these times too (1-D scenes).
+          that time against the reference up to that time: the columns <quantity>_err_at_t<t> and
+          noisy_at_t<t> of the metrics table (the point written p, e.g. front_speed_err_at_t0p1).
+          With tuning, a run agrees in detail only if it agrees at every one of these times too
+          (1-D scenes).
         type: array
         items: {type: number, exclusiveMinimum: 0}
         default: []

@@ -40,18 +40,31 @@ COLUMNS = {
 
 
 def at_column(column: str, t: float) -> str:
-    """The name of ``column`` measured at the earlier snapshot time t (``metric_options.also_at``)."""
-    return f"{column}_at_{t:g}"
+    """The name of ``column`` measured at the earlier snapshot time t (``metric_options.also_at``):
+    ``<column>_at_t<t>`` with the decimal point written p (``front_speed_err_at_t0p1``), so that the
+    name is a CF variable name of the cube (letters, digits and underscores)."""
+    return f"{column}_at_t{t:g}".replace(".", "p").replace("-", "m")
+
+
+def _parse_at(name: str):
+    """(column, t) of an :func:`at_column` name, or None."""
+    base, sep, when = name.rpartition("_at_t")
+    if not (sep and base):
+        return None
+    try:
+        return base, float(when.replace("p", ".").replace("m", "-"))
+    except ValueError:
+        return None
 
 
 def describe(name: str) -> tuple[str, str]:
     """(units, long_name) of a metrics-table column: the table above, a relative error ``X_err`` of
     a quantity X, either measured at an earlier time (:func:`at_column`), or a PIC option
     (pictune.params.PIC) that a variant sets."""
-    base, sep, when = name.rpartition("_at_")
-    if sep and base and when.replace(".", "", 1).replace("e-", "", 1).isdigit():
-        units, long_name = describe(base)
-        return units, f"{long_name.replace(' at the end time', '')}, measured on the run up to t = {when}"
+    at = _parse_at(name)
+    if at is not None:
+        units, long_name = describe(at[0])
+        return units, f"{long_name.replace(' at the end time', '')}, measured on the run up to t = {at[1]:g}"
     if name in COLUMNS:
         return COLUMNS[name]
     if name.endswith("_err") and name[: -len("_err")] in COLUMNS:
