@@ -93,9 +93,9 @@ def test_each_probe_changes_the_one_thing_it_names():
     assert e["energy_carrier"] == "entropy" and {k: e[k] for k in pic if k != "energy_carrier"} == {
         k: pic[k] for k in pic if k != "energy_carrier"
     }
-    ent = resolve("pic", dict(TINY, energy_carrier="entropy"))
+    ent = resolve("pic", dict(TINY, energy_carrier="entropy", drift_correction=1.0))
     back = probe_params(ent, "energy_remap")[0][1]
-    assert back["energy_carrier"] == "total" and back["shock_threshold"] is None
+    assert back["energy_carrier"] == "total" and back["shock_threshold"] is None and back["drift_correction"] is None
     resolve("pic", {k: v for k, v in back.items() if v is not None})  # a valid run
     (_, f), = probe_params(pic, "refinement")  # fmt: skip
     assert (f["h"], f["tau"], f["ppc"]) == (0.01, 0.002, 4)
@@ -137,7 +137,7 @@ def test_the_command_line_writes_the_rows_and_refuses_bad_input_by_name(scene, c
         (["--metric-option", "speed=3"], "--metric-option"),
         (["--grid", "rz"], "--grid"),
         (["--kernel", "wide"], "--kernel"),
-        (["--transfer", "apic", "--probes", "velocity_remap"], "--probes"),
+        (["--transfer", "apic", "--probes", "member,velocity_remap"], "--probes"),
     ):
         assert main([*base, *extra, "--out", str(tmp_path / "bad.csv")]) == 2
         err = capsys.readouterr().err

@@ -180,8 +180,8 @@ def probe_params(params: dict, probe: str) -> list[tuple[str, dict]]:
     if probe == "energy_remap":
         carrier = "total" if p["energy_carrier"] == "entropy" else "entropy"
         q = {**p, "energy_carrier": carrier}
-        if carrier != "entropy":
-            q["shock_threshold"] = q["shock_width"] = None
+        if carrier != "entropy":  # the entropy carrier's own options go with it
+            q["shock_threshold"] = q["shock_width"] = q["drift_correction"] = None
         return [("energy_remap", q)]
     if probe == "velocity_remap":
         if p["transfer"] not in ("pic", "blend", "flip"):
@@ -218,6 +218,17 @@ def budget(b: Budget, probes=PROBES) -> list[dict]:
     bad = [p for p in probes if p not in PROBES]
     if bad:
         raise BudgetError(f"probe {bad[0]!r} is invalid; valid: {', '.join(PROBES)}")
+    # every probe's runs checked before anything runs: a probe that does not apply costs nothing
+    planned = {}
+    for probe in probes:
+        if probe in ("reference", "core_average", "initial"):
+            continue
+        planned[probe] = []
+        for label, q in probe_params(b.params, probe):
+            try:
+                planned[probe].append((label, resolve("pic", _clean(q))))
+            except ParameterError as exc:
+                raise BudgetError(f"probe {probe!r}: {exc}") from None
     scene, opt = b.scene, b.options
     ref_ds = b.reference(b.cells)
     ref = lagrangian_reference(ref_ds, scene, opt)
@@ -245,13 +256,8 @@ def budget(b: Budget, probes=PROBES) -> list[dict]:
             theirs = averaged_reference(ref_ds, scene, b.params["h"], 0, opt)
             row(probe, "the member's grid at t = 0", _rel_errors(mine, theirs), member_ds.attrs["status"])
         else:
-            runs = probe_params(b.params, probe)
             errs = []
-            for label, q in runs:
-                try:
-                    q = resolve("pic", _clean(q))
-                except ParameterError as exc:
-                    raise BudgetError(f"probe {probe!r}: {exc}") from None
+            for label, q in planned[probe]:
                 ds = run(scene, "pic", **_clean(q))
                 if label == "member":
                     member_ds = ds
