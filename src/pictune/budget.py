@@ -25,7 +25,8 @@ measuring that source alone or by switching it off (or halving it) in an otherwi
 ``velocity_remap``
     the member with half its velocity remap: PIC/FLIP blend with flip_fraction (1 + alpha) / 2 for
     a member of flip_fraction alpha (PIC is alpha 0). The difference from the member is about half
-    the remap's share. XPIC and APIC members have no such probe (refused by name).
+    the remap's share. For a member that remaps its energy too (the total and internal carriers),
+    the blend halves that remap as well. XPIC and APIC members have no such probe (refused by name).
 ``noise``
     the member on a jittered particle layout (jitter 0.5) with three seeds: the spread (largest
     minus smallest) of each error over the seeds. The member's own even layout has no random part.
