@@ -197,6 +197,12 @@ def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_th
     t = analysis.variants_table(plan, path).set_index("variant")
     assert t.loc["pic", "agreement"] == "h=0.02 courant=0.8 ppc=4"
     assert t.loc["pic", "agreement_runs"] == 5 and t.loc["pic", "agreement_sigma"] == "0.5 to 1"
+    from pictune.study.headline import agreement_lines
+
+    assert agreement_lines(plan, path) == [
+        "  Agreement in detail (each quantity within 1%, not noisy at t = 0.1, 0.35): pic at h=0.02 courant=0.8 "
+        "ppc=4 (0.3 s; 5 runs agree, sigma 0.5 to 1 at that h and ppc)."
+    ]
     frame = analysis.agreement_frame(plan, df, 0.01)
     assert list(frame["agrees"]) == [True, False, True, True, False, True, True]
     assert list(frame["confirmed"]) == [False, False, True, False, False, True, False]

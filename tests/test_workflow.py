@@ -319,6 +319,8 @@ def test_report_renders(study):
     tuned = pd.read_csv(study / "results" / "paper" / "tuning.csv")
     best = tuned[tuned["kind"] == "best_for_ppc"]["combined_error"].min()
     assert f"Tuned (combined error {best:.2g})" in front
+    # the paper's claim as a test, at the three times of the scene (metric_options.also_at)
+    assert "Agreement in detail (each quantity within 1%, not noisy at t = 0.1, 0.2, 0.35): " in front
     assert all(f"**{scene}**" in front for scene in ("acoustic", "stiff", "sedov", "extremes"))
     assert "PIC discretisation tuned against a Lagrangian reference" in html  # the description is in the report
     # valid reStructuredText: no warning (Snakemake adds the scenes' link targets)

@@ -51,6 +51,7 @@ def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None
             lines.append(f"  Stability boundary sigma_max over h and ppc: {'; '.join(ranges)}.")
     columns = plan.error_columns
     if tuning_csv:
+        lines += agreement_lines(plan, metrics_csv, boundary_csv)
         t = pd.read_csv(tuning_csv)
         best = t[t["kind"] == "best_for_ppc"].dropna(subset=["combined_error"])
         combine = (plan.tuning or {}).get("combine") or columns
@@ -65,6 +66,31 @@ def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None
         if len(ok):
             lines.append(f"  Best run (RMS of the errors): {_run(ok.loc[ok['combined'].idxmin()], columns)}.")
     return lines
+
+
+def agreement_lines(plan: ScenePlan, metrics_csv, boundary_csv=None) -> list[str]:
+    """The answer to the paper's claim on the front page: per variant, the cheapest run that agrees in
+    detail (:func:`pictune.study.analysis.variants_table`: at the end time and at every time of
+    ``metric_options.also_at``, confirmed by the next finer h where the sweep has one), its cost and the
+    sigma range of the agreeing runs at its (h, ppc); the variants that never agree, by name."""
+    from .analysis import variants_table
+
+    v = variants_table(plan, metrics_csv, boundary_csv)
+    times = plan.options.get("also_at", [])
+    when = f" at t = {', '.join(f'{t:g}' for t in [*times, plan.scene().t_end])}" if times else ""
+    tol = 100 * (plan.tuning or {}).get("agreement", 0.01)
+    yes = [
+        f"{r['variant']} at {r['agreement']} ({r['agreement_seconds']:.2g} s; {int(r['agreement_runs'])} runs agree, "
+        f"sigma {r['agreement_sigma']} at that h and ppc)"
+        for _, r in v.iterrows()
+        if r["agreement"] != "none"
+    ]
+    no = [r["variant"] for _, r in v.iterrows() if r["agreement"] == "none"]
+    text = f"  Agreement in detail (each quantity within {tol:g}%, not noisy{when}): "
+    text += "; ".join(yes) if yes else "no run"
+    if no:
+        text += f"; never: {', '.join(no)}"
+    return [text + "."]
 
 
 def tables(plans: dict) -> dict:
