@@ -404,6 +404,8 @@ MEMBERS = {
     "pic_entropy": ((0.0, False, 0, False), "entropy", 1),
     "entropy_quadratic": ((0.0, False, 2, False), "entropy", 1),
     "entropy_blend_quadratic": ((0.5, False, 2, False), "entropy", 1),
+    # the same with the drift correction (drift_correction 1): cell arrays only, no particle bytes more
+    "entropy_blend_drift": ((0.5, False, 2, False), "entropy", 1, 1.0),
     "xpic2": ((0.0, False, 0, False), "total", 2),
     "xpic3": ((0.0, False, 0, False), "total", 3),
 }
@@ -454,12 +456,12 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
     cases = {}
     bandwidth = None
     every = {**{name: (flags, "total", 1) for name, flags in VARIANTS.items()}, **MEMBERS}
-    for name, (flags, carrier, order) in every.items():
+    for name, (flags, carrier, order, *drift) in every.items():
         scene, s, tau = pic_case(cells, ppc, carrier)
         steps = max(2, int(target_particle_steps / s.x.size))
         if bandwidth is None:
             bandwidth = streaming_bandwidth(s.x.size, steps)
-        work = s.work(carrier == "entropy", 0.1 if carrier == "entropy" else np.inf, 1, order)
+        work = s.work(carrier == "entropy", 0.1 if carrier == "entropy" else np.inf, 1, order, *drift)
         args = pic_args(scene, s, tau, *flags)
         k.advance(*args, steps, 1.0, 1e9, *work)  # compile / load, and the first steps' transient, untimed
         cases[name] = (args, work, steps, s.x.size, [a.copy() for a in arrays_of(args)])
@@ -472,7 +474,7 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
             times[name].append(1e9 * seconds / (steps * count))
     out = {}
     pic = np.array(times["pic"])
-    for name, (flags, carrier, order) in every.items():
+    for name, (flags, carrier, order, *_) in every.items():
         ns = np.array(times[name])
         size = member_bytes(flags, carrier, order)
         bound = 1e9 * size / bandwidth

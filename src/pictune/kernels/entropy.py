@@ -59,6 +59,8 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
     beta = 1.0 - alpha
     last = -1
     vn0 = vn1 = vo0 = vo1 = da0 = da1 = en0 = en1 = t0 = t1 = 0.0
+    gc = g0 = g1 = r0 = r1 = 0.0
+    on = False
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         if k != last:
@@ -67,6 +69,10 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
             da0, da1 = a_new[k] - a_old[k], a_new[k2] - a_old[k2]
             en0, en1 = e_new[k], e_new[k2]
             t0, t1 = theta[k], theta[k2]
+            on = drift > 0.0 and k + 1 < n
+            if on:  # the linear interpolant's slope, and the central gradient and density to interpolate
+                gc = (press[k + 1] - press[k]) / h
+                g0, g1, r0, r1 = pgrad[k], pgrad[k + 1], rho[k], rho[k + 1]
             last = k
         wl = frac[p]
         wr = 1.0 - wl
@@ -77,12 +83,10 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
         ap[p] += wl * da0 + wr * da1
         es[p - lo] = wl * en0 + wr * en1
         push[p - lo] = wl * t0 + wr * t1
-        if drift > 0.0 and k + 1 < n:
-            # the linear interpolant's gradient at the particle against the interpolated central one
-            rp = wl * rho[k] + wr * rho[k + 1]
+        if on:
+            rp = wl * r0 + wr * r1
             if rp > 0.0:
-                gc = (press[k + 1] - press[k]) / h
-                push[p - lo] -= drift * tau * (gc - (wl * pgrad[k] + wr * pgrad[k + 1])) / rp
+                push[p - lo] -= drift * tau * (gc - (wl * g0 + wr * g1)) / rp
 
 
 @njit(**_FAST)
@@ -129,13 +133,16 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
             flip, press, pgrad, rho, drift, h, tau):  # fmt: skip
     """:func:`_block2`'s take with the three-cell weights (w0, w1, 1 - w0 - w1) at cells k, k + 1,
     k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k. The
-    drift correction uses the planar quadratic B-spline's slopes at the particle's offset xi from the
-    middle cell's centre, -(1/2 - xi), -2 xi, 1/2 + xi (over h), also where the spherical weights
-    differ from the planar ones (near r = 0): it acts on the grid-scale mode, where both agree in sign."""
+    drift correction uses the planar quadratic B-spline's slopes -(1/2 - xi), -2 xi, 1/2 + xi (over
+    h) at the particle's offset xi = w2 - w0 from the middle cell's centre (exact for the planar
+    weights; where the spherical weights differ, near r = 0, the same form of them: it acts on the
+    grid-scale mode, where both agree in sign)."""
     n = v_new.shape[0]
     beta = 1.0 - alpha
     last = -1
-    vn = vo = da = en = th = (0.0, 0.0, 0.0)
+    vn = vo = da = en = th = gw = ro = (0.0, 0.0, 0.0)
+    ga = gb = 0.0
+    on = False
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         if k != last:
@@ -146,6 +153,13 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
             da = (a_new[k] - a_old[k], a_new[k1] - a_old[k1], a_new[k2] - a_old[k2])
             en = (e_new[k], e_new[k1], e_new[k2])
             th = (theta[k], theta[k1], theta[k2])
+            on = drift > 0.0 and k + 2 < n
+            if on:
+                # the interpolant's slope at offset xi: (P2 - P0) / 2h + xi (P0 - 2 P1 + P2) / h
+                ga = 0.5 * (press[k2] - press[k]) / h
+                gb = (press[k] - 2.0 * press[k1] + press[k2]) / h
+                gw = (pgrad[k], pgrad[k1], pgrad[k2])
+                ro = (rho[k], rho[k1], rho[k2])
             last = k
         w0 = frac[p]
         w1 = frac2[p]
@@ -157,13 +171,12 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
         ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
         es[p - lo] = w0 * en[0] + w1 * en[1] + w2 * en[2]
         push[p - lo] = w0 * th[0] + w1 * th[1] + w2 * th[2]
-        if drift > 0.0 and k + 2 < n:
-            rp = w0 * rho[k] + w1 * rho[k + 1] + w2 * rho[k + 2]
+        if on:
+            rp = w0 * ro[0] + w1 * ro[1] + w2 * ro[2]
             if rp > 0.0:
-                xi = x[p] / h - (k + 1.5)
-                gc = (-(0.5 - xi) * press[k] - 2.0 * xi * press[k + 1] + (0.5 + xi) * press[k + 2]) / h
-                gw = w0 * pgrad[k] + w1 * pgrad[k + 1] + w2 * pgrad[k + 2]
-                push[p - lo] -= drift * tau * (gc - gw) / rp
+                # xi = w2 - w0, the planar B-spline's offset from the middle cell's centre
+                gc = ga + (w2 - w0) * gb
+                push[p - lo] -= drift * tau * (gc - (w0 * gw[0] + w1 * gw[1] + w2 * gw[2])) / rp
 
 
 @njit(cache=True, inline="always")
