@@ -206,3 +206,15 @@ def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_th
     frame = analysis.agreement_frame(plan, df, 0.01)
     assert list(frame["agrees"]) == [True, False, True, True, False, True, True]
     assert list(frame["confirmed"]) == [False, False, True, False, False, True, False]
+
+
+def test_the_front_page_names_an_adaptive_run_by_its_courant_number_from_the_plan():
+    """tuning.csv has no option columns: the front page reads the variant's timestep from the plan."""
+    from pictune.study.headline import _run
+
+    plan = _plan()
+    plan.variants = {"pic": (), "ad": (("timestep", "adaptive"),)}
+    row = pd.Series({"variant": "ad", "h": 0.000625, "sigma": 1.2, "tau": 4.5e-4, "ppc": 4, "wall_seconds": 0.7})
+    assert _run(row, [], plan).startswith("ad, h 0.000625, sigma 1.2, ppc 4")
+    pic = pd.Series({**row.to_dict(), "variant": "pic"})
+    assert _run(pic, [], plan).startswith("pic, h 0.000625, tau 0.00045, ppc 4")

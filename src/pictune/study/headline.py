@@ -25,8 +25,12 @@ def _counts(m: pd.DataFrame) -> str:
     return f"{len(m)} PIC runs: " + ", ".join(parts)
 
 
-def _run(row, columns) -> str:
-    step = f"sigma {row['sigma']:.3g}" if row.get("timestep", "") == "adaptive" else f"tau {row['tau']:.3g}"
+def _run(row, columns, plan=None) -> str:
+    # an adaptive variant is named by its Courant number (its tau is nominal); a table without the
+    # variant's option columns (tuning.csv) is read through the plan's variants
+    options = dict(plan.variants.get(row["variant"], ())) if plan is not None else {}
+    adaptive = row.get("timestep", options.get("timestep", "")) == "adaptive"
+    step = f"sigma {row['sigma']:.3g}" if adaptive else f"tau {row['tau']:.3g}"
     errs = ", ".join(f"{c} {row[c]:.2g}" for c in columns if c in row and np.isfinite(row[c]))
     return f"{row['variant']}, h {row['h']:g}, {step}, ppc {int(row['ppc'])} ({errs}; {row['wall_seconds']:.2g} s)"
 
@@ -57,14 +61,14 @@ def scene_lines(plan: ScenePlan, metrics_csv, boundary_csv=None, tuning_csv=None
         combine = (plan.tuning or {}).get("combine") or columns
         if len(best):
             row = best.loc[best["combined_error"].idxmin()]
-            lines.append(f"  Tuned (combined error {row['combined_error']:.2g}): {_run(row, combine)}.")
+            lines.append(f"  Tuned (combined error {row['combined_error']:.2g}): {_run(row, combine, plan)}.")
             return lines
     ok = m[m["status"] == "ok"].copy()
     if len(ok) and columns:
         ok["combined"] = combined_error(ok, columns)
         ok = ok[np.isfinite(ok["combined"])]
         if len(ok):
-            lines.append(f"  Best run (RMS of the errors): {_run(ok.loc[ok['combined'].idxmin()], columns)}.")
+            lines.append(f"  Best run (RMS of the errors): {_run(ok.loc[ok['combined'].idxmin()], columns, plan)}.")
     return lines
 
 
