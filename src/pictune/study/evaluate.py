@@ -96,20 +96,12 @@ def reference_values(plan, scene, reference_file=None) -> dict:
     return ref
 
 
-def _at_base(plan) -> list:
-    return [c for c in AGREEMENT if c in plan.error_columns] + (["noisy"] if "noise" in plan.metrics else [])
-
-
-def at_columns(plan) -> list:
-    """The columns ``metric_options.also_at`` adds to a metrics row: the agreement quantities the scene
-    measures and ``noisy``, at each time (:func:`pictune.study.columns.at_column`)."""
-    return [at_column(c, t) for t in plan.options.get("also_at", []) for c in _at_base(plan)]
-
-
 def evaluate_at(ds, scene, ref: dict, plan) -> dict:
-    """The :func:`at_columns` of run ``ds``: its detectors on the run up to each time of
-    ``metric_options.also_at`` against the reference there (NaN for a run that did not finish)."""
-    base = _at_base(plan)
+    """The columns ``metric_options.also_at`` adds to run ``ds``'s metrics row: the agreement
+    quantities the scene measures and ``noisy``, each at each of those times
+    (:func:`pictune.study.columns.at_column`), from its detectors on the run up to that time against
+    the reference there (NaN for a run that did not finish)."""
+    base = [c for c in AGREEMENT if c in plan.error_columns] + (["noisy"] if "noise" in plan.metrics else [])
     wanted = [m for m in plan.metrics if m in ("shock_radius", "front_speed", "cavity", "noise")]
     row = {}
     for t, r in ref.get("at", {}).items():
