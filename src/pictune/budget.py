@@ -49,20 +49,15 @@ from pathlib import Path
 import numpy as np
 
 from .params import ParameterError, resolve
+from .study.columns import AGREEMENT
 
 # pictune.metrics and pictune.results (xarray) are imported where they are used: the command line
 # imports this module for PROBES alone.
 
 PROBES = ("member", "reference", "core_average", "initial", "energy_remap", "velocity_remap", "noise", "refinement")
-# The errors every row gives (relative; the study's columns of the same names, docs/metrics.md).
-ERRORS = (
-    "shock_radius_err",
-    "front_speed_err",
-    "cavity_radius_err",
-    "central_density_err",
-    "central_temperature_err",
-    "central_entropy_err",
-)
+# The errors every row gives: those of agreement in detail (relative; the study's columns of the
+# same names, docs/metrics.md).
+ERRORS = AGREEMENT
 # The detectors of one profile: the only errors the core-average and initial probes have.
 PROFILE_ERRORS = ("cavity_radius_err", "central_density_err", "central_temperature_err", "central_entropy_err")
 NOISE_SEEDS = (1, 2, 3)
