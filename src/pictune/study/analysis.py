@@ -139,10 +139,16 @@ def noisy_flags(df: pd.DataFrame) -> pd.Series:
     return df["noisy"].map(lambda v: str(v).strip().lower() not in ("false", "0", "0.0"))
 
 
-def _where(run) -> str:
-    # an adaptive variant's rows carry its option timestep; their tau is nominal (sigma h / c0)
-    adaptive = str(run.get("timestep", "fixed")) == "adaptive"
-    step = f"courant={run['sigma']:g}" if adaptive else f"tau={run['tau']:.3g}"
+def adaptive_row(row, plan: ScenePlan | None = None) -> bool:
+    """Whether a table row is a run of an adaptive step (its tau is then nominal, sigma h / c0): the
+    row's option column ``timestep`` where the table has one (metrics.csv), else the variant's options
+    in the plan (tuning.csv has no option columns)."""
+    options = dict(plan.variants.get(row["variant"], ())) if plan is not None else {}
+    return str(row.get("timestep", options.get("timestep", "fixed"))) == "adaptive"
+
+
+def _where(run, plan: ScenePlan | None = None) -> str:
+    step = f"courant={run['sigma']:g}" if adaptive_row(run, plan) else f"tau={run['tau']:.3g}"
     return f"h={run['h']:g} {step} ppc={int(run['ppc'])}"
 
 
@@ -158,9 +164,9 @@ def agreement_frame(plan: ScenePlan, df: pd.DataFrame, tol: float) -> pd.DataFra
     out = pd.DataFrame(index=df.index)
     out["excess"] = df[criteria].div(tol).max(axis=1, skipna=False) if criteria else 0.0
     noisy = noisy_flags(df)
-    for t in times:
-        col = at_column("noisy", t)
-        if "noisy" in df:  # a scene that measures noise measures it at every time
+    if "noisy" in df:  # a scene that measures noise measures it at every time
+        for t in times:
+            col = at_column("noisy", t)
             noisy = noisy | noisy_flags(df[[col]].rename(columns={col: "noisy"}))
     out["noisy_any"] = noisy
     out["agrees"] = (out["excess"] <= 1) & ~noisy
@@ -198,7 +204,6 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
     criteria = [c for c in AGREEMENT if c in plan.error_columns]
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, columns)
-    df["noisy_flag"] = noisy_flags(df)
     verdicts = agreement_frame(plan, df, tol)
     every = verdicts.attrs["criteria"]
     noise = [c for c in NOISE_COLUMNS if c in df]
@@ -213,7 +218,7 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
         ranked = sub[np.isfinite(sub["combined_error"])]
         if len(ranked):
             best = ranked.loc[ranked["combined_error"].idxmin()]
-            row["best"] = _where(best)
+            row["best"] = _where(best, plan)
             row.update(best_combined_error=best["combined_error"], best_seconds=best["wall_seconds"])
             row.update({f"best_{c}": best[c] for c in [*criteria, *noise]})
         # The largest error over its tolerance, over the criteria (noise counts as failed when noisy).
@@ -229,7 +234,7 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
             same = agree[np.isclose(agree["h"], run["h"]) & (agree["ppc"] == run["ppc"])]
             why = "the next finer h does not agree" if v.loc[run.name, "has_finer"] else "no finer h in the sweep"
             row.update(
-                agreement=_where(run) + ("" if len(confirmed) else f" (unconfirmed: {why})"),
+                agreement=_where(run, plan) + ("" if len(confirmed) else f" (unconfirmed: {why})"),
                 agreement_seconds=run["wall_seconds"],
                 agreement_sigma=f"{same['sigma'].min():g} to {same['sigma'].max():g}",
                 fails="",
@@ -244,9 +249,8 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
                     if verdicts.loc[near.name, "noisy_any"]
                     else []
                 )
-                row.update(
-                    agreement="none", agreement_seconds=np.nan, fails=f"closest {_where(near)}: " + "; ".join(failed)
-                )
+                fails = f"closest {_where(near, plan)}: " + "; ".join(failed)
+                row.update(agreement="none", agreement_seconds=np.nan, fails=fails)
             else:
                 row.update({"agreement": "none", "agreement_seconds": np.nan, "fails": "no stable run measured"})
         rows.append(row)

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from . import output, paths
-from .analysis import combined_error, noisy_flags
+from .analysis import adaptive_row, combined_error, noisy_flags
 from .model import ScenePlan
 
 
@@ -26,11 +26,7 @@ def _counts(m: pd.DataFrame) -> str:
 
 
 def _run(row, columns, plan=None) -> str:
-    # an adaptive variant is named by its Courant number (its tau is nominal); a table without the
-    # variant's option columns (tuning.csv) is read through the plan's variants
-    options = dict(plan.variants.get(row["variant"], ())) if plan is not None else {}
-    adaptive = row.get("timestep", options.get("timestep", "")) == "adaptive"
-    step = f"sigma {row['sigma']:.3g}" if adaptive else f"tau {row['tau']:.3g}"
+    step = f"sigma {row['sigma']:.3g}" if adaptive_row(row, plan) else f"tau {row['tau']:.3g}"
     errs = ", ".join(f"{c} {row[c]:.2g}" for c in columns if c in row and np.isfinite(row[c]))
     return f"{row['variant']}, h {row['h']:g}, {step}, ppc {int(row['ppc'])} ({errs}; {row['wall_seconds']:.2g} s)"
 
