@@ -208,6 +208,41 @@ def test_agreement_in_detail_holds_at_every_time_of_also_at_and_prefers_a_run_th
     assert list(frame["confirmed"]) == [False, False, True, False, False, True, False]
 
 
+def test_the_recommended_run_is_the_cheapest_confirmed_agreement_over_every_variant_else_the_smallest_error(
+    tmp_path,
+):
+    """The front page's picture shows one run per scene: over every variant, the cheapest run that
+    agrees in detail and whose next finer h agrees too; an unconfirmed agreeing run only when no run
+    is confirmed; and the smallest combined error when no run agrees at all."""
+    cols = ["variant", "h", "wall_seconds", "shock_radius_err", "front_speed_err", "noisy"]
+    rows = [
+        ("pic", 0.02, 0.10, 0.005, 0.005, False),  # agrees, but its finer h does not: passed over
+        ("pic", 0.01, 0.20, 0.020, 0.005, False),
+        ("flip", 0.02, 0.30, 0.008, 0.008, False),  # agrees, confirmed: the answer, though flip's and dearer
+        ("flip", 0.01, 0.60, 0.004, 0.004, False),  # agrees (finest h: unconfirmed)
+    ]
+    df = pd.DataFrame(rows, columns=cols).assign(scene="t", method="pic", tau=1e-3, sigma=0.2, ppc=4, status="ok")
+    df["run_file"] = [f"run{i}.nc" for i in range(len(df))]
+    plan = _plan()
+    plan.variants = {"pic": (), "flip": (("transfer", "flip"),)}
+    path = tmp_path / "metrics.csv"
+    df.to_csv(path, index=False)
+    run, why = analysis.recommended_run(plan, path)
+    assert run["run_file"] == "run2.nc"
+    assert why == "the cheapest run that agrees in detail, confirmed by the next finer h"
+    # without the confirming run, the cheapest agreeing run, said unconfirmed
+    df.drop(index=3).to_csv(path, index=False)
+    run, why = analysis.recommended_run(plan, path)
+    assert run["run_file"] == "run0.nc" and why.endswith("(its next finer h does not confirm it)")
+    # no run agrees: the smallest combined error (RMS of the errors), whatever it costs
+    df.assign(shock_radius_err=[0.05, 0.03, 0.02, 0.04]).to_csv(path, index=False)
+    run, why = analysis.recommended_run(plan, path)
+    assert run["run_file"] == "run2.nc" and why == "no run agrees in detail; the smallest combined error"
+    df.assign(status="unstable").to_csv(path, index=False)
+    with pytest.raises(ValueError, match="no stable run with every error measured"):
+        analysis.recommended_run(plan, path)
+
+
 def test_the_front_page_names_an_adaptive_run_by_its_courant_number_from_the_plan():
     """tuning.csv has no option columns: the front page reads the variant's timestep from the plan."""
     from pictune.study.headline import _run

@@ -28,7 +28,7 @@ from pictune import plots  # noqa: E402
 from pictune.results import write  # noqa: E402
 from pictune.run import run  # noqa: E402
 from pictune.scenes import get_scene  # noqa: E402
-from pictune.study import analysis, boundary, cube, figures, headline, output, paper_figures, store, tables  # noqa: E402
+from pictune.study import analysis, answer, boundary, cube, figures, headline, output, paper_figures, store, tables  # noqa: E402
 from pictune.study.model import Point, ScenePlan  # noqa: E402
 
 
@@ -174,6 +174,8 @@ def inputs(tmp_path_factory):
     scene = get_scene("paper", snapshots=[0.1, 0.2])
     write(run(scene, "lagrangian", cells=100), d / "ref.nc")
     write(run(scene, "pic", h=0.02, tau=0.002, ppc=2), d / "pic.nc")
+    # the front page's picture reads the recommended run's file: every row's is that run here
+    metrics.assign(run_file=str(d / "pic.nc")).to_csv(d / "metrics_runs.csv", index=False)
     return {"dir": d, "plan": plan, "scene": scene}
 
 
@@ -268,6 +270,10 @@ WRITERS = {
     ),
     "paper_figures.fig2_final": _figure(
         "fig2", lambda i, png: paper_figures.fig2_final(i["dir"] / "pic.nc", i["dir"] / "ref.nc", i["scene"], png)
+    ),
+    "answer.answer_figure": _figure(
+        "answer",
+        lambda i, png: answer.answer_figure(i["plan"], i["dir"] / "metrics_runs.csv", None, i["dir"] / "ref.nc", png),
     ),
     "paper_figures.time_series": _figure(
         "series", lambda i, png: paper_figures.time_series(i["dir"] / "pic.nc", i["dir"] / "ref.nc", i["scene"], png)

@@ -1,6 +1,8 @@
 """The Snakemake workflow: DAGs of the shipped configs, an end-to-end run of config/test.yaml in a
 temporary folder, and configs that must be refused before any job runs."""
 
+import base64
+import importlib
 import re
 import shutil
 import subprocess
@@ -306,7 +308,7 @@ def test_changing_one_sweep_value_reruns_only_its_batch(study, tmp_path):
     assert "acoustic" not in out.stdout
 
 
-def test_report_renders(study):
+def test_report_renders(study, monkeypatch):
     out = snakemake(study, "--report", str(study / "reports" / "report.html"), config=study / "test.yaml")
     assert out.returncode == 0, out.stderr[-2000:]
     html = (study / "reports" / "report.html").read_text()
@@ -323,11 +325,24 @@ def test_report_renders(study):
     assert "Agreement in detail (each quantity within 1%, not noisy at t = 0.1, 0.2, 0.35): " in front
     assert all(f"**{scene}**" in front for scene in ("acoustic", "stiff", "sedov", "extremes"))
     assert "PIC discretisation tuned against a Lagrangian reference" in html  # the description is in the report
-    # valid reStructuredText: no warning (Snakemake adds the scenes' link targets)
+    # above the text, the tuned scene's picture, embedded in the report (the PNG's bytes, base64)
+    assert front.index(".. embeddedfigure:: reports/paper/answer.png") < front.index("**paper**")
+    png = (study / "reports" / "paper" / "answer.png").read_bytes()
+    assert base64.b64encode(png).decode()[:4000] in html
+    # no run of the tiny sweep agrees in detail, so it shows the tuned run of tuning.csv (found by
+    # another path: analysis.tuning's per-ppc minima)
+    row = tuned.loc[tuned[tuned["kind"] == "best_for_ppc"]["combined_error"].idxmin()]
+    assert "no run agrees in detail; the smallest combined error" in front
+    assert f"{row['variant']} at h={row['h']:g} tau={row['tau']:.3g} ppc={int(row['ppc'])}" in front
+    # valid reStructuredText: no warning (Snakemake adds the scenes' link targets, and defines the
+    # embeddedfigure directive, which reads the picture from the study folder)
     from docutils.core import publish_parts
+
+    importlib.import_module("snakemake.report")  # registers embeddedfigure with docutils
 
     scenes = yaml.safe_load((study / "test.yaml").read_text())["scenes"]
     targets = "".join(f"\n.. _{scene}: #\n" for scene in scenes)
+    monkeypatch.chdir(study)
     publish_parts(front + targets, writer="html", settings_overrides={"halt_level": 2, "report_level": 5})
 
 

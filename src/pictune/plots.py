@@ -111,25 +111,34 @@ def profiles(datasets, time: float | None = None, title: str | None = None, heig
     None), in one column; Lagrangian references in black underneath, PIC runs in colour. Returns the
     figure. A run with no data there (it failed earlier) says so in the legend."""
     t = snapshot_time(datasets[0], time)
-    # Lagrangian references first (underneath, in black), then the PIC runs in colour
-    datasets = sorted(datasets, key=lambda ds: ds.attrs.get("method") != "lagrangian")
     with plt.rc_context(COLUMN):
         fig, axes = plt.subplots(4, 1, figsize=(3.4, height), sharex=True)
-        refs = sum(ds.attrs.get("method") == "lagrangian" for ds in datasets)
-        for i, ds in enumerate(datasets):
-            colour = "k" if i < refs else COLOURS[1 + (i - refs) % (len(COLOURS) - 1)]
-            x, f = profile(ds, t)
-            label = run_label(ds.attrs)
-            if not np.isfinite(f["density"]).any():
-                label += f" ({ds.attrs.get('status')} at t = {ds.attrs.get('failure_time', float('nan')):.3g})"
-            for ax, (name, axis_label) in zip(axes, PANELS):
-                ax.plot(x, f[name], "-", color=colour, lw=1.0 if i < refs else 0.9, label=label)
-                ax.set_ylabel(axis_label)
-        axes[0].legend(loc="upper right", frameon=False)
-        axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
+        draw_profiles(axes, datasets, t)
         axes[0].set_title(title or f"t = {t:g}", fontsize=8)
         fig.tight_layout(h_pad=0.3)
     return fig
+
+
+def draw_profiles(axes, datasets, t: float, labels=None) -> None:
+    """:func:`profiles`' four panels (:data:`PANELS`, top to bottom) drawn into ``axes`` at the
+    snapshot nearest ``t`` of each run, with the legend in the first (each run's :func:`run_label`,
+    or ``labels[i]`` for ``datasets[i]`` where given) and the radius under the last."""
+    if labels is not None:
+        datasets = [ds.assign_attrs(legend=label) for ds, label in zip(datasets, labels)]
+    # Lagrangian references first (underneath, in black), then the PIC runs in colour
+    datasets = sorted(datasets, key=lambda ds: ds.attrs.get("method") != "lagrangian")
+    refs = sum(ds.attrs.get("method") == "lagrangian" for ds in datasets)
+    for i, ds in enumerate(datasets):
+        colour = "k" if i < refs else COLOURS[1 + (i - refs) % (len(COLOURS) - 1)]
+        x, f = profile(ds, t)
+        label = ds.attrs.get("legend") or run_label(ds.attrs)
+        if not np.isfinite(f["density"]).any():
+            label += f" ({ds.attrs.get('status')} at t = {ds.attrs.get('failure_time', float('nan')):.3g})"
+        for ax, (name, axis_label) in zip(axes, PANELS):
+            ax.plot(x, f[name], "-", color=colour, lw=1.0 if i < refs else 0.9, label=label)
+            ax.set_ylabel(axis_label)
+    axes[0].legend(loc="upper right", frameon=False)
+    axes[-1].set_xlabel("radius $r$ (boundary radius 1)")
 
 
 # The rays' colours on both panels of :func:`multid`; the angle average's; references black.

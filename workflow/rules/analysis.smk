@@ -151,11 +151,23 @@ rule summary:
 
 rule headline:
     """The report's front page (Snakemake's global report description): every scene's answer from its
-    tables, with links to its figures."""
+    tables, with links to its figures, and above the text each tuned scene's picture (its recommended
+    run against the reference, and each variant's front of the combined error against run time)."""
     input:
         headline_inputs,
     output:
-        "reports/headline.rst",
+        rst="reports/headline.rst",
+        pictures=[
+            report(
+                picture,
+                caption="../report/answer.rst",
+                category=scene,
+                subcategory="the answer",
+                labels={"scene": scene, "figure": "the answer"},
+            )
+            for scene, picture in headline_pictures().items()
+        ],
+        pdf=[p for picture in headline_pictures().values() for p in pdf(picture.removesuffix(".png"))],
     log:
         "results/logs/headline.log",
     benchmark:

@@ -153,6 +153,13 @@ def headline_inputs(wildcards):
     return [path for scene in tables(PLANS).values() for path in scene.values()]
 
 
+def headline_pictures():
+    """{scene: PNG} of the pictures on the report's front page (pictune.study.headline.pictured)."""
+    from pictune.study.headline import picture_path, pictured
+
+    return {scene: picture_path(scene) for scene in pictured(PLANS)}
+
+
 def all_outputs():
     """Every final output of the study: per scene its tables, maps and, where enabled, the
     boundary, the claim, the tuning, the summary and the paper's figures."""

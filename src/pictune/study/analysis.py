@@ -147,7 +147,7 @@ def adaptive_row(row, plan: ScenePlan | None = None) -> bool:
     return str(row.get("timestep", options.get("timestep", "fixed"))) == "adaptive"
 
 
-def _where(run, plan: ScenePlan | None = None) -> str:
+def run_where(run, plan: ScenePlan | None = None) -> str:
     step = f"courant={run['sigma']:g}" if adaptive_row(run, plan) else f"tau={run['tau']:.3g}"
     return f"h={run['h']:g} {step} ppc={int(run['ppc'])}"
 
@@ -190,6 +190,35 @@ def agreement_frame(plan: ScenePlan, df: pd.DataFrame, tol: float) -> pd.DataFra
     return out
 
 
+def agreement_pick(runs: pd.DataFrame, verdicts: pd.DataFrame):
+    """The run of ``runs`` that answers the paper's claim: the cheapest (wall seconds) whose next
+    finer h agrees too, else the cheapest that agrees; None when none agrees. ``verdicts`` is
+    :func:`agreement_frame` of those runs."""
+    v = verdicts.loc[runs.index]
+    pick = runs[v["confirmed"]] if v["confirmed"].any() else runs[v["agrees"]]
+    return pick.loc[pick["wall_seconds"].idxmin()] if len(pick) else None
+
+
+def recommended_run(plan: ScenePlan, metrics_csv, boundary_csv=None) -> tuple[pd.Series, str]:
+    """The run the front page shows for a tuned scene, and why it is that one: over every variant,
+    the cheapest run that agrees in detail (:func:`agreement_pick`), else the tuned run (the smallest
+    combined error of :func:`tuning`'s columns; :func:`variants_table` gives both per variant)."""
+    cfg = plan.tuning or {}
+    df = candidates(metrics_csv, boundary_csv)
+    df["combined_error"] = combined_error(df, cfg.get("combine") or plan.error_columns)
+    verdicts = agreement_frame(plan, df, cfg.get("agreement", 0.01))
+    run = agreement_pick(df, verdicts)
+    if run is not None:
+        confirmed = bool(verdicts.loc[run.name, "confirmed"])
+        return run, "the cheapest run that agrees in detail" + (
+            ", confirmed by the next finer h" if confirmed else " (its next finer h does not confirm it)"
+        )
+    ranked = df[np.isfinite(df["combined_error"])]
+    if not len(ranked):
+        raise ValueError(f"{metrics_csv}: no stable run with every error measured, so no run to recommend")
+    return ranked.loc[ranked["combined_error"].idxmin()], "no run agrees in detail; the smallest combined error"
+
+
 def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFrame:
     """Per variant: tau_max at the reference point (h, ppc), the errors, noise and cost of its best
     run (smallest combined error), and the cheapest run that agrees in detail: every quantity of
@@ -218,7 +247,7 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
         ranked = sub[np.isfinite(sub["combined_error"])]
         if len(ranked):
             best = ranked.loc[ranked["combined_error"].idxmin()]
-            row["best"] = _where(best, plan)
+            row["best"] = run_where(best, plan)
             row.update(best_combined_error=best["combined_error"], best_seconds=best["wall_seconds"])
             row.update({f"best_{c}": best[c] for c in [*criteria, *noise]})
         # The largest error over its tolerance, over the criteria (noise counts as failed when noisy).
@@ -228,13 +257,11 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
         confirmed = sub[v["confirmed"]]
         row["agreement_runs"] = len(agree)
         if len(agree):
-            # the cheapest run whose next finer h agrees too; else the cheapest, said unconfirmed
-            pick = confirmed if len(confirmed) else agree
-            run = pick.loc[pick["wall_seconds"].idxmin()]
+            run = agreement_pick(sub, v)
             same = agree[np.isclose(agree["h"], run["h"]) & (agree["ppc"] == run["ppc"])]
             why = "the next finer h does not agree" if v.loc[run.name, "has_finer"] else "no finer h in the sweep"
             row.update(
-                agreement=_where(run, plan) + ("" if len(confirmed) else f" (unconfirmed: {why})"),
+                agreement=run_where(run, plan) + ("" if len(confirmed) else f" (unconfirmed: {why})"),
                 agreement_seconds=run["wall_seconds"],
                 agreement_sigma=f"{same['sigma'].min():g} to {same['sigma'].max():g}",
                 fails="",
@@ -249,7 +276,7 @@ def variants_table(plan: ScenePlan, metrics_csv, boundary_csv=None) -> pd.DataFr
                     if verdicts.loc[near.name, "noisy_any"]
                     else []
                 )
-                fails = f"closest {_where(near, plan)}: " + "; ".join(failed)
+                fails = f"closest {run_where(near, plan)}: " + "; ".join(failed)
                 row.update(agreement="none", agreement_seconds=np.nan, fails=fails)
             else:
                 row.update({"agreement": "none", "agreement_seconds": np.nan, "fails": "no stable run measured"})
@@ -409,7 +436,7 @@ def _markdown(blocks) -> str:
 _RST_SPECIAL = str.maketrans({c: "\\" + c for c in "\\*`_|[]<>"})
 
 
-def _rst_text(line: str) -> str:
+def rst_text(line: str) -> str:
     """A line of the summary as reStructuredText: its ``**bold**`` kept, every other markup
     character escaped."""
     return "**".join(part.translate(_RST_SPECIAL) for part in line.split("**"))
@@ -422,12 +449,12 @@ def summary_html(blocks) -> str:
     rst = []
     for b in blocks:
         if isinstance(b, pd.DataFrame):
-            rst += ["", b.map(_rst_text).to_markdown(index=False, tablefmt="grid", disable_numparse=True), ""]
+            rst += ["", b.map(rst_text).to_markdown(index=False, tablefmt="grid", disable_numparse=True), ""]
         elif b.startswith("# ") or b.startswith("## "):
-            title = _rst_text(b.lstrip("#").strip())
+            title = rst_text(b.lstrip("#").strip())
             rst += ["", title, ("=" if b.startswith("# ") else "-") * len(title), ""]
         else:
-            rst.append(_rst_text(b))
+            rst.append(rst_text(b))
     body = publish_parts(
         "\n".join(rst),
         writer="html5",

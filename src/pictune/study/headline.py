@@ -1,10 +1,12 @@
 """The report's front page (``reports/headline.rst``, Snakemake's global ``report:`` description):
 each scene's answer in a few lines, read from its tables only, with a link to its figures.
 
-Per scene: how many runs are ok (and of those noisy), unstable or nonphysical; where the scene
-bisects its stability boundary, sigma_max per variant; and its best run: the tuned run (smallest
-combined error, results/{scene}/tuning.csv) where the scene tunes, else the stable run with the
-smallest first error column, with its errors.
+Above the text, a picture per tuned scene that has a reference run (:func:`pictured`; drawn by
+:func:`pictune.study.answer.answer_figure`): the recommended run against the reference and each
+variant's front of the combined error against run time. Per scene: how many runs are ok (and of
+those noisy), unstable or nonphysical; where the scene bisects its stability boundary, sigma_max
+per variant; and its best run: the tuned run (smallest combined error, results/{scene}/tuning.csv)
+where the scene tunes, else the stable run with the smallest first error column, with its errors.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from . import output, paths
-from .analysis import adaptive_row, combined_error, noisy_flags
+from .analysis import adaptive_row, combined_error, noisy_flags, rst_text
 from .model import ScenePlan
 
 
@@ -93,9 +95,16 @@ def agreement_lines(plan: ScenePlan, metrics_csv, boundary_csv=None) -> list[str
     return [text + "."]
 
 
+def pictured(plans: dict) -> list[str]:
+    """The scenes whose answer the front page shows as a picture: those that tune and have a
+    reference run to draw the recommended run against."""
+    return [name for name, p in plans.items() if p.tuning and p.has_reference_run]
+
+
 def tables(plans: dict) -> dict:
-    """{scene: {"metrics": path, and "boundary", "tuning", "carry_over" where the scene has them}}: the tables
-    the front page reads (rule headline's inputs)."""
+    """{scene: {"metrics": path, and "boundary", "tuning", "carry_over" where the scene has them, and
+    "reference" where the front page pictures it}}: the files the front page reads (rule headline's
+    inputs)."""
     out = {}
     for name, p in plans.items():
         out[name] = {"metrics": paths.of(paths.METRICS, scene=name)}
@@ -105,12 +114,23 @@ def tables(plans: dict) -> dict:
             out[name]["tuning"] = paths.of(paths.TUNING, scene=name)
         if p.carry_over:
             out[name]["carry_over"] = paths.of(paths.CARRY_OVER, scene=name)
+    for name in pictured(plans):
+        out[name]["reference"] = paths.of(paths.REFERENCE, scene=name)
     return out
 
 
-def headline(plans: dict, inputs: dict, out_rst) -> str:
+def picture_path(scene: str) -> str:
+    """Where the front page's picture of ``scene`` is written (PNG; its PDF beside it where the study
+    asks for PDFs), relative to the study folder, as the report embeds it."""
+    return f"reports/{scene}/answer.png"
+
+
+def headline(plans: dict, inputs: dict, out_rst, pictures: dict | None = None) -> str:
     """Write the front page for every scene of ``plans``; ``inputs`` maps a scene to its tables
-    (``metrics``, and ``boundary`` and ``tuning`` where the scene has them)."""
+    (``metrics``, and ``boundary`` and ``tuning`` where the scene has them); ``pictures`` maps a scene
+    to its picture's (path, caption), embedded above the text (Snakemake's ``embeddedfigure``
+    directive, which its report defines: the file is read from the study folder when the report is
+    built)."""
     lines = [
         "pictune: PIC discretisation tuned against a Lagrangian reference",
         "=================================================================",
@@ -121,6 +141,8 @@ def headline(plans: dict, inputs: dict, out_rst) -> str:
         "relative to the reference (docs/metrics.md).",
         "",
     ]
+    for path, text in (pictures or {}).values():
+        lines += [f".. embeddedfigure:: {path}", "   :width: 100%", "", f"   {rst_text(text)}", ""]
     for name, plan in plans.items():
         f = inputs[name]
         lines += scene_lines(plan, f["metrics"], f.get("boundary"), f.get("tuning"), f.get("carry_over"))

@@ -240,7 +240,18 @@ def headline(smk):
 
     _logging(smk)
     plans = _plans(smk)
-    front.headline(plans, front.tables(plans), smk.output[0])
+    tables = front.tables(plans)
+    pictures = {}
+    scenes = front.pictured(plans)
+    if scenes:
+        from .answer import answer_figure
+
+        pdfs = list(smk.output.pdf) or [False] * len(scenes)
+        for scene, png, pdf in zip(scenes, smk.output.pictures, pdfs):
+            f = tables[scene]
+            text = answer_figure(plans[scene], f["metrics"], f.get("boundary"), f["reference"], png, pdf)
+            pictures[scene] = (png, text)
+    front.headline(plans, tables, smk.output.rst, pictures)
 
 
 def fig1(smk):
