@@ -317,3 +317,46 @@ def test_the_drift_correction_is_refused_where_it_does_not_apply():
         assert info.value.key == "drift_correction"
     assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4))["drift_correction"] is None
     assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4, energy_carrier="entropy"))["drift_correction"] == 0.0
+
+
+def test_the_jump_detector_flags_expanding_cells_too():
+    """shock_detector = 'jump' drops the detector's compression condition: an expansion with a
+    pressure jump (a blast's core) is flagged, where the default flags only the compressing side."""
+    n = 12
+    rho = np.ones(n)
+    v = np.where(np.arange(n) < 6, 1.0, -1.0) * np.arange(n)  # expanding up to cell 5, then compressing
+    p = np.where(np.arange(n) % 4 < 2, 1.0, 3.0)  # a jump across every other pair of neighbours
+    area = np.arange(n + 1, dtype=float) ** 2
+    vol = np.ones(n)
+    raw, flags = np.zeros(n), np.zeros(n)
+    jumps = np.array([abs(p[min(i + 1, n - 1)] - p[max(i - 1, 0)]) > 0.1 for i in range(n)])
+    compression = ke.shock_flags(rho, v, p, area, vol, 0.1, 0, raw, flags)
+    assert compression == int(flags.sum()) and compression > 0
+    assert flags[:5].sum() == 0  # no expanding cell
+    both = ke.shock_flags(rho, v, p, area, vol, 0.1, 0, raw, flags, True)
+    assert np.array_equal(flags > 0, jumps) and both > compression
+
+
+def test_the_jump_detector_keeps_the_point_blast_s_energy_that_the_compression_one_loses():
+    """The Sedov blast with the adiabat carrier, the quadratic kernel, an adaptive step at courant 0.1
+    (h = 0.01, ppc 8): with the default detector the kinetic energy that the velocity transfer smooths
+    away in the expanding core is lost at every step (measured: 43% of the total energy by t = 0.3,
+    run unbounded); with 'jump' it becomes heat (measured: 2.6%, within the 5% bound). The shock
+    radius is still 21% off the exact one: docs/findings.md, "Sedov with the adiabat carrier"."""
+    member = dict(h=0.01, ppc=8, timestep="adaptive", courant=0.1, energy_carrier="entropy", kernel="quadratic")
+    lost = run("sedov", "pic", energy_tol=1.0, **member)
+    kept = run("sedov", "pic", shock_detector="jump", **member)
+    assert kept.attrs["status"] == "ok" and kept.attrs["energy_drift"] < 0.05
+    assert lost.attrs["energy_drift"] > 0.3
+
+
+def test_the_jump_detector_is_refused_where_it_does_not_apply():
+    for bad, named in (
+        (dict(shock_detector="jump"), "energy_carrier = 'entropy'"),
+        (dict(energy_carrier="entropy", shock_detector="both"), "shock_detector = 'both' is invalid"),
+        (dict(energy_carrier="entropy", shock_detector="jump", grid="rz", ppc=4), "not extended to grid"),
+    ):
+        with pytest.raises(ParameterError, match=named) as info:
+            resolve("pic", dict(dict(h=0.02, tau=0.002, ppc=4), **bad))
+        assert info.value.key == "shock_detector"
+    assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4, energy_carrier="entropy"))["shock_detector"] == "compression"

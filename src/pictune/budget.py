@@ -177,7 +177,7 @@ def probe_params(params: dict, probe: str) -> list[tuple[str, dict]]:
         carrier = "total" if p["energy_carrier"] == "entropy" else "entropy"
         q = {**p, "energy_carrier": carrier}
         if carrier != "entropy":  # the entropy carrier's own options go with it
-            q["shock_threshold"] = q["shock_width"] = q["drift_correction"] = None
+            q["shock_threshold"] = q["shock_width"] = q["shock_detector"] = q["drift_correction"] = None
         return [("energy_remap", q)]
     if probe == "velocity_remap":
         if p["transfer"] not in ("pic", "blend", "flip"):

@@ -216,6 +216,17 @@ PIC = {
             maximum=8,
         ),
         Param(
+            "shock_detector",
+            "compression",
+            str,
+            "which cells the entropy carrier's shock detector flags (pictune.kernels.entropy.shock_flags): "
+            "'compression', the compressing cells where the pressure jumps across their neighbours by more than "
+            "shock_threshold; 'jump', every cell where it jumps so, compressing or expanding (the point blast's "
+            "core, whose expansion from a few cells no grid resolves: the kinetic energy the velocity transfer "
+            "smooths away there becomes heat instead of being lost); only with energy_carrier='entropy'",
+            choices=("compression", "jump"),
+        ),
+        Param(
             "drift_correction",
             0.0,
             float,
@@ -345,6 +356,12 @@ def _check_multid(out: dict) -> None:
             f"drift_correction = {out['drift_correction']!r} is not extended to grid = {out['grid']!r}; "
             "valid there: 0 (the multi-D entropy carrier moves its particles with I[v] alone)",
         )
+    if out.get("shock_detector") not in (None, "compression"):
+        raise ParameterError(
+            "shock_detector",
+            f"shock_detector = {out['shock_detector']!r} is not extended to grid = {out['grid']!r}; valid there: "
+            "'compression' (the multi-D entropy carrier's detector flags compressing cells only)",
+        )
     for key, valid in MULTID.items():
         if out[key] not in valid:
             raise ParameterError(
@@ -384,8 +401,8 @@ def resolve(method: str, params: dict) -> dict:
     if method == "pic":
         _check_resampling(params, out)
         _only_with(params, out, ("xpic_order",), "transfer", ("xpic",), "transfer = 'xpic'")
-        _only_with(params, out, ("shock_threshold", "shock_width", "drift_correction"), "energy_carrier",
-                   ("entropy",), "energy_carrier = 'entropy'")  # fmt: skip
+        own = ("shock_threshold", "shock_width", "shock_detector", "drift_correction")  # the entropy carrier's
+        _only_with(params, out, own, "energy_carrier", ("entropy",), "energy_carrier = 'entropy'")
         if out["energy_carrier"] == "entropy" and out["transfer"] == "apic":
             raise ParameterError(
                 "transfer",

@@ -138,12 +138,13 @@ class State:
         """The particle arrays of the kernels: x, m, up, qp, cell, frac, frac2, grad, push."""
         return (self.x, self.m, self.up, self.qp, self.cell, self.frac, self.frac2, self.grad, self.push)
 
-    def work(self, entropy=False, shock_threshold=np.inf, shock_width=0, xpic_order=1, drift_correction=0.0):
+    def work(self, entropy=False, shock_threshold=np.inf, shock_width=0, xpic_order=1, drift_correction=0.0,
+             expansions=False):  # fmt: skip
         """The arguments of :func:`pictune.kernels.pic.advance` after ``energy_tol``: its seven (n,)
         work arrays, then the entropy carrier's and XPIC's work and options (by default neither)."""
         grid = [np.empty(self.rho.size) for _ in range(7)]
         return (*grid, self.es, self.aux, entropy, float(shock_threshold), int(shock_width), int(xpic_order),
-                float(drift_correction), self.stats)  # fmt: skip
+                float(drift_correction), bool(expansions), self.stats)  # fmt: skip
 
 
 def initial_state(
@@ -257,6 +258,7 @@ def solve(scene: Scene, p: dict) -> dict:
         p["shock_width"] if entropy else 0,
         p["xpic_order"] if p["transfer"] == "xpic" else 1,
         p["drift_correction"] if entropy else 0.0,
+        entropy and p["shock_detector"] == "jump",
     )
     resampler = None
     if p["resampling"] == "split_merge":

@@ -298,13 +298,14 @@ def entropy_stage_two(
 
 
 @njit(**_FAST)
-def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags):
+def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags, expansions=False):
     """The shock detector: cell i is flagged where the flow compresses (the divergence of the cell
     velocity, with face velocities the mean of the two cells' and 0 at r = 0 and at the wall, is
-    negative) and the pressure jumps across its neighbours, |P_{i+1} - P_{i-1}| > threshold *
-    min(P_{i+1}, P_{i-1}) (mirror values at the ends); the flags are then widened by ``width``
-    cells each side, so that the whole smeared shock is flagged. A threshold of 0 flags every
-    compressing cell; an infinite one flags none. Returns the number of flagged cells."""
+    negative; with ``expansions``, whatever its sign) and the pressure jumps across its neighbours,
+    |P_{i+1} - P_{i-1}| > threshold * min(P_{i+1}, P_{i-1}) (mirror values at the ends); the flags
+    are then widened by ``width`` cells each side, so that the whole smeared shock is flagged. A
+    threshold of 0 flags every compressing cell; an infinite one flags none. Returns the number of
+    flagged cells."""
     n = rho.shape[0]
     for i in range(n):
         vl = 0.5 * (v[i - 1] + v[i]) if i > 0 else 0.0
@@ -313,7 +314,7 @@ def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags):
         pl = p[i - 1] if i > 0 else p[i]
         pr = p[i + 1] if i + 1 < n else p[i]
         jump = abs(pr - pl) > threshold * min(pl, pr)
-        raw[i] = 1.0 if (div < 0.0) and jump and rho[i] > 0.0 else 0.0
+        raw[i] = 1.0 if (div < 0.0 or expansions) and jump and rho[i] > 0.0 else 0.0
     flagged = 0
     for i in range(n):
         f = 0.0
@@ -326,11 +327,12 @@ def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags):
 
 @njit(**_FAST)
 def grid_from_entropy(mass, mom, atot, etot, vol, area, gamma, threshold, width, rho, v, eps, a_old, a_new, press,
-                      raw, flags):  # fmt: skip
+                      raw, flags, expansions=False):  # fmt: skip
     """The grid state of the entropy carrier from the deposited totals (see the module docstring):
     rho, v, eps, and the grid's entropic function before (a_old, the particles' mass-weighted mean)
     and after (a_new) the shock increment; ``press``, ``raw`` and ``flags`` are (n,) work (flags:
-    1.0 in the flagged cells on return).
+    1.0 in the flagged cells on return); ``expansions``: the detector flags expanding cells too
+    (:func:`shock_flags`; the option ``shock_detector = 'jump'``).
 
     Returns
     -------
@@ -349,7 +351,7 @@ def grid_from_entropy(mass, mom, atot, etot, vol, area, gamma, threshold, width,
         v[i] = mom[i] * r
         a_old[i] = atot[i] * r
         press[i] = (rho[i] * a_old[i]) ** gamma
-    flagged = shock_flags(rho, v, press, area, vol, threshold, width, raw, flags)
+    flagged = shock_flags(rho, v, press, area, vol, threshold, width, raw, flags, expansions)
     energy = 0.0
     heat = 0.0
     bad = False

@@ -297,7 +297,7 @@ AUX_ROWS = 17
 def step(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
     alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux, entropy,
-    shock_threshold, shock_width, xpic_order, drift, stats,
+    shock_threshold, shock_width, xpic_order, drift, expansions, stats,
 ):  # fmt: skip
     """One step of the two-stage PIC scheme of size ``tau`` (arguments as for :func:`advance`).
 
@@ -348,7 +348,7 @@ def step(
     if entropy:
         code, e, heat, flagged = grid_from_entropy(
             mass, mom, etot, aux[SHADOW], vol, area, gamma, shock_threshold, shock_width, rho, v, eps, aux[A_OLD],
-            aux[A_NEW], aux[PRESS], aux[RAW], aux[FLAGS],
+            aux[A_NEW], aux[PRESS], aux[RAW], aux[FLAGS], expansions,
         )  # fmt: skip
         stats[0] += heat
         stats[1] += flagged
@@ -380,7 +380,7 @@ def max_signal_speed(rho, v, eps, gamma):
 def advance(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph, paper_gradient,
     alpha, internal, kernel, affine, nsteps, e_ref, energy_tol, v_new, theta, mass, mom, etot, q_old, q_new, es, aux,
-    entropy, shock_threshold, shock_width, xpic_order, drift, stats,
+    entropy, shock_threshold, shock_width, xpic_order, drift, expansions, stats,
 ):  # fmt: skip
     """Advance the full two-stage PIC scheme by ``nsteps`` steps of fixed size ``tau``.
 
@@ -416,6 +416,8 @@ def advance(
     xpic_order : m of XPIC(m) (:mod:`pictune.kernels.xpic`; 1 for every other transfer).
     drift : the entropy carrier's drift correction (:func:`pictune.kernels.entropy.entropy_stage_two`;
         0 none).
+    expansions : whether the entropy carrier's shock detector flags expanding cells too
+        (``shock_detector = 'jump'``; :func:`pictune.kernels.entropy.shock_flags`).
     stats : (2,) accumulated by the entropy carrier: the internal energy its shock switch added and
         the number of flagged cell-steps.
 
@@ -429,7 +431,7 @@ def advance(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, expansions, stats,
         )  # fmt: skip
         if code != OK:
             return code, k + completed
@@ -440,7 +442,7 @@ def advance(
 def advance_to(
     x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, t, t_target, courant, gamma, sph,
     paper_gradient, alpha, internal, kernel, affine, max_steps, e_ref, energy_tol, v_new, theta, mass, mom,
-    etot, q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
+    etot, q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, expansions, stats,
 ):  # fmt: skip
     """Advance from time ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |v|)
     (the local Courant number fixed; the last step shortened to land on ``t_target``), at most
@@ -463,7 +465,7 @@ def advance_to(
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
-            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, stats,
+            q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, expansions, stats,
         )  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
