@@ -220,6 +220,66 @@ def test_an_edit_of_comments_and_docstrings_reruns_nothing(edited):
     assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr, out.stdout[-1500:]
 
 
+_CACHED = ("_tree", "_module_imports", "_module_digest", "_is_module", "closure", "source_hash", "entry_hash")
+
+
+@pytest.fixture
+def kept_hashes(tmp_path, monkeypatch):
+    """provenance on a copy of the package with a cache file of its own, as a fresh process sees it;
+    afterwards the real package and empty in-process caches again. Returns (the copy, reset), where
+    reset() forgets what this process computed (a new process: only the cache file remains)."""
+    copy = tmp_path / "pictune"
+    shutil.copytree(provenance.ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
+
+    def reset():
+        monkeypatch.setattr(provenance, "_kept", None)
+        monkeypatch.setattr(provenance, "_dirty", False)
+        for name in _CACHED:
+            getattr(provenance, name).cache_clear()
+
+    monkeypatch.setattr(provenance, "ROOT", copy)
+    monkeypatch.setattr(provenance, "CACHE_FILE", tmp_path / "kept.json")
+    reset()
+    yield copy, reset
+    monkeypatch.undo()
+    for name in _CACHED:
+        getattr(provenance, name).cache_clear()
+
+
+def test_the_kept_hashes_equal_a_fresh_parse_and_follow_every_edit(kept_hashes, monkeypatch):
+    """The digests and imports that provenance keeps across processes (keyed by each file's bytes)
+    give the hash a parse from scratch gives; an edit that keeps the file's size and modification
+    time is parsed again all the same; a damaged cache file is parsed around, and one that cannot be
+    written is not kept."""
+    copy, reset = kept_hashes
+    fresh = provenance.solver_hash()
+    provenance._save()
+    assert provenance.CACHE_FILE.exists()
+    reset()
+    parse = provenance.normalised_source
+    monkeypatch.setattr(provenance, "normalised_source", lambda path: pytest.fail(f"{path} parsed again"))
+    assert provenance.solver_hash() == fresh  # served from the file, nothing parsed
+    monkeypatch.setattr(provenance, "normalised_source", parse)
+    # a code edit of the same length, with the file's modification time put back
+    path = copy / "kernels" / "entropy.py"
+    text, stat = path.read_text(), path.stat()
+    assert "beta = 1.0 - alpha" in text
+    path.write_text(text.replace("beta = 1.0 - alpha", "beta = 2.0 - alpha", 1))
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert path.stat().st_size == stat.st_size
+    reset()
+    assert provenance.solver_hash() != fresh
+    path.write_text(text)
+    provenance.CACHE_FILE.write_text("{not json")
+    reset()
+    assert provenance.solver_hash() == fresh
+    monkeypatch.setattr(provenance, "CACHE_FILE", copy / "__init__.py" / "kept.json")  # under a file
+    reset()
+    assert provenance.solver_hash() == fresh
+    provenance._save()  # fails quietly
+    assert not (copy / "__init__.py").is_dir()
+
+
 def test_every_module_a_job_loads_is_in_its_code_hash(project):
     """Measured, not derived: each job logs the package modules it had loaded when it ended; every
     one of them must be covered by the job's code hash (the import graph read statically)."""

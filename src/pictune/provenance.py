@@ -7,13 +7,25 @@ edit of any module changes the hash of every job that can execute it, and of no 
 
 Only modules of this package are followed; third-party libraries are pinned by requirements.lock
 and recorded by their version in the package metadata.
+
+Parsing every module for its imports and its normalised source takes about a second, and every
+Snakemake start (the workflow's, and on a cluster each job's twice) and every job needs the hashes.
+So each file's results are kept across processes in ``__pycache__/pictune-provenance.json`` beside
+the sources, keyed by the sha256 of the file's bytes (reading and hashing the sources takes a few
+milliseconds; parsing them is what costs): a file whose bytes differ in any way is parsed again,
+however quickly after the last edit. Where that folder cannot be written, nothing is kept and every
+process parses.
 """
 
 from __future__ import annotations
 
 import ast
+import atexit
+import contextlib
 import functools
 import hashlib
+import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -54,6 +66,54 @@ def _parents(name: str) -> list[str]:
     return [p for p in (".".join(parts[:i]) for i in range(1, len(parts))) if _is_module(p)]
 
 
+# ------------------------------------------------------------ per-file results kept across processes
+CACHE_FILE = ROOT / "__pycache__" / "pictune-provenance.json"
+_kept: dict | None = None  # {path: {"bytes": sha256 of the file, "digest": ..., "imports": [...]}}
+_dirty = False
+
+
+def _entry(path: Path) -> dict:
+    """The kept results of source file ``path``, emptied when the file's bytes have changed."""
+    global _kept
+    if _kept is None:
+        try:
+            _kept = json.loads(CACHE_FILE.read_text())
+        except (OSError, ValueError):  # none yet, or damaged: parse what is asked for
+            _kept = {}
+        if not isinstance(_kept, dict):
+            _kept = {}
+    key, sha = str(path), hashlib.sha256(path.read_bytes()).hexdigest()
+    entry = _kept.get(key)
+    if not isinstance(entry, dict) or entry.get("bytes") != sha:
+        entry = _kept[key] = {"bytes": sha}
+    return entry
+
+
+def _keep(path: Path, field: str, value):
+    global _dirty
+    _entry(path)[field] = value
+    _dirty = True
+    return value
+
+
+def _save() -> None:
+    """Write the kept results (at exit, when something new was computed): atomically, by a rename, so
+    that processes writing at once leave one complete file; failures are ignored (nothing kept)."""
+    if not _dirty or _kept is None:
+        return
+    tmp = CACHE_FILE.with_name(f"{CACHE_FILE.name}.{os.getpid()}.tmp")
+    try:
+        tmp.parent.mkdir(exist_ok=True)
+        tmp.write_text(json.dumps(_kept, sort_keys=True))
+        os.replace(tmp, CACHE_FILE)
+    except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+
+
+atexit.register(_save)
+
+
 @functools.cache
 def _tree(name: str) -> ast.Module:
     """The syntax tree of package module ``name`` (parsed once per process)."""
@@ -69,7 +129,11 @@ def imports_of(name: str, tree: ast.AST | None = None) -> set[str]:
 
 @functools.cache
 def _module_imports(name: str) -> frozenset:
-    return frozenset(_imports(name, _tree(name)))
+    path = module_file(name)
+    kept = _entry(path).get("imports")
+    if kept is None:
+        kept = _keep(path, "imports", sorted(_imports(name, _tree(name))))
+    return frozenset(kept)
 
 
 def _imports(name: str, tree: ast.AST) -> set[str]:
@@ -125,7 +189,11 @@ def normalised_source(path) -> str:
 
 @functools.cache
 def _module_digest(mod: str) -> str:
-    return hashlib.sha256(normalised_source(module_file(mod)).encode()).hexdigest()
+    path = module_file(mod)
+    kept = _entry(path).get("digest")
+    if kept is None:
+        kept = _keep(path, "digest", hashlib.sha256(normalised_source(path).encode()).hexdigest())
+    return kept
 
 
 def _hash(modules) -> str:

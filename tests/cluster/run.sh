@@ -17,4 +17,4 @@ bash tests/cluster/slurm.sh start
 echo "test-cluster: SLURM started in $(( ($(date +%s%N) - start) / 1000000 )) ms"
 export PATH="$PWD/.venv/bin:$PATH"  # cluster jobs inherit it (sbatch --export=ALL)
 export PICTUNE_TEST_CLUSTER=1
-.venv/bin/python -m pytest -q -s -p no:cacheprovider tests/cluster "$@"  # -s: the timings it prints
+.venv/bin/python -m pytest -q -s -p no:cacheprovider --durations=0 tests/cluster "$@"  # -s, --durations: the timings
