@@ -15,6 +15,7 @@ from pictune.params import ParameterError
 from pictune.results import read, write
 from pictune.run import run
 from pictune.scenes import SceneError, get_scene
+from pictune.study import multid_metrics
 
 C0 = 5.0 / 3.0  # the hot-spot scenes' ambient sound speed
 PPC = {"rz": 4, "xyz": 8}  # 2 particles along each axis of a cell
@@ -159,7 +160,9 @@ def explosion():
     scene = get_scene("paper")
     ref = run(scene, "lagrangian", cells=2000)
     runs = {h: run(scene, "pic", grid="rz", h=h, tau=0.2 * h / C0, ppc=4) for h in (0.04, 0.02, 0.01)}
-    rows = {h: views.view_metrics(ds, scene, ref, ["shock_radius", "cavity", "profiles"]) for h, ds in runs.items()}
+    rows = {
+        h: multid_metrics.view_metrics(ds, scene, ref, ["shock_radius", "cavity", "profiles"]) for h, ds in runs.items()
+    }
     return runs, rows, ref
 
 
@@ -308,7 +311,7 @@ def test_the_adiabat_carrier_keeps_the_hot_cavity_on_the_rz_grid(explosion):
     scene = get_scene("paper")
     runs, rows, ref = explosion
     ds = run(scene, "pic", grid="rz", h=0.01, tau=0.2 * 0.01 / C0, ppc=4, energy_carrier="entropy")
-    row = views.view_metrics(ds, scene, ref, ["shock_radius", "cavity"])
+    row = multid_metrics.view_metrics(ds, scene, ref, ["shock_radius", "cavity"])
     central = ("central_density_err", "central_temperature_err", "central_entropy_err")
     assert all(abs(row[c]) < 0.01 for c in central)
     assert all(abs(rows[0.01][c]) > 0.3 for c in central)

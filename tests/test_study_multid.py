@@ -16,9 +16,9 @@ from pictune.params import MULTID
 from pictune.study import resources
 from pictune.study.cube import open_cube, write_cube
 from pictune.study.errors import ConfigError
+from pictune.study.multid_metrics import describe
 from pictune.study.plan import plan
 from pictune.study.schema import validate
-from pictune.views import describe
 
 SCENE = {
     "problem": "paper",

@@ -11,6 +11,7 @@ import xarray as xr
 from pictune import metrics, plots, results, views
 from pictune.grid import AXES
 from pictune.scenes import get_scene
+from pictune.study import multid_metrics
 from pictune.study.evaluate import lagrangian_reference
 
 GAMMA = 5.0 / 3.0
@@ -431,7 +432,7 @@ def test_anisotropy_of_an_imprinted_and_an_isotropic_front(geometry, n, amount):
         total_energy=[1.0, 1.0],
         attrs=dict(ds.attrs, geometry="spherical", status="ok"),
     )
-    row = views.view_metrics(ds, scene, lagrangian_reference(ref, scene, {}), ("shock_radius", "cavity"))
+    row = multid_metrics.view_metrics(ds, scene, lagrangian_reference(ref, scene, {}), ("shock_radius", "cavity"))
     expected, slack = {}, {}
     for name in views.RAYS[geometry]:
         r, points = ray_points(geometry, name, n)
@@ -458,7 +459,7 @@ def test_anisotropy_of_an_imprinted_and_an_isotropic_front(geometry, n, amount):
             assert a == pytest.approx(0.0488, rel=0.03)  # the shock's detector: 2.8% below, see the docstring
         else:
             assert a < 1e-15  # the rays' exact profiles are one function of R, up to round-off in R
-    assert set(views.error_columns(("shock_radius", "cavity"), "paper", "lagrangian", geometry)) <= set(row)
+    assert set(multid_metrics.error_columns(("shock_radius", "cavity"), "paper", "lagrangian", geometry)) <= set(row)
 
 
 def test_anisotropy_is_nan_safe():
@@ -499,7 +500,7 @@ def test_a_planar_state_is_its_profile_along_the_axis(geometry):
         np.testing.assert_allclose(view["pressure"].values[0], rho(s) ** GAMMA, rtol=1e-13)
     with pytest.raises(views.ViewError, match="'diagonal' is not a ray of a planar state.*valid: axis"):
         views.ray(ds, "diagonal")
-    row = views.view_metrics(ds, get_scene("sod"), _sod_reference(), ("shock_radius",))
+    row = multid_metrics.view_metrics(ds, get_scene("sod"), _sod_reference(), ("shock_radius",))
     assert "ray_axis_shock_radius" in row and not [k for k in row if k.startswith("anisotropy")]
 
 
@@ -528,16 +529,16 @@ def test_a_failed_run_stays_nan_and_views_are_run_files(tmp_path):
 def test_columns_are_described():
     """Every column view_metrics writes has units and a long name: the 1-D ones for the angle
     average, the ray named for a ray's, the quantity for an anisotropy."""
-    assert views.describe("ray_axis_shock_radius", "rz") == (
+    assert multid_metrics.describe("ray_axis_shock_radius", "rz") == (
         "length",
         "shock radius at the end time, along the axis (along z, r = 0) ray",
     )
-    assert views.describe("ray_diagonal_cavity_radius_err", "xyz")[1].endswith(
+    assert multid_metrics.describe("ray_diagonal_cavity_radius_err", "xyz")[1].endswith(
         "along the body diagonal (x = y = z) ray"
     )
-    assert views.describe("anisotropy_cavity_radius")[0] == "1"
-    assert views.describe("shock_radius_err")[0] == "1"
-    cols = views.error_columns(("shock_radius", "cavity", "noise"), "paper", "lagrangian", "xyz")
+    assert multid_metrics.describe("anisotropy_cavity_radius")[0] == "1"
+    assert multid_metrics.describe("shock_radius_err")[0] == "1"
+    cols = multid_metrics.error_columns(("shock_radius", "cavity", "noise"), "paper", "lagrangian", "xyz")
     assert "ray_plane_velocity_noise" in cols and "anisotropy_shock_radius" in cols and "mass_err" not in cols
 
 
@@ -583,3 +584,12 @@ def test_multid_figure_of_a_failed_snapshot_says_so(tmp_path):
     assert any("no data at t = 0.35" in t.get_text() and "unstable" in t.get_text() for t in fig.axes[0].texts)
     plots.save(fig, tmp_path / "failed.png", out_pdf=False, tight=False)
     assert (tmp_path / "failed.png").stat().st_size > 10_000
+
+
+def test_the_views_import_nothing_of_the_study():
+    """pictune.views is post-processing of a run file; the study reads multi-D runs through it
+    (pictune.study.multid_metrics), not the other way round: no import cycle between the two."""
+    from pictune import provenance
+
+    assert not [m for m in provenance.closure("pictune.views") if m.startswith("pictune.study")]
+    assert "pictune.views" in provenance.closure("pictune.study.multid_metrics")

@@ -168,7 +168,7 @@ def multid(ds, field: str = "density", time: float | None = None, reference=None
     Raises ValueError naming the valid fields for an unknown ``field`` (and
     :class:`pictune.views.ViewError`, a ValueError, for a file that is not a multi-D run).
     """
-    from . import views  # the study's evaluation comes with it: only for this figure
+    from . import views  # only for this figure
 
     g = views.grid(ds)
     valid = [name for name in ds.data_vars if ds[name].dims == ("time", *g.dims)] + ["velocity"]

@@ -7,7 +7,7 @@ CF has them, :mod:`pictune.cf`: ``"1"`` with the scene's unit in ``scene_units``
 the string variable ``status``; the variant's options are variables along ``variant``; the study's
 provenance (scene, problem, reference, metrics, package version, git commit, solver code hash) are
 attributes. A multi-D scene's cube (its attribute ``grid``: rz or xyz) also holds each ray's columns
-``ray_<ray>_<column>`` and the anisotropies, described by :func:`pictune.views.describe`; a 1-D
+``ray_<ray>_<column>`` and the anisotropies, described by :func:`pictune.study.multid_metrics.describe`; a 1-D
 scene's has none of them. The CSV stays for spreadsheets.
 
 On disk (:func:`write_cube`) the file follows CF: a coordinate variable is numeric, so the variants'
@@ -74,7 +74,7 @@ def metrics_cube(plan: ScenePlan, metrics_csv):
                                           [np.nan if c is None else c for c in column]))  # fmt: skip
     describe_column = describe
     if plan.multid:  # the rays' and the anisotropies' columns, named for the scene's grid
-        from ..views import describe as view_describe
+        from .multid_metrics import describe as view_describe
 
         def describe_column(name):
             return view_describe(name, plan.grid)

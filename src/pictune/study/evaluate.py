@@ -180,10 +180,10 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
 
 def evaluate_point(plan, ds, scene, ref: dict) -> dict:
     """The metrics row of a run of ``plan``'s scene: :func:`evaluate` for a 1-D scene; on a multi-D
-    grid :func:`pictune.views.view_metrics` against the same 1-D reference ``ref`` (the angle
+    grid :func:`pictune.study.multid_metrics.view_metrics` against the same 1-D reference ``ref`` (the angle
     average's columns under the 1-D names, each ray's as ``ray_<ray>_<column>``, the anisotropies)."""
     if not plan.multid:
         return {**evaluate(ds, scene, ref, plan.metrics, plan.options), **evaluate_at(ds, scene, ref, plan)}
-    from ..views import view_metrics  # pictune.views imports this module
+    from .multid_metrics import view_metrics  # which imports this module
 
     return view_metrics(ds, scene, ref, plan.metrics, plan.options)

@@ -148,10 +148,10 @@ class ScenePlan:
     @property
     def table_error_columns(self) -> list:
         """Every error column of the scene's metrics table: :attr:`error_columns` in 1-D; on a
-        multi-D grid also each ray's (:func:`pictune.views.error_columns`)."""
+        multi-D grid also each ray's (:func:`pictune.study.multid_metrics.error_columns`)."""
         if not self.multid:
             return error_columns(self.metrics, self.problem, self.reference["method"])
-        from ..views import error_columns as view_columns
+        from .multid_metrics import error_columns as view_columns
 
         return view_columns(self.metrics, self.problem, self.reference["method"], self.grid, self.symmetry)
 
