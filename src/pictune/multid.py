@@ -42,6 +42,7 @@ from . import status as st
 from .gas import pressure, temperature
 from .grid import AXES, CYLINDRICAL, cell_count, dims
 from .kernels import multid as k
+from .marching import march
 from .params import ParameterError
 from .scenes import Scene
 
@@ -294,7 +295,6 @@ def solve(scene: Scene, p: dict) -> dict:
     t_start = _time.perf_counter()
     grid = p["grid"]
     threads = _threads(p["threads"])
-    adaptive = p["timestep"] == "adaptive"
     internal = p["energy_carrier"] == "internal"
     s = initial_state(scene, p["h"], p["ppc"], grid, p["energy_carrier"], threads)
     g = s.g
@@ -305,44 +305,28 @@ def solve(scene: Scene, p: dict) -> dict:
     work = (np.zeros(s.m.size, np.int64), s.take, s.acc, entropy, p["shock_threshold"] if entropy else np.inf,
             p["shock_width"] if entropy else 0, s.aux, s.stats)  # fmt: skip
     snaps = np.asarray(scene.snapshots)
-    snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)
-    time_actual = snaps.copy() if adaptive else snap_steps * p["tau"]
     names = ["density", "specific_internal_energy"] + [f"velocity_{a}" for a in AXES[grid]]
     out = {name: np.full((snaps.size, *g.shape), np.nan) for name in names}
     total_mass = np.full(snaps.size, np.nan)
     total_energy = np.full(snaps.size, np.nan)
     e0 = k.total_energy(s.rho, s.u, s.eps, g.vol)
     chunk = max(1, _CHUNK_PARTICLE_STEPS // s.m.size)
-    steps, code, t, fail_time = 0, k.OK, 0.0, 0.0
-    for j, target in enumerate(snap_steps):
-        while code == k.OK and (t < snaps[j] if adaptive else steps < target):
-            if steps >= p["max_steps"]:
-                code = st.STEP_LIMIT
-                break
-            if _time.perf_counter() - t_start > p["max_wall_seconds"]:
-                code = st.WALL_LIMIT
-                break
-            limit = min(chunk, p["max_steps"] - steps)
-            if adaptive:
-                code, done, t, last = k.advance_to(
-                    *args, t, float(snaps[j]), p["courant"], *scheme, int(limit), e0, p["energy_tol"], *work
-                )
-                fail_time = t + last if code not in (k.OK, k.ENERGY_GROWTH) else t
-            else:
-                nstep = int(min(target - steps, limit))
-                code, done = k.advance(*args, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
-                fail_time = (steps + done + (code not in (k.OK, k.ENERGY_GROWTH))) * p["tau"]
-            steps += done
-        if code != k.OK:
-            break
+
+    def advance(nstep):
+        return k.advance(*args, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
+
+    def advance_to(t, target, limit):
+        return k.advance_to(*args, t, target, p["courant"], *scheme, limit, e0, p["energy_tol"], *work)
+
+    def record(j):
         out["density"][j] = s.rho.reshape(g.shape)
         out["specific_internal_energy"][j] = s.eps.reshape(g.shape)
         for a, axis in enumerate(AXES[grid]):
             out[f"velocity_{axis}"][j] = s.u[a].reshape(g.shape)
         total_mass[j] = float(np.dot(s.rho, g.vol))
         total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(s.rho, s.u, s.eps, g.vol)
-    if code in (st.STEP_LIMIT, st.WALL_LIMIT):
-        fail_time = t if adaptive else steps * p["tau"]
+
+    code, steps, time_actual, fail_time = march(snaps, p, t_start, chunk, advance, advance_to, record)
     verdict = st.verdict(code, fail_time)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature(out["density"], out["pressure"])

@@ -19,6 +19,7 @@ from .kernels import entropy as entropy_kernels
 from .kernels import pic as k
 from .kernels import resample as resample_kernels
 from .kernels.transfer import BLOCK
+from .marching import march
 from .scenes import Scene, cell_volumes
 
 # Particle-steps per call of the kernel: about 0.1 s, so the wall-time limit is checked often
@@ -245,7 +246,6 @@ def solve(scene: Scene, p: dict) -> dict:
     particles are resampled every ``resample_every`` steps (:class:`Resampler`)."""
     t_start = _time.perf_counter()
     h = p["h"]
-    adaptive = p["timestep"] == "adaptive"
     s = initial_state(scene, h, p["ppc"], p["jitter"], p["seed"], p["energy_carrier"], p["kernel"])
     # alpha: 0 for PIC (and XPIC), 1 for FLIP, flip_fraction for a blend (resolve() records the one in use)
     alpha, internal = p["flip_fraction"], p["energy_carrier"] == "internal"
@@ -282,48 +282,32 @@ def solve(scene: Scene, p: dict) -> dict:
     )
 
     snaps = np.asarray(scene.snapshots)
-    snap_steps = np.zeros(snaps.size, np.int64) if adaptive else np.rint(snaps / p["tau"]).astype(np.int64)
-    time_actual = snaps.copy() if adaptive else snap_steps * p["tau"]
     out = {name: np.full((snaps.size, n), np.nan) for name in ("density", "velocity", "specific_internal_energy")}
     total_mass = np.full(snaps.size, np.nan)
     total_energy = np.full(snaps.size, np.nan)
     e0 = k.total_energy(rho, v, eps, vol_eff)
     chunk = max(1, _CHUNK_PARTICLE_STEPS // s.x.size)
-    # steps at which the particles are next resampled (never, without resampling)
-    next_resample = resampler.every if resampler else np.iinfo(np.int64).max
-    steps, code, t, fail_time = 0, k.OK, 0.0, 0.0
-    for j, target in enumerate(snap_steps):
-        while code == k.OK and (t < snaps[j] if adaptive else steps < target):
-            if steps >= p["max_steps"]:
-                code = st.STEP_LIMIT
-                break
-            if _time.perf_counter() - t_start > p["max_wall_seconds"]:
-                code = st.WALL_LIMIT
-                break
-            limit = min(chunk, p["max_steps"] - steps, next_resample - steps)
-            if adaptive:
-                code, done, t, last = k.advance_to(
-                    *args, t, float(snaps[j]), p["courant"], *scheme, int(limit), e0, p["energy_tol"], *work
-                )
-                fail_time = t + last if code not in (k.OK, k.ENERGY_GROWTH) else t
-            else:
-                nstep = int(min(target - steps, limit))
-                code, done = k.advance(*args, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
-                # The failure time is the end of the failing step (an energy-bound failure completes it).
-                fail_time = (steps + done + (code not in (k.OK, k.ENERGY_GROWTH))) * p["tau"]
-            steps += done
-            if code == k.OK and steps == next_resample:
-                code = resampler(s)
-                fail_time = t if adaptive else steps * p["tau"]
-                next_resample += resampler.every
-                args = state()
-        if code != k.OK:
-            break
+
+    def advance(nstep):
+        return k.advance(*args, p["tau"], *scheme, nstep, e0, p["energy_tol"], *work)
+
+    def advance_to(t, target, limit):
+        return k.advance_to(*args, t, target, p["courant"], *scheme, limit, e0, p["energy_tol"], *work)
+
+    def record(j):
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
         total_mass[j] = float(np.dot(rho, vol_eff))
         total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(rho, v, eps, vol_eff)
-    if code in (st.STEP_LIMIT, st.WALL_LIMIT):
-        fail_time = t if adaptive else steps * p["tau"]
+
+    def resample():
+        nonlocal args
+        code = resampler(s)
+        args = state()  # the resampled particles' arrays
+        return code
+
+    code, steps, time_actual, fail_time = march(
+        snaps, p, t_start, chunk, advance, advance_to, record, resampler.every if resampler else None, resample
+    )
     verdict = st.verdict(code, fail_time)
     out["pressure"] = pressure(out["density"], out["specific_internal_energy"], scene.gamma)
     out["temperature"] = temperature(out["density"], out["pressure"])
