@@ -221,6 +221,9 @@ def test_metrics_table(study):
     assert set(early) <= set(df.columns)
     assert ok["central_density_err_at_t0p2"].notna().all()
     assert (ok["central_density_err_at_t0p2"] != ok["central_density_err"]).all()
+    # the bisection's run at tau_max is measured as a sweep run is, at those times too
+    b = pd.read_csv(study / "results" / "paper" / "boundary.csv").dropna(subset=["tau_max"])
+    assert len(b) and set(early) <= set(b.columns) and b["central_density_err_at_t0p2"].notna().all()
 
 
 @pytest.mark.parametrize("scene, axis", [("paper", "sigma"), ("sedov", "tau")])

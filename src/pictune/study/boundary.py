@@ -21,7 +21,7 @@ import pandas as pd
 from ..grid import dims
 from ..stability import variant_sigma_max
 from .bisection import find_tau_max
-from .evaluate import evaluate, evaluate_point, reference_values
+from .evaluate import evaluate_point, reference_values
 from .model import Point, ScenePlan
 from .store import RunStore, manifest_frame, stamp
 from .tables import write_csv
@@ -97,12 +97,9 @@ def _bisect(plan: ScenePlan, q, scene, ref, store: RunStore) -> dict:
     if lo in results:
         point, ds = results[lo]
         row.update({"wall_seconds": ds.attrs["wall_seconds"], **stamp(store.path(point.id))})
-        # a multi-D run through its views (evaluate_point); a 1-D run as it always was
-        row.update(
-            evaluate_point(plan, ds, scene, ref)
-            if plan.multid
-            else evaluate(ds, scene, ref, plan.metrics, plan.options)
-        )
+        # as a sweep run is measured (evaluate_point: through its views on a multi-D grid, and at the
+        # times of metric_options.also_at too), so that the run at tau_max is judged like any other
+        row.update(evaluate_point(plan, ds, scene, ref))
     return row
 
 
