@@ -332,3 +332,22 @@ def test_the_octant_keeps_its_particles_sorted_by_their_kernel_s_first_cell():
     assert keys.max() > 0 and np.all(np.diff(keys) >= 0)
     first = np.minimum((np.maximum(s.xs - 0.5 * 0.1, 0.0) * (1.0 / 0.1)).astype(np.int64), 9)  # as axis_weight
     np.testing.assert_array_equal(keys, (first * s.g.strides[:, None]).sum(axis=0))
+
+
+@pytest.mark.parametrize("grid", ["rz", "xyz"])
+def test_the_warm_up_loads_the_multid_kernels_before_a_batch_s_runs(grid):
+    """A batch job warms up the kernels of its scene's grid (pictune.study.jobs.batch: run.warm_up
+    with the plan's grid) before its first run, so that no run's wall time or wall-clock limit pays
+    for numba's loading or, with a cold cache, compiling of the multi-D kernels (measured: a fresh
+    clone's first (r, z) run of config/test.yaml hit its 60 s limit while compiling them)."""
+    import subprocess
+    import sys
+
+    code = (
+        "from pictune.run import warm_up\n"
+        "from pictune.kernels import multid as k\n"
+        f"warm_up(('pic',), {grid!r})\n"
+        "assert k.advance.signatures and k.total_energy.signatures, 'not loaded'\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]

@@ -79,12 +79,18 @@ def _tables(work):
 
 @pytest.fixture(scope="module")
 def local_and_cluster(tmp_path_factory):
-    """config/test.yaml run locally and on the cluster, each in a fresh folder (timed), without the
-    1-D twin of its (r, z) scene and so without the carry-over table: five jobs fewer (measured
-    with them: the test study's 39 jobs took 609 s on SLURM, two at a time, against 104 s locally;
-    the carry-over runs through the workflow in tests/test_workflow.py)."""
+    """config/test.yaml run locally and on the cluster, each in a fresh folder (timed), with the
+    scenes that reach every kind of job a study submits: paper (a Lagrangian reference, sweep and
+    bisection groups, the boundary, claim, tuning, summary, the paper's figures, the front page),
+    acoustic (an exact reference) and paper_rz (the multi-D solver). Left out, because they add
+    jobs but no kind of job (tests/test_workflow.py runs every scene through the workflow): the
+    stiff, sedov and extremes scenes (11 jobs) and the 1-D twin of the (r, z) scene with its
+    carry-over table (5 jobs). Measured: the 39 jobs with the twin took 609 s on SLURM, two at a
+    time, against 104 s locally; the 34 without it 409 s (at 61eb493)."""
     cfg = yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
-    del cfg["scenes"]["paper_rz_1d"], cfg["scenes"]["paper_rz"]["carry_over"]
+    for scene in ("paper_rz_1d", "stiff", "sedov", "extremes"):
+        del cfg["scenes"][scene]
+    del cfg["scenes"]["paper_rz"]["carry_over"]
     config = tmp_path_factory.mktemp("config") / "test.yaml"
     config.write_text(yaml.safe_dump(cfg))
     local, cluster = tmp_path_factory.mktemp("local"), tmp_path_factory.mktemp("cluster")
@@ -103,7 +109,7 @@ def test_the_test_study_on_slurm_matches_the_local_run(local_and_cluster):
     local, cluster, out = local_and_cluster
     assert "slurm" in (out.stdout + out.stderr).lower()  # the jobs went through the executor
     a, b = _tables(local), _tables(cluster)
-    assert a.keys() == b.keys() and len(a) == 6  # the tiny (r, z) scene among them
+    assert a.keys() == b.keys() == {"paper", "acoustic", "paper_rz"}  # the tiny (r, z) scene among them
     skip = {"wall_seconds", "run_mtime_ns", "run_bytes"}  # timing and file stamps differ by nature
     for scene in a:
         x, y = a[scene], b[scene]

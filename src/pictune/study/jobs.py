@@ -106,10 +106,10 @@ def _pdf(paths):
     return paths[0] if len(paths) else False
 
 
-def warm_up(*methods):
+def warm_up(*methods, grid="1d"):
     from ..run import warm_up as _warm_up
 
-    _warm_up(methods)
+    _warm_up(methods, grid)
 
 
 def reference(smk):
@@ -124,7 +124,7 @@ def batch(smk):
     from . import sweep
 
     p = _setup(smk)
-    warm_up("pic")
+    warm_up("pic", grid=p.grid)
     _ready("solve")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     # Under a scheduler the job's runtime and memory are hard limits: the batch stays within them
@@ -180,7 +180,7 @@ def boundary_batch(smk):
     from . import boundary
 
     p = _setup(smk)
-    warm_up("pic")
+    warm_up("pic", grid=p.grid)
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     boundary.boundary_batch(p, p.boundary_batches[smk.wildcards.batch], smk.output.rows, smk.output.runs, ref)
 
