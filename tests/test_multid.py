@@ -338,8 +338,8 @@ def test_the_octant_keeps_its_particles_sorted_by_their_kernel_s_first_cell():
 def test_the_warm_up_loads_the_multid_kernels_before_a_batch_s_runs(grid):
     """A batch job warms up the kernels of its scene's grid (pictune.study.jobs.batch: run.warm_up
     with the plan's grid) before its first run, so that no run's wall time or wall-clock limit pays
-    for numba's loading or, with a cold cache, compiling of the multi-D kernels (measured: a fresh
-    clone's first (r, z) run of config/test.yaml hit its 60 s limit while compiling them)."""
+    for numba's loading or, with a cold cache, compiling of the multi-D kernels (measured: with a
+    cold cache one (r, z) run of config/test.yaml's size spends 41 s of its 60 s limit compiling)."""
     import subprocess
     import sys
 
