@@ -118,7 +118,7 @@ def _courses(monkeypatch, sp, q, verdicts):
             return Path(f"{name}.nc")  # named in the row (its stamp is not taken here)
 
     monkeypatch.setattr(boundary, "Point", Recorded)
-    monkeypatch.setattr(boundary, "evaluate", lambda *a: {})
+    monkeypatch.setattr(boundary, "evaluate_point", lambda *a: {})
     monkeypatch.setattr(boundary, "stamp", lambda path: {})
     # the row's linear estimate (20 ms of symbol evaluations a row) is not what is priced here
     monkeypatch.setattr(boundary, "variant_sigma_max", lambda ppc, options: 1.0)
