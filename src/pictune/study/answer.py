@@ -26,7 +26,7 @@ from .model import ScenePlan  # noqa: E402
 # Fixed margins (inches) instead of a tight bounding box, so that the layout is computed once.
 # The legend of the front sits right of it (a study can compare 16 variants).
 WIDTH, HEIGHT = 8.6, 5.2
-LEFT, RIGHT, TOP, BOTTOM, GAP = 0.55, 1.45, 0.6, 0.45, 0.75
+LEFT, RIGHT, TOP, BOTTOM, GAP = 0.55, 1.45, 0.6, 0.45, 1.0
 
 
 def caption(plan: ScenePlan, run, why: str) -> str:
