@@ -17,6 +17,7 @@ import numpy as np
 from . import status as st
 from .gas import pressure, temperature
 from .kernels import lagrangian as k
+from .marching import limit_reached
 from .scenes import Scene
 
 # Steps per kernel call between wall-time checks (a step of 1e5 zones takes about a millisecond).
@@ -54,11 +55,8 @@ def solve(scene: Scene, p: dict) -> dict:
     chunk = max(1, _CHUNK_ZONE_STEPS // n)
     for j, target in enumerate(snaps):
         while t < target and code == k.OK:
-            if steps >= p["max_steps"]:
-                code = st.STEP_LIMIT
-                break
-            if _time.perf_counter() - t_start > p["max_wall_seconds"]:
-                code = st.WALL_LIMIT
+            code = limit_reached(steps, p, t_start)
+            if code != k.OK:
                 break
             code, zone, t, done = k.advance_to(
                 t,

@@ -20,6 +20,16 @@ from . import status as st
 from .kernels.codes import ENERGY_GROWTH, OK
 
 
+def limit_reached(steps: int, p: dict, t_start: float) -> int:
+    """The code of the run's limit reached before its next chunk of steps (``max_steps``, then
+    ``max_wall_seconds`` from ``t_start``), or OK: checked between kernel calls, by every solver."""
+    if steps >= p["max_steps"]:
+        return st.STEP_LIMIT
+    if _time.perf_counter() - t_start > p["max_wall_seconds"]:
+        return st.WALL_LIMIT
+    return OK
+
+
 def march(
     snapshots,
     p: dict,
@@ -59,11 +69,8 @@ def march(
     steps, code, t, fail_time = 0, OK, 0.0, 0.0
     for j, target in enumerate(snap_steps):
         while code == OK and (t < snaps[j] if adaptive else steps < target):
-            if steps >= p["max_steps"]:
-                code = st.STEP_LIMIT
-                break
-            if _time.perf_counter() - t_start > p["max_wall_seconds"]:
-                code = st.WALL_LIMIT
+            code = limit_reached(steps, p, t_start)
+            if code != OK:
                 break
             limit = min(chunk, p["max_steps"] - steps, next_resample - steps)
             if adaptive:
