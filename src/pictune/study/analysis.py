@@ -199,14 +199,21 @@ def agreement_pick(runs: pd.DataFrame, verdicts: pd.DataFrame):
     return pick.loc[pick["wall_seconds"].idxmin()] if len(pick) else None
 
 
-def recommended_run(plan: ScenePlan, metrics_csv, boundary_csv=None) -> tuple[pd.Series, str]:
-    """The run the front page shows for a tuned scene, and why it is that one: over every variant,
-    the cheapest run that agrees in detail (:func:`agreement_pick`), else the tuned run (the smallest
-    combined error of :func:`tuning`'s columns; :func:`variants_table` gives both per variant)."""
+def scored(plan: ScenePlan, metrics_csv, boundary_csv=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The tuned scene's stable runs (:func:`candidates`) with their ``combined_error`` (the tuning's
+    columns), and their :func:`agreement_frame` at the tuning's tolerance."""
     cfg = plan.tuning or {}
     df = candidates(metrics_csv, boundary_csv)
     df["combined_error"] = combined_error(df, cfg.get("combine") or plan.error_columns)
-    verdicts = agreement_frame(plan, df, cfg.get("agreement", 0.01))
+    return df, agreement_frame(plan, df, cfg.get("agreement", 0.01))
+
+
+def recommended_run(plan: ScenePlan, metrics_csv, boundary_csv=None, runs=None) -> tuple[pd.Series, str]:
+    """The run the front page shows for a tuned scene, and why it is that one: over every variant,
+    the cheapest run that agrees in detail (:func:`agreement_pick`), else the tuned run (the smallest
+    combined error of :func:`tuning`'s columns; :func:`variants_table` gives both per variant).
+    ``runs``: :func:`scored` of the same tables, where the caller has it already."""
+    df, verdicts = runs if runs is not None else scored(plan, metrics_csv, boundary_csv)
     run = agreement_pick(df, verdicts)
     if run is not None:
         confirmed = bool(verdicts.loc[run.name, "confirmed"])

@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 
 from .. import plots  # noqa: E402
 from ..results import read  # noqa: E402
-from .analysis import agreement_frame, candidates, combined_error, pareto_front, recommended_run, run_where  # noqa: E402
+from .analysis import pareto_front, recommended_run, run_where, scored  # noqa: E402
 from .figures import save, variant_order  # noqa: E402
 from .model import ScenePlan  # noqa: E402
 
@@ -41,13 +41,11 @@ def caption(plan: ScenePlan, run, why: str) -> str:
 
 def answer_figure(plan: ScenePlan, metrics_csv, boundary_csv, reference_file, out_png, out_pdf=None) -> str:
     """Draw the scene's picture; return its caption (:func:`caption`)."""
-    cfg = plan.tuning or {}
-    run, why = recommended_run(plan, metrics_csv, boundary_csv)
+    df, verdicts = scored(plan, metrics_csv, boundary_csv)
+    run, why = recommended_run(plan, metrics_csv, boundary_csv, (df, verdicts))
+    agrees = verdicts["agrees"]
     reference = read(reference_file)
     t_end = plan.scene().t_end
-    df = candidates(metrics_csv, boundary_csv)
-    df["combined_error"] = combined_error(df, cfg.get("combine") or plan.error_columns)
-    agrees = agreement_frame(plan, df, cfg.get("agreement", 0.01))["agrees"]
     variants = [v for v in variant_order(df) if v in plan.variants]
     palette = plt.get_cmap("tab10" if len(variants) <= 10 else "tab20")
     colours = dict(zip(variants, palette(np.arange(len(variants)) % palette.N)))
