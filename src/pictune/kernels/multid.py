@@ -37,7 +37,7 @@ every loop runs serially.
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
 
@@ -52,7 +52,7 @@ def axis_weight(x, h, inv_h, length, n, cyl):
     clipped support lies in one cell). ``cyl``: the cylindrical area weighting of the r axis."""
     a = max(x - 0.5 * h, 0.0)
     b = min(x + 0.5 * h, length)
-    left = min(int(a * inv_h), n - 1)
+    left = min(np.int32(a * inv_h), np.int32(n - 1))  # 32 bits: the conversion vectorises (AVX2)
     face = (left + 1) * h
     if cyl:
         wl = (face - a) * (face + a) / ((b - a) * (b + a))
@@ -94,47 +94,69 @@ def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, i
     dims = u.shape[0]
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
     g1 = gamma - 1.0
-    for c in prange(cells):
-        pc = g1 * rho[c] * eps[c]
-        full = rho[c] > 0.0
-        for d in range(dims):
-            s = strides[d]
-            i = (c // s) % n
-            pm = g1 * rho[c - s] * eps[c - s] if i > 0 else pc
-            pp = g1 * rho[c + s] * eps[c + s] if i < n - 1 else pc
-            if paper_gradient:
-                grad = (pp - pm) / (2.0 * h)
-            else:
-                grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
-            vn = u[d, c] - tau * grad / rho[c]
-            take[c, U_NEW + d] = vn if full else 0.0
-            take[c, THETA + d] = (vn if kick else 0.5 * (u[d, c] + vn)) if full else 0.0
-            take[c, U_OLD + d] = u[d, c]
+    for row in prange(cells // n):
+        i0, i1 = _row_indices(row, n, dims)
+        for j in range(n):
+            c = row * n + j
+            pc = g1 * rho[c] * eps[c]
+            full = rho[c] > 0.0
+            for d in range(dims):
+                s = strides[d]
+                i = _axis_index(d, dims, i0, i1, j)
+                pm = g1 * rho[c - s] * eps[c - s] if i > 0 else pc
+                pp = g1 * rho[c + s] * eps[c + s] if i < n - 1 else pc
+                if paper_gradient:
+                    grad = (pp - pm) / (2.0 * h)
+                else:
+                    grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
+                vn = u[d, c] - tau * grad / rho[c]
+                take[c, U_NEW + d] = vn if full else 0.0
+                take[c, THETA + d] = (vn if kick else 0.5 * (u[d, c] + vn)) if full else 0.0
+                take[c, U_OLD + d] = u[d, c]
     negative = 0
     nonfinite = 0
-    for c in prange(cells):
-        div = 0.0
-        k_old = 0.0
-        k_new = 0.0
-        for d in range(dims):
-            s = strides[d]
-            i = (c // s) % n
-            th = take[c, THETA + d]
-            wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
-            wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
-            div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
-            k_old += u[d, c] * u[d, c]
-            k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
-        e = eps[c] * (1.0 - tau * g1 * div)
-        e = e if rho[c] > 0.0 else 0.0
-        finite = np.isfinite(e) & np.isfinite(k_new)
-        nonfinite += 0 if finite else 1
-        negative += 1 if finite & (e < 0.0) else 0
-        take[c, Q_NEW] = e if internal else e + 0.5 * k_new
-        take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
+    for row in prange(cells // n):
+        i0, i1 = _row_indices(row, n, dims)
+        for j in range(n):
+            c = row * n + j
+            div = 0.0
+            k_old = 0.0
+            k_new = 0.0
+            for d in range(dims):
+                s = strides[d]
+                i = _axis_index(d, dims, i0, i1, j)
+                th = take[c, THETA + d]
+                wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
+                wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
+                div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+                k_old += u[d, c] * u[d, c]
+                k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
+            e = eps[c] * (1.0 - tau * g1 * div)
+            e = e if rho[c] > 0.0 else 0.0
+            finite = np.isfinite(e) & np.isfinite(k_new)
+            nonfinite += 0 if finite else 1
+            negative += 1 if finite & (e < 0.0) else 0
+            take[c, Q_NEW] = e if internal else e + 0.5 * k_new
+            take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
     if nonfinite:
         return NONFINITE
     return NEGATIVE_ENERGY if negative else OK
+
+
+@njit(**_FAST, inline="always")
+def _row_indices(row, n, dims):
+    """The indices on the leading axes of the cells of grid row ``row`` (the cells that differ in
+    the last, fastest axis only): (row, 0) in 2-D, (row // n, row % n) in 3-D: one integer division
+    a row, where a cell's indices from its flat index took two an axis."""
+    r = np.int64(row)  # prange's index may be unsigned; mixed with the signed n its quotient is a float
+    return (r // n, r % n) if dims == 3 else (r, np.int64(0))
+
+
+@njit(**_FAST, inline="always")
+def _axis_index(d, dims, i0, i1, j):
+    """A cell's index on axis d from its row's indices (:func:`_row_indices`) and its index j on
+    the last axis."""
+    return j if d == dims - 1 else (i0 if d == 0 else i1)
 
 
 @njit(**_FAST, inline="always")
@@ -179,36 +201,55 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, c
     return escaped
 
 
-@njit(**_FAST)
-def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi):
-    """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
-    zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
-    escapes. (The body of a parallel loop in a function of
-    its own: numba's parallel analysis of the loop then sees one call.)
+# Particles per block of stage two's passes on the (r, z) grid: a block's positions, velocities,
+# weights and moving velocities (about 100 bytes a particle) stay in the first-level cache from one
+# pass to the next, as in 1-D (:data:`pictune.kernels.transfer.BLOCK`).
+BLOCK = 512
 
-    Consecutive particles whose kernels cover the same four cells (a run: the particles are kept
-    sorted by their kernel's first cell, :func:`sort_particles`) share those cells' grid values,
-    read once into registers, and their deposits are summed in registers and added to the grid
-    when the run ends, as the 1-D kernels do (:mod:`pictune.kernels.transfer`); correct in any order.
-    """
-    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(2)
+
+@njit(**_FAST)
+def _weigh(x, lo, hi, h, length, n, cyl, k, f):
+    """The kernel's left cell and fraction along one axis (:func:`axis_weight`) of particles lo to
+    hi - 1 at their coordinates ``x`` into the block arrays ``k`` and ``f`` (particle p at p - lo):
+    a loop the compiler vectorises."""
     inv_h = 1.0 / h
+    for p in range(uint64(lo), uint64(hi)):
+        k[p - lo], f[p - lo] = axis_weight(x[p], h, inv_h, length, n, cyl)
+
+
+@njit(**_FAST)
+def _move(x, push, lo, hi, tau, length):
+    """Move the coordinates ``x`` of particles lo to hi - 1 by tau push (particle p's at push[p - lo]),
+    reflected (:func:`_reflect`); returns the count of escapes."""
+    escaped = 0
+    for p in range(uint64(lo), uint64(hi)):
+        xn, e = _reflect(x[p], push[p - lo], tau, length)
+        x[p] = xn
+        escaped += e
+    return escaped
+
+
+@njit(**_FAST)
+def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n):
+    """The transfer of particles lo to hi - 1 on the (r, z) grid at their kernels (left cells ``k0s``,
+    ``k1s`` and fractions along z and r, block arrays): velocity and carried energy (PIC: the new
+    values; a blend with FLIP fraction alpha: alpha (own + new - old) + (1 - alpha) new; the entropy
+    carrier: its A plus the shock increment, and the shadow energy into ``es``), and the moving
+    velocity theta into ``pz``, ``pr``. Consecutive particles whose kernels cover the same four cells
+    (a run: the particles are kept sorted by their kernel's first cell, :func:`sort_particles`) share
+    those cells' grid values, read once into registers (correct in any order)."""
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(2)
+    g = take
     beta = 1.0 - alpha
     flip = alpha != 0.0
-    escaped = 0
-    a[:] = 0.0
-    g = take
-    sh0 = sh1 = sh2 = sh3 = s0 = s1 = s2 = s3 = 0.0
     last = -1
+    sh0 = sh1 = sh2 = sh3 = 0.0
     vz0 = vz1 = vz2 = vz3 = vr0 = vr1 = vr2 = vr3 = tz0 = tz1 = tz2 = tz3 = tr0 = tr1 = tr2 = tr3 = 0.0
     qn0 = qn1 = qn2 = qn3 = oz0 = oz1 = oz2 = oz3 = or0 = or1 = or2 = or3 = oq0 = oq1 = oq2 = oq3 = 0.0
-    dlast = -1
-    m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
     for p in range(lo, hi):
-        z = xs[0, p]
-        r = xs[1, p]
-        k0, f0 = axis_weight(z, h, inv_h, length, n, False)
-        k1, f1 = axis_weight(r, h, inv_h, length, n, cyl)
+        b = p - lo
+        k0 = k0s[b]
+        k1 = k1s[b]
         key = k0 * n + k1
         if key != last:
             j0 = min(k0 + 1, n - 1)
@@ -226,6 +267,8 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
             if entropy:
                 sh0, sh1, sh2, sh3 = g[c0, SHADOW], g[c1, SHADOW], g[c2, SHADOW], g[c3, SHADOW]
             last = key
+        f0 = f0s[b]
+        f1 = f1s[b]
         g0 = 1.0 - f0
         g1 = 1.0 - f1
         w0, w1, w2, w3 = f0 * f1, f0 * g1, g0 * f1, g0 * g1
@@ -237,85 +280,127 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
             vr = alpha * (us[1, p] + vr - (w0 * or0 + w1 * or1 + w2 * or2 + w3 * or3)) + beta * vr
         if entropy:
             q = qp[p] + q
+            es[b] = w0 * sh0 + w1 * sh1 + w2 * sh2 + w3 * sh3
         elif flip:
             q = alpha * (qp[p] + q - (w0 * oq0 + w1 * oq1 + w2 * oq2 + w3 * oq3)) + beta * q
-        es = w0 * sh0 + w1 * sh1 + w2 * sh2 + w3 * sh3 if entropy else 0.0
         us[0, p] = vz
         us[1, p] = vr
         qp[p] = q
-        z, ez = _reflect(z, w0 * tz0 + w1 * tz1 + w2 * tz2 + w3 * tz3, tau, length)
-        r, er = _reflect(r, w0 * tr0 + w1 * tr1 + w2 * tr2 + w3 * tr3, tau, length)
-        escaped += ez + er
-        xs[0, p] = z
-        xs[1, p] = r
-        k0, f0 = axis_weight(z, h, inv_h, length, n, False)
-        k1, f1 = axis_weight(r, h, inv_h, length, n, cyl)
-        key = k0 * n + k1
-        keys[p] = key
-        if key != dlast:
-            if dlast >= 0:
-                _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
-                if entropy:
-                    _flush_shadow(a, dlast, n, 4, s0, s1, s2, s3)
-            m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
-            s0 = s1 = s2 = s3 = 0.0
-            dlast = key
-        mp = m[p]
-        a0 = mp * f0
-        b0 = mp - a0
-        x0 = a0 * f1
-        x1 = a0 - x0
-        x2 = b0 * f1
-        x3 = b0 - x2
-        m0 += x0
-        m1 += x1
-        m2 += x2
-        m3 += x3
-        pz0 += x0 * vz
-        pz1 += x1 * vz
-        pz2 += x2 * vz
-        pz3 += x3 * vz
-        pr0 += x0 * vr
-        pr1 += x1 * vr
-        pr2 += x2 * vr
-        pr3 += x3 * vr
-        e0 += x0 * q
-        e1 += x1 * q
-        e2 += x2 * q
-        e3 += x3 * q
-        if entropy:
-            s0 += x0 * es
-            s1 += x1 * es
-            s2 += x2 * es
-            s3 += x3 * es
+        pz[b] = w0 * tz0 + w1 * tz1 + w2 * tz2 + w3 * tz3
+        pr[b] = w0 * tr0 + w1 * tr1 + w2 * tr2 + w3 * tr3
+
+
+@njit(**_FAST)
+def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi):
+    """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
+    zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
+    escapes. (The body of a parallel loop in a function of its own: numba's parallel analysis of the
+    loop then sees one call.)
+
+    Block by block (:data:`BLOCK`) as in 1-D (:mod:`pictune.kernels.transfer`): weigh the block's
+    particles at their positions, take (:func:`_take_rz`), move, weigh at the new positions, and
+    deposit, the first and last three vectorised loops over contiguous arrays. The deposit sums a run
+    of particles that share a kernel's four cells in registers and adds them to the grid when the
+    run ends. One loop doing all of it per particle took 1.75 times as long (46-50 against 26-29 ns
+    a particle at 160,000 particles, n = 200 ppc 4 and n = 100 ppc 16, a /tmp script timing both in
+    one process; the same results bit for bit).
+    """
+    k0s = np.empty(BLOCK, np.int32)
+    k1s = np.empty(BLOCK, np.int32)
+    f0s = np.empty(BLOCK)
+    f1s = np.empty(BLOCK)
+    pz = np.empty(BLOCK)
+    pr = np.empty(BLOCK)
+    es = np.zeros(BLOCK)
+    a[:] = 0.0
+    escaped = 0
+    dlast = -1
+    dk0 = dk1 = 0
+    s0 = s1 = s2 = s3 = 0.0
+    m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+    for blo in range(lo, hi, BLOCK):
+        bhi = min(blo + BLOCK, hi)
+        _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
+        _weigh(xs[1], blo, bhi, h, length, n, cyl, k1s, f1s)
+        _take_rz(us, qp, take, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n)
+        escaped += _move(xs[0], pz, blo, bhi, tau, length)
+        escaped += _move(xs[1], pr, blo, bhi, tau, length)
+        _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
+        _weigh(xs[1], blo, bhi, h, length, n, cyl, k1s, f1s)
+        for p in range(blo, bhi):
+            b = p - blo
+            k0 = k0s[b]
+            k1 = k1s[b]
+            key = k0 * n + k1
+            keys[p] = key
+            if key != dlast:
+                if dlast >= 0:
+                    _flush2(a, dk0, dk1, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+                    if entropy:
+                        _flush_shadow(a, dk0, dk1, n, 4, s0, s1, s2, s3)
+                m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+                s0 = s1 = s2 = s3 = 0.0
+                dlast = key
+                dk0 = k0
+                dk1 = k1
+            vz = us[0, p]
+            vr = us[1, p]
+            q = qp[p]
+            mp = m[p]
+            a0 = mp * f0s[b]
+            b0 = mp - a0
+            f1 = f1s[b]
+            x0 = a0 * f1
+            x1 = a0 - x0
+            x2 = b0 * f1
+            x3 = b0 - x2
+            m0 += x0
+            m1 += x1
+            m2 += x2
+            m3 += x3
+            pz0 += x0 * vz
+            pz1 += x1 * vz
+            pz2 += x2 * vz
+            pz3 += x3 * vz
+            pr0 += x0 * vr
+            pr1 += x1 * vr
+            pr2 += x2 * vr
+            pr3 += x3 * vr
+            e0 += x0 * q
+            e1 += x1 * q
+            e2 += x2 * q
+            e3 += x3 * q
+            if entropy:
+                sb = es[b]
+                s0 += x0 * sb
+                s1 += x1 * sb
+                s2 += x2 * sb
+                s3 += x3 * sb
     if dlast >= 0:
-        _flush2(a, dlast, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
+        _flush2(a, dk0, dk1, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3)
         if entropy:
-            _flush_shadow(a, dlast, n, 4, s0, s1, s2, s3)
+            _flush_shadow(a, dk0, dk1, n, 4, s0, s1, s2, s3)
     return escaped
 
 
 @njit(**_FAST, inline="always")
-def _flush_shadow(a, key, n, col, s0, s1, s2, s3):
-    """Add a run's shadow-energy sums to column ``col`` of its kernel's four cells."""
-    k0 = key // n
-    k1 = key - k0 * n
+def _flush_shadow(a, k0, k1, n, col, s0, s1, s2, s3):
+    """Add a run's shadow-energy sums to column ``col`` of its kernel's four cells (left cells k0
+    along z, k1 along r)."""
     j0 = min(k0 + 1, n - 1)
     j1 = min(k1 + 1, n - 1)
-    a[key, col] += s0
+    a[k0 * n + k1, col] += s0
     a[k0 * n + j1, col] += s1
     a[j0 * n + k1, col] += s2
     a[j0 * n + j1, col] += s3
 
 
 @njit(**_FAST, inline="always")
-def _flush2(a, key, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3):
-    """Add a run's deposit sums to the four cells of its kernel (first cell ``key``)."""
-    k0 = key // n
-    k1 = key - k0 * n
+def _flush2(a, k0, k1, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3):
+    """Add a run's deposit sums to the four cells of its kernel (left cells k0 along z, k1 along r)."""
     j0 = min(k0 + 1, n - 1)
     j1 = min(k1 + 1, n - 1)
-    _scatter2(a, key, m0, pz0, pr0, e0)
+    _scatter2(a, k0 * n + k1, m0, pz0, pr0, e0)
     _scatter2(a, k0 * n + j1, m1, pz1, pr1, e1)
     _scatter2(a, j0 * n + k1, m2, pz2, pr2, e2)
     _scatter2(a, j0 * n + j1, m3, pz3, pr3, e3)
