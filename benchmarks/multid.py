@@ -148,9 +148,9 @@ def bench_compare(cases=COMPARE, target_particle_steps=3e6, rounds=ROUNDS):
         two.advance(steps2)
         two.start = [a.copy() for a in arrays_of(two.head + two.work)]
         scene, s, tau = pic_case(n * n, ppc)
-        # about as long a call as the 2-D case's (the 1-D step is some seven times cheaper), within
+        # about as long a call as the 2-D case's (the 1-D step is some four times cheaper), within
         # the scene's end time with its warm-up
-        steps1 = max(2, min(int(7 * target_particle_steps / s.x.size), int(scene.t_end / tau) // 2))
+        steps1 = max(2, min(int(4 * target_particle_steps / s.x.size), int(scene.t_end / tau) // 2))
         work, args = s.work(), pic_args(scene, s, tau)
         k1.advance(*args, steps1, 1.0, 1e9, *work)  # warmed up as the 2-D state is
         start = [a.copy() for a in arrays_1d(args)]

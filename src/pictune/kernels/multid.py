@@ -69,12 +69,32 @@ def axis_weight(x, h, inv_h, length, n, cyl):
 def columns(dims):
     """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, width) of the ``take`` array for ``dims`` axes
     (SHADOW: the entropy carrier's |u^{n+1}|^2 / 2, whose deposit measures the kinetic energy the
-    velocity transfer removes)."""
-    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 3
+    velocity transfer removes; the last column, :func:`press_column`, is stage one's pressure)."""
+    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 4
+
+
+@njit(cache=True, inline="always")
+def press_column(dims):
+    """The column of ``take`` where stage one keeps each cell's pressure while it works."""
+    return 3 * dims + 3
 
 
 @njit(**_PAR)
 def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick=False):
+    """:func:`_stage_one` with its cell loops in parallel (a run with more than one thread)."""
+    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick)
+
+
+@njit(**_FAST)
+def stage_one_serial(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick=False):
+    """:func:`_stage_one` compiled without parallel loops, for a run with one thread (the sweeps):
+    numba's parallel loops run on one thread took 1.3 times as long (24 against 19 ns a cell on the
+    (r, z) grid at n = 200, a /tmp script)."""
+    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick)
+
+
+@njit(**_FAST, inline="always")
+def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick):
     """Stage one on the grid: the explicit Eulerian scheme for the pressure forces and their work,
     axis by axis as in 1-D (:func:`pictune.kernels.pic.eulerian_stage`):
 
@@ -92,52 +112,64 @@ def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, i
     """
     cells = rho.shape[0]
     dims = u.shape[0]
+    rows = cells // n
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
+    P = press_column(dims)
     g1 = gamma - 1.0
-    for row in prange(cells // n):
-        i0, i1 = _row_indices(row, n, dims)
-        for j in range(n):
-            c = row * n + j
-            pc = g1 * rho[c] * eps[c]
-            full = rho[c] > 0.0
-            for d in range(dims):
-                s = strides[d]
+    inv_2h = 1.0 / (2.0 * h)
+    for c in prange(cells):
+        take[c, P] = g1 * rho[c] * eps[c]
+        take[c, Q_NEW] = 0.0  # the divergence's sum over the axes, below
+    # axis by axis, row by row: a cell's index on the axis from its row's (no per-cell division),
+    # and no loop over the axes inside the cell loop (together 2.6 times faster than a cell loop
+    # with the axes inside, 12 against 31 ns a cell on the (r, z) grid at n = 200; a /tmp script)
+    for d in range(dims):
+        s = strides[d]
+        for row in prange(rows):
+            i0, i1 = _row_indices(row, n, dims)
+            for j in range(n):
+                c = row * n + j
                 i = _axis_index(d, dims, i0, i1, j)
-                pm = g1 * rho[c - s] * eps[c - s] if i > 0 else pc
-                pp = g1 * rho[c + s] * eps[c + s] if i < n - 1 else pc
+                pc = take[c, P]
+                pm = take[c - s, P] if i > 0 else pc
+                pp = take[c + s, P] if i < n - 1 else pc
                 if paper_gradient:
-                    grad = (pp - pm) / (2.0 * h)
+                    grad = (pp - pm) * inv_2h
                 else:
                     grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
-                vn = u[d, c] - tau * grad / rho[c]
+                ud = u[d, c]
+                vn = ud - tau * grad / rho[c]
+                full = rho[c] > 0.0
                 take[c, U_NEW + d] = vn if full else 0.0
-                take[c, THETA + d] = (vn if kick else 0.5 * (u[d, c] + vn)) if full else 0.0
-                take[c, U_OLD + d] = u[d, c]
-    negative = 0
-    nonfinite = 0
-    for row in prange(cells // n):
-        i0, i1 = _row_indices(row, n, dims)
-        for j in range(n):
-            c = row * n + j
-            div = 0.0
-            k_old = 0.0
-            k_new = 0.0
-            for d in range(dims):
-                s = strides[d]
+                take[c, THETA + d] = (vn if kick else 0.5 * (ud + vn)) if full else 0.0
+                take[c, U_OLD + d] = ud
+    for d in range(dims):
+        s = strides[d]
+        for row in prange(rows):
+            i0, i1 = _row_indices(row, n, dims)
+            for j in range(n):
+                c = row * n + j
                 i = _axis_index(d, dims, i0, i1, j)
                 th = take[c, THETA + d]
                 wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
                 wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
-                div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
-                k_old += u[d, c] * u[d, c]
-                k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
-            e = eps[c] * (1.0 - tau * g1 * div)
-            e = e if rho[c] > 0.0 else 0.0
-            finite = np.isfinite(e) & np.isfinite(k_new)
-            nonfinite += 0 if finite else 1
-            negative += 1 if finite & (e < 0.0) else 0
-            take[c, Q_NEW] = e if internal else e + 0.5 * k_new
-            take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
+                take[c, Q_NEW] += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+    negative = 0
+    nonfinite = 0
+    for c in prange(cells):
+        div = take[c, Q_NEW]
+        k_old = 0.0
+        k_new = 0.0
+        for d in range(dims):
+            k_old += u[d, c] * u[d, c]
+            k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
+        e = eps[c] * (1.0 - tau * g1 * div)
+        e = e if rho[c] > 0.0 else 0.0
+        finite = np.isfinite(e) & np.isfinite(k_new)
+        nonfinite += 0 if finite else 1
+        negative += 1 if finite & (e < 0.0) else 0
+        take[c, Q_NEW] = e if internal else e + 0.5 * k_new
+        take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
     if nonfinite:
         return NONFINITE
     return NEGATIVE_ENERGY if negative else OK
@@ -769,7 +801,11 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
     """
-    code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, entropy)
+    if acc.shape[0] > 1:  # the run's threads: one copy of the deposit's totals each
+        code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, entropy)
+    else:
+        code = stage_one_serial(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take,
+                                entropy)  # fmt: skip
     if code != OK:
         return code, False
     if entropy:
