@@ -76,15 +76,15 @@ SCHEME = {"paper_gradient": True, "alpha": 0.0, "internal": False, "entropy": Fa
 def advance_arguments(k, s, tau, gamma, grid):
     """pictune.kernels.multid.advance's arguments for the State ``s`` as (those before ``nsteps``,
     those after ``e_ref`` and ``energy_tol``), matched by name to its parameters: the state's
-    advance_args() first, then the step and :data:`SCHEME`, the int64 ``keys`` work array, and any
-    other parameter the State's attribute of its name (take, acc, ...), so that a work array the
+    advance_args() first, then the step and :data:`SCHEME`, and any other parameter the State's
+    attribute of its name (keys, spare, counts, take, acc, ...), so that a work array the
     kernels gain is passed as the driver passes it (pictune.multid.solve)."""
     import inspect
 
     names = list(inspect.signature(k.advance.py_func).parameters)
     lead = s.advance_args()
     values = dict(zip(names, lead))
-    values.update(SCHEME, tau=tau, gamma=gamma, cyl=grid == "rz", keys=np.zeros(s.m.size, np.int64))
+    values.update(SCHEME, tau=tau, gamma=gamma, cyl=grid == "rz")
     missing = [p for p in names if p not in values and p not in ("nsteps", "e_ref", "energy_tol") and not hasattr(s, p)]
     if missing:
         raise RuntimeError(f"pictune.kernels.multid.advance has parameters the bench cannot fill: {missing}")
@@ -319,9 +319,9 @@ def child_run(grid, n, ppc, t_end, threads):
     d, cells, count = s.xs.shape[0], s.rho.size, s.m.size
     held = [getattr(s, f.name) for f in dataclasses.fields(s)]
     held = [a for a in held if isinstance(a, np.ndarray)] + [s.g.vol]
-    # the particles' arrays (positions, velocities, mass, energy) and their int64 keys; the grid's
-    # (fields, take, acc, and any other the State holds, and the cell volumes)
-    particle_bytes = sum(a.nbytes for a in held if a.shape[-1] == count) + 8 * count
+    # the particles' arrays (positions, velocities, mass, energy, their int64 keys and the sort's
+    # copy); the grid's (fields, take, acc, and any other the State holds, and the cell volumes)
+    particle_bytes = sum(a.nbytes for a in held if a.shape[-1] == count)
     grid_bytes = sum(a.nbytes for a in held if a.shape[-1] != count)
     # the fields the run keeps at every snapshot: density, internal energy, D velocities, pressure, temperature
     snapshot_bytes = (4 + d) * len(scene.snapshots) * cells * 8

@@ -64,13 +64,14 @@ def test_the_parallel_case_runs_with_two_numba_threads_and_agrees_to_round_off(t
 
 
 def test_the_large_runs_count_their_arrays(tiny):
-    """Particles: D positions, D velocities, mass, energy and the int64 keys, 8 bytes each; grid:
-    at least density, D velocities, energy, the stage-one take and the deposits."""
+    """Particles: D positions, D velocities, mass, energy, the int64 keys and the sort's copy of the
+    first five (2 + 2D), 8 bytes each; grid: at least density, D velocities, energy, the stage-one
+    take and the deposits."""
     for key, grid, dims in (("rz", "rz", 2), ("xyz", "xyz", 3)):
         r = tiny["runs"][key]
         n, ppc = multid.QUICK[f"large_{key}"]
         assert r["grid"] == grid and r["particles"] == n**dims * ppc and r["cells"] == n**dims
-        assert r["particle_bytes"] == (2 * dims + 3) * 8 * r["particles"]
+        assert r["particle_bytes"] == (2 * (2 * dims + 2) + 1) * 8 * r["particles"]
         assert r["grid_bytes"] >= (2 + dims + 2 + dims) * 8 * r["cells"]
         assert r["snapshot_bytes"] == (4 + dims) * r["snapshots"] * r["cells"] * 8
         assert r["array_bytes"] == r["particle_bytes"] + r["grid_bytes"] + r["snapshot_bytes"]

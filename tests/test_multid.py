@@ -79,27 +79,8 @@ def test_z_momentum_changes_by_the_impulse_of_the_mirror_plane_and_the_wall():
     p0 = ((scene.gamma - 1) * s.rho * s.eps).reshape(n, n)
     mom0 = float(np.dot(s.rho * g.vol, s.u[0]))
     impulse = tau * float(np.dot(g.mu[1], p0[0] - p0[-1]))
-    keys = np.zeros(s.m.size, np.int64)
     e0 = k.total_energy(s.rho, s.u, s.eps, g.vol)
-    code, done = k.step(
-        *s.advance_args(),
-        tau,
-        scene.gamma,
-        False,
-        0.0,
-        False,
-        True,
-        e0,
-        1.0,
-        keys,
-        s.take,
-        s.acc,
-        False,
-        np.inf,
-        0,
-        s.aux,
-        s.stats,
-    )
+    code, done = k.step(*s.advance_args(), tau, scene.gamma, False, 0.0, False, True, e0, 1.0, *s.work())
     assert code == k.OK and done
     mom1 = float(np.dot(s.rho * g.vol, s.u[0]))
     assert abs(impulse) > 1e-4  # a real force (measured 4.1e-4): the hot spot pushes on the plane
@@ -277,7 +258,7 @@ def test_the_adiabat_carrier_keeps_every_particle_s_adiabat_where_no_shock_is():
     scene = get_scene("acoustic", t_end=0.2)
     s = multid.initial_state(scene, 0.02, 4, "rz", "entropy")
     before = np.sort(s.qp)
-    work = (np.zeros(s.m.size, np.int64), s.take, s.acc, True, 0.1, 1, s.aux, s.stats)
+    work = s.work(True, 0.1, 1)
     e0 = k.total_energy(s.rho, s.u, s.eps, s.g.vol)
     code, done = k.advance(
         *s.advance_args(), 0.2 * 0.02 / C0, scene.gamma, True, 0.0, False, True, 100, e0, 0.05, *work
@@ -318,20 +299,46 @@ def test_the_adiabat_carrier_keeps_the_hot_cavity_on_the_rz_grid(explosion):
     assert abs(row["shock_radius_err"]) < abs(rows[0.01]["shock_radius_err"])
 
 
-def test_the_octant_keeps_its_particles_sorted_by_their_kernel_s_first_cell():
-    """Stage two writes each particle's new kernel's first cell (the sort key) in the octant too, and
-    the step leaves the particles in that order (the deposit is right in any order; the order is
-    the memory locality)."""
+@pytest.mark.parametrize("grid, h, ppc", [("rz", 0.05, 4), ("xyz", 0.05, 8)])
+def test_the_particles_stay_nearly_sorted_by_their_kernel_s_first_cell(grid, h, ppc):
+    """Stage two writes each particle's new kernel's first cell (the sort key), and a step sorts the
+    particles again when more than SORT_DESCENTS of them are out of order (the deposit is right in
+    any order; the order is the memory locality): after every step of a run whose particles cross
+    cells (the explosion to t = 0.35 at the paper's step) at most that fraction is out of order, on
+    the (r, z) grid the sort ran, and the keys are the kernels' first cells."""
     scene = get_scene("paper")
-    s = multid.initial_state(scene, 0.1, 8, "xyz")
-    keys = np.zeros(s.m.size, np.int64)
+    s = multid.initial_state(scene, h, ppc, grid)
+    n = s.g.n
     e0 = k.total_energy(s.rho, s.u, s.eps, s.g.vol)
-    work = (keys, s.take, s.acc, False, np.inf, 0, s.aux, s.stats)
-    code, done = k.advance(*s.advance_args(), 1e-3, scene.gamma, True, 0.0, False, False, 5, e0, 0.05, *work)
-    assert (code, done) == (k.OK, 5)
-    assert keys.max() > 0 and np.all(np.diff(keys) >= 0)
-    first = np.minimum((np.maximum(s.xs - 0.5 * 0.1, 0.0) * (1.0 / 0.1)).astype(np.int64), 9)  # as axis_weight
-    np.testing.assert_array_equal(keys, (first * s.g.strides[:, None]).sum(axis=0))
+    tau = 0.2 * h / C0
+    history = [0]
+    for _ in range(int(0.35 / tau)):
+        code, done = k.advance(*s.advance_args(), tau, scene.gamma, True, 0.0, False, grid == "rz", 1, e0, 0.05,
+                               *s.work())  # fmt: skip
+        assert (code, done) == (k.OK, 1)
+        history.append(k.descents(s.keys))
+        assert history[-1] == int(np.sum(np.diff(s.keys) < 0)) <= k.SORT_DESCENTS * s.m.size
+    down = np.array(history)
+    assert down.max() > 0  # the particles left their order
+    if grid == "rz":  # and a step sorted them again (the octant's run stays below: 618 of 64,000 at most)
+        assert np.any((down[:-1] > 0) & (down[1:] == 0))
+    first = np.minimum((np.maximum(s.xs - 0.5 * h, 0.0) * (1.0 / h)).astype(np.int64), n - 1)  # as axis_weight
+    np.testing.assert_array_equal(s.keys, (first * s.g.strides[:, None]).sum(axis=0))
+
+
+def test_the_sort_orders_the_particles_by_key_stably():
+    """kernels.multid.sort_particles against numpy's stable argsort, on keys in a random order with
+    many repeats: every particle array permuted alike, the keys ascending."""
+    rng = np.random.default_rng(5)
+    count, cells, d = 5000, 300, 3
+    keys = rng.integers(0, cells, count)
+    xs, us = rng.random((d, count)), rng.random((d, count))
+    m, qp = rng.random(count), rng.random(count)
+    order = np.argsort(keys, kind="stable")
+    want = [xs[:, order], us[:, order], m[order], qp[order], keys[order]]
+    k.sort_particles(xs, m, us, qp, keys, np.empty((2 + 2 * d, count)), np.empty(cells + 1, np.int64))
+    for got, expect in zip((xs, us, m, qp, keys), want):
+        np.testing.assert_array_equal(got, expect)
 
 
 @pytest.mark.parametrize("grid", ["rz", "xyz"])

@@ -211,6 +211,9 @@ class State:
     rho: np.ndarray  # (N,)
     u: np.ndarray  # (D, N)
     eps: np.ndarray  # (N,)
+    keys: np.ndarray  # (np,) int64 each particle's kernel's first cell (kernels.multid.sort_particles)
+    spare: np.ndarray  # (2 + 2D, np) the sort's copy of the particles
+    counts: np.ndarray  # (N + 1,) int64 the sort's counts
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
     acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
     aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
@@ -221,6 +224,13 @@ class State:
         g = self.g
         return (self.xs, self.m, self.us, self.qp, self.rho, self.u, self.eps, g.mu, g.phi, g.vol, g.strides, g.n,
                 g.h, g.length)  # fmt: skip
+
+    def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0):
+        """The work arguments of :func:`pictune.kernels.multid.advance` after ``energy_tol``: the sort's
+        arrays, take, acc, the entropy carrier's switch (``entropy``, the detector's ``threshold`` and
+        ``width``; off by default), aux and stats."""
+        return (self.keys, self.spare, self.counts, self.take, self.acc, entropy, threshold, width, self.aux,
+                self.stats)  # fmt: skip
 
 
 def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1):
@@ -251,7 +261,9 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     else:
         k.grid_from_totals(acc, g.vol, rho, u, eps, internal)
     take = np.empty((cells, k.columns(d)[-1]))
-    return State(g, xs, m, us, qp, rho, u, eps, take, acc, aux, np.zeros(2))
+    keys = (first[:, order] * g.strides[:, None]).sum(axis=0)
+    spare, counts = np.empty((2 + 2 * d, m.size)), np.empty(cells + 1, np.int64)
+    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, take, acc, aux, np.zeros(2))
 
 
 def _particle_state(scene: Scene, g: Mesh, ppc: int, xs):
@@ -302,8 +314,7 @@ def solve(scene: Scene, p: dict) -> dict:
     args = s.advance_args()
     scheme = (scene.gamma, p["gradient"] == "paper", p["flip_fraction"], internal, g.cyl_axis >= 0)
     entropy = p["energy_carrier"] == "entropy"
-    work = (np.zeros(s.m.size, np.int64), s.take, s.acc, entropy, p["shock_threshold"] if entropy else np.inf,
-            p["shock_width"] if entropy else 0, s.aux, s.stats)  # fmt: skip
+    work = s.work(entropy, p["shock_threshold"], p["shock_width"]) if entropy else s.work()
     snaps = np.asarray(scene.snapshots)
     names = ["density", "specific_internal_energy"] + [f"velocity_{a}" for a in AXES[grid]]
     out = {name: np.full((snaps.size, *g.shape), np.nan) for name in names}
@@ -323,7 +334,7 @@ def solve(scene: Scene, p: dict) -> dict:
         out["specific_internal_energy"][j] = s.eps.reshape(g.shape)
         for a, axis in enumerate(AXES[grid]):
             out[f"velocity_{axis}"][j] = s.u[a].reshape(g.shape)
-        total_mass[j] = float(np.dot(s.rho, g.vol))
+        total_mass[j] = float(np.sum(s.rho * g.vol))  # not np.dot: see pictune.pic.solve
         total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(s.rho, s.u, s.eps, g.vol)
 
     code, steps, time_actual, fail_time = march(snaps, p, t_start, chunk, advance, advance_to, record)

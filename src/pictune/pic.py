@@ -296,7 +296,10 @@ def solve(scene: Scene, p: dict) -> dict:
 
     def record(j):
         out["density"][j], out["velocity"][j], out["specific_internal_energy"][j] = rho, v, eps
-        total_mass[j] = float(np.dot(rho, vol_eff))
+        # a sum, not np.dot: np.dot calls BLAS, whose threads (OpenBLAS: one a core unless
+        # OMP_NUM_THREADS or OPENBLAS_NUM_THREADS says otherwise) then spin for a while and take the
+        # cores from numba's threads (a multi-D run with 2 threads took 8.2 s instead of 5.4 s)
+        total_mass[j] = float(np.sum(rho * vol_eff))
         total_energy[j] = e0 if snaps[j] == 0 else k.total_energy(rho, v, eps, vol_eff)
 
     def resample():

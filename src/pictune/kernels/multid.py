@@ -438,40 +438,58 @@ def _flush2(a, k0, k1, n, m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3
     _scatter2(a, j0 * n + j1, m3, pz3, pr3, e3)
 
 
+# The particles are sorted again when more than this fraction of them lie below the particle
+# before them (descents of ``keys``). Stage two is right in any order; the order is its speed (the
+# runs of particles that share a kernel's cells, :func:`_take_rz`). A counting sort costs about as
+# much as a step's stage two (15 ns a particle at 640,000 particles, n = 200, ppc 16), and a step
+# there puts some 2,300 particles (0.35%) out of order: sorted at every step the run at n = 200,
+# ppc 16 spent two thirds of its time in the sort (insertion sort: 48 ns a particle, each
+# particle that crosses a cell along z moved past a row of particles); at 1/32 it sorts every
+# ninth step or so.
+SORT_DESCENTS = 1.0 / 32.0
+
+
 @njit(**_FAST)
-def sort_particles(xs, m, us, qp, keys, budget):
-    """Restore ascending order of the particles by ``keys`` (their kernel's first cell, written by
-    stage two) by insertion sort, O(np + inversions): a stable step moves few particles across a
-    cell, so there are few. Stops after ``budget`` moves (a run whose particles are scrambled is
-    blowing up; order affects only speed and the round-off of the sums). Returns True if sorted."""
+def descents(keys):
+    """How many particles lie below the particle before them in ``keys``."""
+    down = 0
+    for p in range(uint64(1), uint64(keys.shape[0])):
+        down += 1 if keys[p] < keys[p - uint64(1)] else 0
+    return down
+
+
+@njit(**_FAST)
+def sort_particles(xs, m, us, qp, keys, spare, counts):
+    """Order the particles by ``keys`` (their kernel's first cell, written by stage two), stably,
+    by a counting sort: the particles of each key counted (``counts``, (N + 1,) int64 work), copied
+    in order into ``spare`` ((2 + 2D, np) work: mass, energy, positions, velocities) and back, and
+    the keys written out from the counts. O(np + N) whatever the disorder."""
+    count = m.shape[0]
     dims = xs.shape[0]
-    moves = 0
-    for p in range(1, keys.shape[0]):
-        kp = keys[p]
-        if kp >= keys[p - 1]:
-            continue
-        x0, x1, x2 = xs[0, p], xs[1, p], xs[2, p] if dims > 2 else 0.0
-        u0, u1, u2 = us[0, p], us[1, p], us[2, p] if dims > 2 else 0.0
-        mp, qq = m[p], qp[p]
-        j = p - 1
-        while j >= 0 and keys[j] > kp:
-            keys[j + 1] = keys[j]
-            m[j + 1] = m[j]
-            qp[j + 1] = qp[j]
-            for d in range(dims):
-                xs[d, j + 1] = xs[d, j]
-                us[d, j + 1] = us[d, j]
-            j -= 1
-            moves += 1
-        keys[j + 1] = kp
-        m[j + 1] = mp
-        qp[j + 1] = qq
-        xs[0, j + 1], xs[1, j + 1], us[0, j + 1], us[1, j + 1] = x0, x1, u0, u1
-        if dims > 2:
-            xs[2, j + 1], us[2, j + 1] = x2, u2
-        if moves > budget:
-            return False
-    return True
+    cells = counts.shape[0] - 1
+    counts[:] = 0
+    for p in range(count):
+        counts[keys[p] + 1] += 1
+    for c in range(cells):
+        counts[c + 1] += counts[c]
+    for p in range(count):
+        key = keys[p]
+        j = counts[key]
+        counts[key] = j + 1
+        spare[0, j] = m[p]
+        spare[1, j] = qp[p]
+        for d in range(dims):
+            spare[2 + d, j] = xs[d, p]
+            spare[2 + dims + d, j] = us[d, p]
+    m[:] = spare[0]
+    qp[:] = spare[1]
+    for d in range(dims):
+        xs[d, :] = spare[2 + d]
+        us[d, :] = spare[2 + dims + d]
+    lo = 0
+    for c in range(cells):  # counts[c] is now the end of key c's particles
+        keys[lo : counts[c]] = c
+        lo = counts[c]
 
 
 @njit(**_FAST, inline="always")
@@ -796,7 +814,7 @@ def _entropy_take(take, aux, dims):
 
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
-         cyl, e_ref, energy_tol, keys, take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
+         cyl, e_ref, energy_tol, keys, spare, counts, take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
@@ -816,7 +834,8 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
         escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     if escaped:
         return ESCAPED, False
-    sort_particles(xs, m, us, qp, keys, 64 * m.shape[0])
+    if descents(keys) > SORT_DESCENTS * m.shape[0]:
+        sort_particles(xs, m, us, qp, keys, spare, counts)
     if entropy:
         code, e, heat, flagged = grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u,
                                                    eps, aux)  # fmt: skip
@@ -835,8 +854,8 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
-            internal, cyl, nsteps, e_ref, energy_tol, keys, take, acc, entropy, threshold, width, aux,
-            stats):  # fmt: skip
+            internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, take, acc, entropy, threshold, width,
+            aux, stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
     particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
@@ -849,7 +868,9 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     strides : (D,) the axes' strides in the flat grid; n : cells per axis.
     alpha : FLIP fraction; internal : the particles carry eps (else eps + |u|^2 / 2).
     cyl : the r axis of the (r, z) grid has the cylindrical weighting (False in the octant).
-    keys : (np,) int64, take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
+    keys : (np,) int64 the particles' kernels' first cells, in ascending order but for at most
+        :data:`SORT_DESCENTS` of them (work: :func:`sort_particles`, with spare and counts).
+    take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
         comes from :func:`grid_from_entropy` with the detector's ``threshold`` and ``width``.
@@ -860,8 +881,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     """
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
-                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
-                               acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
+                               counts, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -869,8 +890,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
-               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, take, acc, entropy, threshold,
-               width, aux, stats):  # fmt: skip
+               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, take, acc,
+               entropy, threshold, width, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -883,8 +904,8 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
         if t + tau >= t_target * (1.0 - 1e-14):
             tau = t_target - t
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
-                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, take,
-                               acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
+                               counts, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
         if code != OK:
