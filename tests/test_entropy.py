@@ -142,7 +142,7 @@ def test_xpic_of_order_one_is_pic_bit_for_bit():
     cell, frac, frac2 = np.empty(count, np.int64), np.empty(count), np.zeros(count)
     k.all_weights(x, 0.1, 1.0, n, False, 0, cell, frac, frac2)
     v_old, v_new, q_old, q_new = (rng.random(n) for _ in range(4))
-    out = [np.empty(n) for _ in range(7)]
+    out = [np.empty(n) for _ in range(8)]
     xpic.take_values(1, rng.random(count), cell, frac, frac2, 0, v_old, v_new, q_old, q_new, *out)
     assert np.array_equal(out[0], v_new) and np.array_equal(out[1], q_new)
 
@@ -164,13 +164,44 @@ def test_xpic_keeps_the_mass_weighted_sums_and_tends_to_flip(kernel):
     v_old, v_new, q_old, q_new = (rng.standard_normal(n) for _ in range(4))
     for order in (2, 3, 5):
         assert sum(xpic.coefficients(order)) == 1.0
-        out = [np.empty(n) for _ in range(7)]
+        out = [np.empty(n) for _ in range(8)]
         xpic.take_values(order, m, cell, frac, frac2, kernel, v_old, v_new, q_old, q_new, *out)
         assert np.dot(mass, out[0] - v_new) == pytest.approx(0.0, abs=1e-12)
         assert np.dot(mass, out[1] - q_new) == pytest.approx(0.0, abs=1e-12)
         uniform = np.full(n, 2.0)
         xpic.take_values(order, m, cell, frac, frac2, kernel, uniform, uniform, uniform, uniform, *out)
         assert np.allclose(out[0][mass > 0], 2.0, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("kernel", [0, 1, 2])
+def test_xpic_s_band_matrix_is_the_particles_round_trip(kernel):
+    """kernels.xpic.bands and apply give S+ S g, the round trip particle by particle written out
+    here from its definition (each particle interpolates g at its cells, then deposits it back
+    mass-weighted), on random particles with the cells near both walls (where the weights clip)
+    and an empty cell; to round-off (the sums are the same products in another order)."""
+    rng = np.random.default_rng(7)
+    n, count, h = 12, 80, 1.0 / 12
+    x = np.sort(np.concatenate([rng.random(count - 4), [0.0, 0.01, 0.995, 1.0]]))
+    x = x[(x < 3 * h) | (x > 8 * h)]  # no particle's kernel reaches cell 5
+    m = 0.5 + rng.random(x.size)
+    cell, frac, frac2 = np.empty(x.size, np.int64), np.empty(x.size), np.zeros(x.size)
+    k.all_weights(x, h, 1.0, n, False, kernel, cell, frac, frac2)
+    g = rng.standard_normal(n)
+    cells = np.stack([np.minimum(cell + j, n - 1) for j in range(3)])
+    w = np.stack([frac, frac2, 1.0 - frac - frac2] if kernel == 2 else [frac, 1.0 - frac, 0.0 * frac])
+    at_particles = (w * g[cells]).sum(axis=0)
+    mass, back = np.zeros(n), np.zeros(n)
+    for j in range(3):
+        np.add.at(mass, cells[j], m * w[j])
+        np.add.at(back, cells[j], m * w[j] * at_particles)
+    want = np.where(mass > 0, back / np.where(mass > 0, mass, 1.0), 0.0)
+    bands = [np.empty(n) for _ in range(4)]
+    xpic.bands(m, cell, frac, frac2, kernel, *bands)
+    got = g.copy()
+    xpic.apply(got, *bands, kernel == 2)
+    assert mass[5] == 0.0 and got[5] == 0.0
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(bands[0], mass, rtol=1e-14)
 
 
 def test_xpic_removes_the_scheme_viscosity_of_a_linear_pulse():

@@ -288,9 +288,9 @@ def total_energy(rho, v, eps, vol):
 # Rows of the (AUX_ROWS, n) work array ``aux`` of :func:`step`: the entropy carrier's grid values
 # (pictune.kernels.entropy) and XPIC's (pictune.kernels.xpic). Rows 0 and 1 carry state from one
 # step to the next with the entropy carrier (the grid's A before and after the shock increment).
-(A_OLD, A_NEW, E_OLD, E_NEW, SHADOW, PRESS, RAW, FLAGS, V_TAKE, Q_TAKE, GV, GQ, XMASS, NV, NQ, DRIFT_P,
- DRIFT_G) = range(17)  # fmt: skip
-AUX_ROWS = 17
+(A_OLD, A_NEW, E_OLD, E_NEW, SHADOW, PRESS, RAW, FLAGS, V_TAKE, Q_TAKE, GV, GQ, XMASS, XD0, XD1, XD2, DRIFT_P,
+ DRIFT_G) = range(18)  # fmt: skip
+AUX_ROWS = 18
 
 
 @njit(cache=True)
@@ -321,7 +321,7 @@ def step(
     q_take = q_new
     if xpic_order > 1:  # XPIC(m): the grid values that PIC's transfer hands the particles
         take_values(xpic_order, m, cell, frac, frac2, kernel, v, v_new, q_before, q_new, aux[V_TAKE], aux[Q_TAKE],
-                    aux[GV], aux[GQ], aux[XMASS], aux[NV], aux[NQ])  # fmt: skip
+                    aux[GV], aux[GQ], aux[XMASS], aux[XD0], aux[XD1], aux[XD2])  # fmt: skip
         v_take = aux[V_TAKE]
         q_take = aux[Q_TAKE]
     if entropy:

@@ -14,7 +14,8 @@ XPIC(m) filters the particle's own field by I - (I - P)^m instead of by P:
 with g^n = S+ a^n the grid's value at t^n. So m = 1 is PIC, and as m grows the filter tends to the
 projection onto what the grid can represent: FLIP with its null-space noise (the particle
 fluctuations that average out on the grid) removed at every step. g* takes m - 1 extra
-grid-particle sweeps (S+ S, at the particles' positions of t^n); the particles then take the grid
+grid-particle round trips (S+ S, at the particles' positions of t^n: one pass over the particles
+assembles it as a band matrix, :func:`bands`); the particles then take the grid
 value g* + dg = g^{n+1} + (g* - g^n) by PIC's own transfer (:func:`take_values`). The mass-weighted
 sums are conserved as by PIC: sum_p m_p S g = sum_i M_i g_i for any grid field g, and S+ S keeps
 sum_i M_i g_i.
@@ -32,56 +33,60 @@ def coefficients(order: int) -> tuple:
     return tuple(float((-1) ** (k + 1) * comb(order, k)) for k in range(1, order + 1))
 
 
-@njit(cache=True, inline="always")
-def _add2(k, n, ml, mr, vl, vr, ql, qr, mass, nv, nq):
-    """Add a cell pair's sums to the sweep's totals (the right cell only inside the grid)."""
-    mass[k] += ml
-    nv[k] += vl
-    nq[k] += ql
-    if k + 1 < n:
-        mass[k + 1] += mr
-        nv[k + 1] += vr
-        nq[k + 1] += qr
-
-
 @njit(**_FAST)
-def _sweep2(m, cell, frac, gv, gq, mass, nv, nq):
-    """:func:`sweep` with two-cell weights, the cells' values read and the sums accumulated once per
-    run of particles that share a cell pair."""
-    n = gv.shape[0]
+def _bands2(m, cell, frac, n, mass, d0, d1):
+    """:func:`bands` with two-cell weights, a run of particles that share a cell pair summed in
+    registers and added when the pair changes (correct in any order)."""
     count = m.shape[0]
     if count == 0:
         return
     last = cell[0]
-    k2 = min(last + 1, n - 1)
-    v0, v1, q0, q1 = gv[last], gv[k2], gq[last], gq[k2]
-    ml = mr = vl = vr = ql = qr = 0.0
+    ml = mr = ll = lr = rr = 0.0
     for p in range(uint64(count)):
         k = cell[p]
         if k != last:
-            _add2(last, n, ml, mr, vl, vr, ql, qr, mass, nv, nq)
-            ml = mr = vl = vr = ql = qr = 0.0
+            _add_pair(last, n, ml, mr, ll, lr, rr, mass, d0, d1)
+            ml = mr = ll = lr = rr = 0.0
             last = k
-            k2 = min(k + 1, n - 1)
-            v0, v1, q0, q1 = gv[k], gv[k2], gq[k], gq[k2]
         wl = frac[p]
-        pv = wl * v0 + (1.0 - wl) * v1
-        pq = wl * q0 + (1.0 - wl) * q1
         a = m[p] * wl
         b = m[p] - a
         ml += a
         mr += b
-        vl += a * pv
-        vr += b * pv
-        ql += a * pq
-        qr += b * pq
-    _add2(last, n, ml, mr, vl, vr, ql, qr, mass, nv, nq)
+        ll += a * wl
+        lr += a * (1.0 - wl)
+        rr += b * (1.0 - wl)
+    _add_pair(last, n, ml, mr, ll, lr, rr, mass, d0, d1)
+
+
+@njit(cache=True, inline="always")
+def _add_pair(k, n, ml, mr, ll, lr, rr, mass, d0, d1):
+    """Add a cell pair's sums (masses, and the products of the weights: left-left, left-right,
+    right-right) to the bands; the right cell only inside the grid (at the last cell wl = 1)."""
+    mass[k] += ml
+    d0[k] += ll
+    if k + 1 < n:
+        mass[k + 1] += mr
+        d0[k + 1] += rr
+        d1[k] += lr
+
+
+@njit(cache=True, inline="always")
+def _add_product(ca, cb, value, d0, d1, d2):
+    """Add value = m w_a w_b of an unordered pair of a particle's weights (cells ca <= cb) to the
+    symmetric band matrix: twice to the diagonal when clipping puts both in one cell."""
+    off = cb - ca
+    if off == 0:
+        d0[ca] += 2.0 * value
+    elif off == 1:
+        d1[ca] += value
+    else:
+        d2[ca] += value
 
 
 @njit(**_FAST)
-def _sweep3(m, cell, frac, frac2, gv, gq, mass, nv, nq):
-    """:func:`sweep` with three-cell weights (k, k + 1, k + 2 clipped to the last cell)."""
-    n = gv.shape[0]
+def _bands3(m, cell, frac, frac2, n, mass, d0, d1, d2):
+    """:func:`bands` with three-cell weights (k, k + 1, k + 2 clipped to the last cell)."""
     for p in range(uint64(m.shape[0])):
         k = cell[p]
         w0 = frac[p]
@@ -89,65 +94,90 @@ def _sweep3(m, cell, frac, frac2, gv, gq, mass, nv, nq):
         w2 = 1.0 - w0 - w1
         k1 = min(k + 1, n - 1)
         k2 = min(k + 2, n - 1)
-        pv = w0 * gv[k] + w1 * gv[k1] + w2 * gv[k2]
-        pq = w0 * gq[k] + w1 * gq[k1] + w2 * gq[k2]
-        a0 = m[p] * w0
-        a1 = m[p] * w1
-        a2 = m[p] * w2
-        mass[k] += a0
-        mass[k1] += a1
-        mass[k2] += a2
-        nv[k] += a0 * pv
-        nv[k1] += a1 * pv
-        nv[k2] += a2 * pv
-        nq[k] += a0 * pq
-        nq[k1] += a1 * pq
-        nq[k2] += a2 * pq
+        mp = m[p]
+        mass[k] += mp * w0
+        mass[k1] += mp * w1
+        mass[k2] += mp * w2
+        d0[k] += mp * w0 * w0
+        d0[k1] += mp * w1 * w1
+        d0[k2] += mp * w2 * w2
+        _add_product(k, k1, mp * w0 * w1, d0, d1, d2)
+        _add_product(k1, k2, mp * w1 * w2, d0, d1, d2)
+        _add_product(k, k2, mp * w0 * w2, d0, d1, d2)
 
 
 @njit(**_FAST)
-def sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq):
-    """One round trip S+ S of two grid fields gv, gq at the particles' current weights: each
-    particle interpolates them and deposits them mass-weighted; nv, nq (n,) the results (0 in
-    empty cells), mass (n,) work. (kernel 2 the three-cell quadratic weights; 0 and 1 the two-cell
-    ones, NGP's right weight 0.)"""
+def bands(m, cell, frac, frac2, kernel, mass, d0, d1, d2):
+    """The round trip S+ S at the particles' current weights as a band matrix, in one pass over the
+    particles: M_i = sum_p m_p w_ip (``mass``) and the symmetric B_ij = sum_p m_p w_ip w_jp by its
+    bands d0_i = B_ii, d1_i = B_i,i+1, d2_i = B_i,i+2 (the two-cell weights' B is tridiagonal: d2
+    stays 0), so that (S+ S g)_i = sum_j B_ij g_j / M_i (:func:`apply`) for any grid field g.
+    (kernel 2 the three-cell quadratic weights; 0 and 1 the two-cell ones, NGP's right weight 0.)"""
+    n = mass.shape[0]
     mass[:] = 0.0
-    nv[:] = 0.0
-    nq[:] = 0.0
+    d0[:] = 0.0
+    d1[:] = 0.0
+    d2[:] = 0.0
     if kernel == 2:
-        _sweep3(m, cell, frac, frac2, gv, gq, mass, nv, nq)
+        _bands3(m, cell, frac, frac2, n, mass, d0, d1, d2)
     else:
-        _sweep2(m, cell, frac, gv, gq, mass, nv, nq)
-    for i in range(gv.shape[0]):
-        r = 1.0 / mass[i] if mass[i] > 0.0 else 0.0
-        nv[i] *= r
-        nq[i] *= r
+        _bands2(m, cell, frac, n, mass, d0, d1)
 
 
 @njit(**_FAST)
-def take_values(order, m, cell, frac, frac2, kernel, v_old, v_new, q_old, q_new, v_take, q_take, gv, gq, mass, nv,
-                nq):  # fmt: skip
+def apply(g, mass, d0, d1, d2, wide):
+    """g <- S+ S g in place from the bands of :func:`bands` (0 in empty cells; ``wide``: the band d2
+    is used, the three-cell weights), the old values of the two cells before i kept as it goes."""
+    n = g.shape[0]
+    o1 = o2 = 0.0  # the old g_{i-1}, g_{i-2}
+    for i in range(n):
+        gi = g[i]
+        s = d0[i] * gi
+        if i + 1 < n:
+            s += d1[i] * g[i + 1]
+        if i >= 1:
+            s += d1[i - 1] * o1
+        if wide:
+            if i + 2 < n:
+                s += d2[i] * g[i + 2]
+            if i >= 2:
+                s += d2[i - 2] * o2
+        g[i] = s / mass[i] if mass[i] > 0.0 else 0.0
+        o2 = o1
+        o1 = gi
+
+
+@njit(**_FAST)
+def take_values(order, m, cell, frac, frac2, kernel, v_old, v_new, q_old, q_new, v_take, q_take, gv, gq, mass, d0,
+                d1, d2):  # fmt: skip
     """The grid values the particles take by PIC's transfer under XPIC(``order``): v_take =
-    v_new + (v* - v_old) and likewise q_take (see the module docstring); gv, gq, mass, nv, nq (n,)
-    work. ``order`` 1 gives v_take = v_new exactly (PIC)."""
+    v_new + (v* - v_old) and likewise q_take (see the module docstring); gv, gq, mass, d0, d1, d2
+    (n,) work. ``order`` 1 gives v_take = v_new exactly (PIC).
+
+    The m - 1 round trips S+ S are one pass over the particles, which assembles S+ S as a band
+    matrix (:func:`bands`), and m - 1 products on the grid (:func:`apply`): the particles are read
+    once whatever m, where a round trip particle by particle read them at every one (XPIC(3) at
+    20,000 cells and ppc 32 cost 1.88 times PIC's step that way, make bench at 9475965)."""
     n = v_old.shape[0]
     for i in range(n):
         v_take[i] = v_new[i]
         q_take[i] = q_new[i]
         gv[i] = v_old[i]
         gq[i] = q_old[i]
+    if order < 2:
+        return
     sign = -1.0
     c = float(order)  # C(m, 1)
     # v* - v_old = (m - 1) g0 + sum_{k=2..m} c_k (S+ S)^(k-1) g0, added to v_new term by term
     for i in range(n):
         v_take[i] += (c - 1.0) * gv[i]
         q_take[i] += (c - 1.0) * gq[i]
+    bands(m, cell, frac, frac2, kernel, mass, d0, d1, d2)
     for k in range(2, order + 1):
         c = c * (order - k + 1) / k  # C(m, k)
-        sweep(m, cell, frac, frac2, kernel, gv, gq, mass, nv, nq)
+        apply(gv, mass, d0, d1, d2, kernel == 2)
+        apply(gq, mass, d0, d1, d2, kernel == 2)
         for i in range(n):
-            gv[i] = nv[i]
-            gq[i] = nq[i]
             v_take[i] += sign * c * gv[i]
             q_take[i] += sign * c * gq[i]
         sign = -sign
