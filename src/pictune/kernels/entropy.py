@@ -45,6 +45,9 @@ from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
 from .transfer import BLOCK, _descents, _move, _weigh2, _weigh3, _weigh_ngp
 
 _FAST = {"cache": True, "error_model": "numpy"}
+# Segment sums may be reassociated (vectorised): their round-off differs from a sequential sum's,
+# the deposit's conservation does not (as pictune.kernels.transfer._SUMS).
+_SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
 
 
 @njit(**_FAST)
@@ -89,30 +92,52 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
                 push[p - lo] -= drift * tau * (gc - (wl * g0 + wr * g1)) / rp
 
 
+@njit(**_SUMS)
+def _sums2(m, up, ap, frac, es, lo, hi, off):
+    """The deposit of one segment (particles lo to hi - 1, sharing a cell pair) with two-cell
+    weights: mass, momentum, m A and the shadow energy, left and right (eight scalar sums, so that
+    the loop vectorises; es of particle p at es[p - off])."""
+    ml = mr = pl = pr = al = ar = el = er = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        a = m[p] * frac[p]
+        b = m[p] - a
+        u = up[p]
+        w = ap[p]
+        e = es[p - off]
+        ml += a
+        mr += b
+        pl += a * u
+        pr += b * u
+        al += a * w
+        ar += b * w
+        el += a * e
+        er += b * e
+    return ml, mr, pl, pr, al, ar, el, er
+
+
 @njit(**_FAST)
 def _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot):
     """The deposit of particles lo to hi - 1 with two-cell weights: mass, momentum, m A and the
-    shadow energy, accumulated in registers while consecutive particles share a cell."""
+    shadow energy, segment by segment of particles that share a cell (:func:`_sums2`). Summed in
+    registers particle by particle instead, the deposit at 20,000 cells and ppc 32 took about twice
+    as long (a /tmp script: 4.6 against 2.1 ns a particle with the three-cell weights)."""
     n = mass.shape[0]
-    last = cell[lo]
-    ml = mr = pl = pr = al = ar = el = er = 0.0
-    for p in range(uint64(lo), uint64(hi)):
-        k = cell[p]
-        if k != last:
-            _add2(last, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
-            ml = mr = pl = pr = al = ar = el = er = 0.0
-            last = k
-        a = m[p] * frac[p]
-        b = m[p] - a
-        ml += a
-        mr += b
-        pl += a * up[p]
-        pr += b * up[p]
-        al += a * ap[p]
-        ar += b * ap[p]
-        el += a * es[p - lo]
-        er += b * es[p - lo]
-    _add2(last, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+    p = lo
+    while p < hi:
+        q = _segment_end_in(cell, p, hi)
+        ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, lo)
+        _add2(cell[p], n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+        p = q
+
+
+@njit(**_FAST, inline="always")
+def _segment_end_in(cell, p, hi):
+    """One past the last particle before ``hi`` of the segment (particles of one cell) that starts at p."""
+    k = cell[p]
+    q = p + 1
+    while q < hi and cell[q] == k:
+        q += 1
+    return q
 
 
 @njit(cache=True, inline="always")
@@ -190,25 +215,18 @@ def _add3(k, n, s, mass, mom, atot, etot):
         etot[c] += s[9 + j]
 
 
-@njit(**_FAST)
-def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot):
-    """The deposit of particles lo to hi - 1 with three-cell weights, accumulated in registers
-    while consecutive particles share a cell triple (as :func:`_deposit_block2`)."""
-    n = mass.shape[0]
-    last = cell[lo]
+@njit(**_SUMS)
+def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
+    """:func:`_sums2` with three-cell weights: twelve scalar sums (the cell triple's mass,
+    momentum, m A and shadow energy)."""
     m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
     for p in range(uint64(lo), uint64(hi)):
-        k = cell[p]
-        if k != last:
-            _add3(last, n, (m0, m1, m2, p0, p1, p2, a0, a1, a2, e0, e1, e2), mass, mom, atot, etot)
-            m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
-            last = k
         w0 = m[p] * frac[p]
         w1 = m[p] * frac2[p]
         w2 = m[p] - w0 - w1
         u = up[p]
         a = ap[p]
-        e = es[p - lo]
+        e = es[p - off]
         m0 += w0
         m1 += w1
         m2 += w2
@@ -221,7 +239,19 @@ def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, e
         e0 += w0 * e
         e1 += w1 * e
         e2 += w2 * e
-    _add3(last, n, (m0, m1, m2, p0, p1, p2, a0, a1, a2, e0, e1, e2), mass, mom, atot, etot)
+    return (m0, m1, m2, p0, p1, p2, a0, a1, a2, e0, e1, e2)
+
+
+@njit(**_FAST)
+def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot):
+    """The deposit of particles lo to hi - 1 with three-cell weights, segment by segment (as
+    :func:`_deposit_block2`)."""
+    n = mass.shape[0]
+    p = lo
+    while p < hi:
+        q = _segment_end_in(cell, p, hi)
+        _add3(cell[p], n, _sums3(m, up, ap, frac, frac2, es, p, q, lo), mass, mom, atot, etot)
+        p = q
 
 
 @njit(**_FAST)
