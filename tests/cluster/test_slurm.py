@@ -59,8 +59,15 @@ def _env():
     return env
 
 
-def _snakemake(work, config, *extra, cluster=True, timeout=900, **popen):
-    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(work)]
+# The batch tests ask for the metrics table only: what they check is there, and the study's other
+# jobs (its figures and front page, each a SLURM job of its own started one after the other) add
+# minutes but no kind of job that the test study (local_and_cluster) does not submit already.
+METRICS = "results/paper/metrics.csv"
+
+
+def _snakemake(work, config, *extra, cluster=True, timeout=900, target=None, **popen):
+    # the target first: the options after it take lists (--set-resources, --group-components)
+    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(work), *([target] if target else [])]
     cmd += ["--workflow-profile", str(PROFILE), *TEST_CLUSTER] if cluster else ["-c2"]
     cmd += [*extra, "--configfile", str(config)]
     # timeout -k: a Snakemake waiting for lost cluster jobs ignores a plain SIGTERM (CLUSTER.md)
@@ -203,8 +210,8 @@ def test_a_study_killed_mid_run_on_the_cluster_resumes_without_solving_finished_
     config = tmp_path / "slow.yaml"
     config.write_text(yaml.safe_dump(SLOW))
     cache = tmp_path / "results" / ".run-cache"
-    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--workflow-profile", str(PROFILE),
-           *TEST_CLUSTER, "--configfile", str(config)]  # fmt: skip
+    cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), METRICS, "--workflow-profile",
+           str(PROFILE), *TEST_CLUSTER, "--configfile", str(config)]  # fmt: skip
     proc = subprocess.Popen(
         cmd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
@@ -221,7 +228,7 @@ def test_a_study_killed_mid_run_on_the_cluster_resumes_without_solving_finished_
     assert not (tmp_path / "results" / "paper" / "metrics.csv").exists()
     out = _snakemake(tmp_path, config, "--unlock")
     assert out.returncode == 0, out.stderr[-2000:]
-    out = _snakemake(tmp_path, config)
+    out = _snakemake(tmp_path, config, target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     for name, (ino, mtime) in done.items():
         st = (cache / name).stat()
@@ -238,7 +245,7 @@ def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_
     cfg = dict(SLOW, scenes={"paper": dict(SLOW["scenes"]["paper"], sweep={"h": [0.01], "sigma": [0.1], "ppc": [4]})})
     config = tmp_path / "one.yaml"
     config.write_text(yaml.safe_dump(cfg))
-    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:mem_mb=1")
+    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:mem_mb=1", target=METRICS)
     assert out.returncode != 0
     text = out.stdout + out.stderr
     # the batch ran in a job group (the profile's groups): the error names the group and its SLURM log
@@ -247,7 +254,7 @@ def test_a_job_killed_by_the_scheduler_fails_with_slurms_reason_and_reruns_with_
     # SLURM's reason is in the job's log (without slurmdbd the status query only says FAILED)
     logs = "".join(p.read_text() for p in (tmp_path / ".snakemake" / "slurm_logs").rglob("*.log"))
     assert "exceeded memory limit" in logs, logs[-2000:]
-    out = _snakemake(tmp_path, config)
+    out = _snakemake(tmp_path, config, target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv")
     assert len(df) == 1 and df["status"].iloc[0] == "ok"
@@ -277,14 +284,14 @@ def test_a_batch_at_its_time_limit_records_what_it_left_and_a_rerun_with_more_ru
     cfg = _one_batch({"h": [0.000625], "sigma": [0.02, 2.0], "ppc": [16]})
     config = tmp_path / "limit.yaml"
     config.write_text(yaml.safe_dump(cfg))
-    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:runtime=1")
+    out = _snakemake(tmp_path, config, "--set-resources", "sweep_batch:runtime=1", target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("sigma")
     assert df.loc[0.02, "status"] == "not_run" and "time limit (60 s)" in df.loc[0.02, "failure_reason"]
     assert df.loc[2.0, "status"] != "not_run"
     solved = tmp_path / df.loc[2.0, "run_file"]
     ino = solved.stat().st_ino
-    out = _snakemake(tmp_path, config)
+    out = _snakemake(tmp_path, config, target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("sigma")
     assert (df["status"] != "not_run").all(), df["status"]
@@ -304,14 +311,14 @@ def test_a_batch_at_its_memory_limit_records_what_it_left_and_a_rerun_with_more_
     config = tmp_path / "memory.yaml"
     config.write_text(yaml.safe_dump(cfg))
     limit = BASE_MB["solver"] + 1
-    out = _snakemake(tmp_path, config, "--set-resources", f"sweep_batch:mem_mb={limit}")
+    out = _snakemake(tmp_path, config, "--set-resources", f"sweep_batch:mem_mb={limit}", target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("ppc")
     assert df.loc[32, "status"] == "not_run", df
     assert f"memory limit ({limit} MB)" in df.loc[32, "failure_reason"]
     assert df.loc[2, "status"] != "not_run"
     ino = (tmp_path / df.loc[2, "run_file"]).stat().st_ino
-    out = _snakemake(tmp_path, config)
+    out = _snakemake(tmp_path, config, target=METRICS)
     assert out.returncode == 0, out.stderr[-3000:]
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("ppc")
     assert (df["status"] != "not_run").all(), df["status"]
