@@ -43,6 +43,9 @@ from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
 
 _PAR = {"cache": True, "error_model": "numpy", "parallel": True}
 _FAST = {"cache": True, "error_model": "numpy"}
+# Segment sums may be reassociated (vectorised): their round-off differs from a sequential sum's,
+# the deposit's conservation does not (as pictune.kernels.transfer._SUMS).
+_SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
 
 
 @njit(cache=True, inline="always")
@@ -322,6 +325,95 @@ def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entrop
         pr[b] = w0 * tr0 + w1 * tr1 + w2 * tr2 + w3 * tr3
 
 
+@njit(**_SUMS)
+def _sums_rz(m, u0, u1, qp, f0s, f1s, lo, hi, off):
+    """The deposit of one segment (particles lo to hi - 1 whose kernels cover the same four cells;
+    block arrays at p - off): mass, both momenta and carried energy of each cell, sixteen scalar
+    sums, so that the loop vectorises."""
+    m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        b = p - uint64(off)
+        mp = m[p]
+        a0 = mp * f0s[b]
+        b0 = mp - a0
+        f1 = f1s[b]
+        x0 = a0 * f1
+        x1 = a0 - x0
+        x2 = b0 * f1
+        x3 = b0 - x2
+        vz = u0[p]
+        vr = u1[p]
+        q = qp[p]
+        m0 += x0
+        m1 += x1
+        m2 += x2
+        m3 += x3
+        pz0 += x0 * vz
+        pz1 += x1 * vz
+        pz2 += x2 * vz
+        pz3 += x3 * vz
+        pr0 += x0 * vr
+        pr1 += x1 * vr
+        pr2 += x2 * vr
+        pr3 += x3 * vr
+        e0 += x0 * q
+        e1 += x1 * q
+        e2 += x2 * q
+        e3 += x3 * q
+    return m0, m1, m2, m3, pz0, pz1, pz2, pz3, pr0, pr1, pr2, pr3, e0, e1, e2, e3
+
+
+@njit(**_SUMS)
+def _shadow_sums_rz(m, f0s, f1s, es, lo, hi, off):
+    """:func:`_sums_rz`'s shadow energy (the entropy carrier's) of each of the four cells."""
+    s0 = s1 = s2 = s3 = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        b = p - uint64(off)
+        a0 = m[p] * f0s[b]
+        b0 = m[p] - a0
+        x0 = a0 * f1s[b]
+        x2 = b0 * f1s[b]
+        e = es[b]
+        s0 += x0 * e
+        s1 += (a0 - x0) * e
+        s2 += x2 * e
+        s3 += (b0 - x2) * e
+    return s0, s1, s2, s3
+
+
+@njit(**_FAST)
+def _deposit_segments_rz(m, us, qp, keys, a, lo, hi, k0s, f0s, k1s, f1s, es, entropy, n):
+    """The deposit of a block's particles lo to hi - 1 (kernels at their new positions in the block
+    arrays) segment by segment of particles whose kernels cover the same four cells
+    (:func:`_sums_rz`), their keys into ``keys``."""
+    for p in range(lo, hi):
+        keys[p] = k0s[p - lo] * n + k1s[p - lo]
+    u0 = us[0]
+    u1 = us[1]
+    p = lo
+    while p < hi:
+        key = keys[p]
+        q = p + 1
+        while q < hi and keys[q] == key:
+            q += 1
+        k0 = k0s[p - lo]
+        k1 = k1s[p - lo]
+        s = _sums_rz(m, u0, u1, qp, f0s, f1s, p, q, lo)
+        _flush2(a, k0, k1, n, s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12],
+                s[13], s[14], s[15])  # fmt: skip
+        if entropy:
+            t = _shadow_sums_rz(m, f0s, f1s, es, p, q, lo)
+            _flush_shadow(a, k0, k1, n, 4, t[0], t[1], t[2], t[3])
+        p = q
+
+
+# Mean particles per cell from which the (r, z) deposit sums segment by segment (vectorised): a
+# /tmp script timing both ways of stage two at 160,000 particles in one process, 28.5 against 29.3
+# ns a particle at ppc 4 (by runs faster), 26.1 against 23.8 at ppc 9, 24.0 against 21.0 at 16,
+# 23.4 against 20.4 at 36 (by segments faster).
+SEGMENT_MIN_PPC_RZ = 8
+
+
 @njit(**_FAST)
 def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi):
     """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
@@ -333,9 +425,11 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
     particles at their positions, take (:func:`_take_rz`), move, weigh at the new positions, and
     deposit, the first and last three vectorised loops over contiguous arrays. The deposit sums a run
     of particles that share a kernel's four cells in registers and adds them to the grid when the
-    run ends. One loop doing all of it per particle took 1.75 times as long (46-50 against 26-29 ns
-    a particle at 160,000 particles, n = 200 ppc 4 and n = 100 ppc 16, a /tmp script timing both in
-    one process; the same results bit for bit).
+    run ends, or with many particles per cell (:data:`SEGMENT_MIN_PPC_RZ`) segment by segment in
+    vectorised sums (:func:`_deposit_segments_rz`). One loop doing all of it per particle, before
+    the segments, took 1.75 times as long (46-50 against 26-29 ns a particle at 160,000 particles,
+    n = 200 ppc 4 and n = 100 ppc 16, a /tmp script timing both in one process; the same results bit
+    for bit).
     """
     k0s = np.empty(BLOCK, np.int32)
     k1s = np.empty(BLOCK, np.int32)
@@ -345,6 +439,7 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
     pr = np.empty(BLOCK)
     es = np.zeros(BLOCK)
     a[:] = 0.0
+    segments = m.shape[0] >= SEGMENT_MIN_PPC_RZ * a.shape[0]
     escaped = 0
     dlast = -1
     dk0 = dk1 = 0
@@ -359,6 +454,9 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
         escaped += _move(xs[1], pr, blo, bhi, tau, length)
         _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
         _weigh(xs[1], blo, bhi, h, length, n, cyl, k1s, f1s)
+        if segments:
+            _deposit_segments_rz(m, us, qp, keys, a, blo, bhi, k0s, f0s, k1s, f1s, es, entropy, n)
+            continue
         for p in range(blo, bhi):
             b = p - blo
             k0 = k0s[b]
