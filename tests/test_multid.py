@@ -326,17 +326,21 @@ def test_the_particles_stay_nearly_sorted_by_their_kernel_s_first_cell(grid, h, 
     np.testing.assert_array_equal(s.keys, (first * s.g.strides[:, None]).sum(axis=0))
 
 
-def test_the_sort_orders_the_particles_by_key_stably():
-    """kernels.multid.sort_particles against numpy's stable argsort, on keys in a random order with
-    many repeats: every particle array permuted alike, the keys ascending."""
+@pytest.mark.parametrize("chunks", [1, 2, 3])
+@pytest.mark.parametrize("parallel", [False, True])
+def test_the_sort_orders_the_particles_by_key_stably(chunks, parallel):
+    """kernels.multid.sort_particles (and its parallel twin, one chunk a thread) against numpy's
+    stable argsort, on keys in a random order with many repeats and some keys absent: every particle
+    array permuted alike, the keys ascending, whatever the number of chunks."""
     rng = np.random.default_rng(5)
     count, cells, d = 5000, 300, 3
-    keys = rng.integers(0, cells, count)
+    keys = rng.integers(0, cells - 20, count)  # the last 20 keys absent
     xs, us = rng.random((d, count)), rng.random((d, count))
     m, qp = rng.random(count), rng.random(count)
     order = np.argsort(keys, kind="stable")
     want = [xs[:, order], us[:, order], m[order], qp[order], keys[order]]
-    k.sort_particles(xs, m, us, qp, keys, np.empty((2 + 2 * d, count)), np.empty(cells + 1, np.int64))
+    sort = k.sort_particles_parallel if parallel else k.sort_particles
+    sort(xs, m, us, qp, keys, np.empty((2 + 2 * d, count)), np.empty((chunks, cells + 1), np.int64))
     for got, expect in zip((xs, us, m, qp, keys), want):
         np.testing.assert_array_equal(got, expect)
 

@@ -213,7 +213,7 @@ class State:
     eps: np.ndarray  # (N,)
     keys: np.ndarray  # (np,) int64 each particle's kernel's first cell (kernels.multid.sort_particles)
     spare: np.ndarray  # (2 + 2D, np) the sort's copy of the particles
-    counts: np.ndarray  # (N + 1,) int64 the sort's counts
+    counts: np.ndarray  # (threads, N + 1) int64 the sort's counts, a row a thread
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
     acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
     aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
@@ -262,7 +262,7 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
         k.grid_from_totals(acc, g.vol, rho, u, eps, internal)
     take = np.empty((cells, k.columns(d)[-1]))
     keys = (first[:, order] * g.strides[:, None]).sum(axis=0)
-    spare, counts = np.empty((2 + 2 * d, m.size)), np.empty(cells + 1, np.int64)
+    spare, counts = np.empty((2 + 2 * d, m.size)), np.empty((threads, cells + 1), np.int64)
     return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, take, acc, aux, np.zeros(2))
 
 

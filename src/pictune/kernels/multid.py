@@ -550,44 +550,80 @@ SORT_DESCENTS = 1.0 / 32.0
 @njit(**_FAST)
 def descents(keys):
     """How many particles lie below the particle before them in ``keys``."""
+    return _descents(keys)
+
+
+@njit(**_PAR)
+def descents_parallel(keys):
+    """:func:`descents` with its loop in parallel (a run with more than one thread)."""
+    return _descents(keys)
+
+
+@njit(**_FAST, inline="always")
+def _descents(keys):
     down = 0
-    for p in range(uint64(1), uint64(keys.shape[0])):
-        down += 1 if keys[p] < keys[p - uint64(1)] else 0
+    for p in prange(1, keys.shape[0]):
+        down += 1 if keys[p] < keys[p - 1] else 0
     return down
 
 
 @njit(**_FAST)
 def sort_particles(xs, m, us, qp, keys, spare, counts):
     """Order the particles by ``keys`` (their kernel's first cell, written by stage two), stably,
-    by a counting sort: the particles of each key counted (``counts``, (N + 1,) int64 work), copied
-    in order into ``spare`` ((2 + 2D, np) work: mass, energy, positions, velocities) and back, and
-    the keys written out from the counts. O(np + N) whatever the disorder."""
+    by a counting sort: each of ``counts.shape[0]`` chunks of the particles (in order) counts its
+    particles of each key (``counts``, (chunks, N + 1) int64 work), every chunk's particles of a key
+    go after those of the chunks before it, the particles are copied in that order into ``spare``
+    ((2 + 2D, np) work: mass, energy, positions, velocities) and back, and the keys are written out
+    from the counts. O(np + N) whatever the disorder; the chunks are the threads of
+    :func:`sort_particles_parallel`, and the order is the same whatever their number."""
+    _sort(xs, m, us, qp, keys, spare, counts)
+
+
+@njit(**_PAR)
+def sort_particles_parallel(xs, m, us, qp, keys, spare, counts):
+    """:func:`sort_particles` with its chunks, its copies and its keys in parallel loops."""
+    _sort(xs, m, us, qp, keys, spare, counts)
+
+
+@njit(**_FAST, inline="always")
+def _sort(xs, m, us, qp, keys, spare, counts):
     count = m.shape[0]
     dims = xs.shape[0]
-    cells = counts.shape[0] - 1
-    counts[:] = 0
-    for p in range(count):
-        counts[keys[p] + 1] += 1
-    for c in range(cells):
-        counts[c + 1] += counts[c]
-    for p in range(count):
-        key = keys[p]
-        j = counts[key]
-        counts[key] = j + 1
-        spare[0, j] = m[p]
-        spare[1, j] = qp[p]
+    chunks = counts.shape[0]
+    cells = counts.shape[1] - 1
+    for t in prange(chunks):
+        c = counts[t]
+        c[:] = 0
+        for p in range(count * t // chunks, count * (t + 1) // chunks):
+            c[keys[p]] += 1
+    start = 0  # each chunk's first place for each key: key by key, chunk by chunk
+    for k in range(cells):
+        for t in range(chunks):
+            here = counts[t, k]
+            counts[t, k] = start
+            start += here
+    for t in prange(chunks):
+        c = counts[t]
+        for p in range(count * t // chunks, count * (t + 1) // chunks):
+            key = keys[p]
+            j = c[key]
+            c[key] = j + 1
+            spare[0, j] = m[p]
+            spare[1, j] = qp[p]
+            for d in range(dims):
+                spare[2 + d, j] = xs[d, p]
+                spare[2 + dims + d, j] = us[d, p]
+    for p in prange(count):
+        m[p] = spare[0, p]
+        qp[p] = spare[1, p]
         for d in range(dims):
-            spare[2 + d, j] = xs[d, p]
-            spare[2 + dims + d, j] = us[d, p]
-    m[:] = spare[0]
-    qp[:] = spare[1]
-    for d in range(dims):
-        xs[d, :] = spare[2 + d]
-        us[d, :] = spare[2 + dims + d]
-    lo = 0
-    for c in range(cells):  # counts[c] is now the end of key c's particles
-        keys[lo : counts[c]] = c
-        lo = counts[c]
+            xs[d, p] = spare[2 + d, p]
+            us[d, p] = spare[2 + dims + d, p]
+    last = counts[chunks - 1]  # now the end of each key's particles
+    for k in prange(cells):
+        lo = last[k - 1] if k > 0 else 0
+        for p in range(lo, last[k]):
+            keys[p] = k
 
 
 @njit(**_FAST, inline="always")
@@ -932,7 +968,10 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
         escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     if escaped:
         return ESCAPED, False
-    if descents(keys) > SORT_DESCENTS * m.shape[0]:
+    if acc.shape[0] > 1:
+        if descents_parallel(keys) > SORT_DESCENTS * m.shape[0]:
+            sort_particles_parallel(xs, m, us, qp, keys, spare, counts)
+    elif descents(keys) > SORT_DESCENTS * m.shape[0]:
         sort_particles(xs, m, us, qp, keys, spare, counts)
     if entropy:
         code, e, heat, flagged = grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u,
@@ -967,7 +1006,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     alpha : FLIP fraction; internal : the particles carry eps (else eps + |u|^2 / 2).
     cyl : the r axis of the (r, z) grid has the cylindrical weighting (False in the octant).
     keys : (np,) int64 the particles' kernels' first cells, in ascending order but for at most
-        :data:`SORT_DESCENTS` of them (work: :func:`sort_particles`, with spare and counts).
+        :data:`SORT_DESCENTS` of them (work: :func:`sort_particles`, with spare and counts, whose
+        rows are the sort's chunks: one a thread).
     take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
