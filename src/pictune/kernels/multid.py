@@ -122,14 +122,15 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
     inv_2h = 1.0 / (2.0 * h)
     for c in prange(cells):
         take[c, P] = g1 * rho[c] * eps[c]
-        take[c, Q_NEW] = 0.0  # the divergence's sum over the axes, below
-    # axis by axis, row by row: a cell's index on the axis from its row's (no per-cell division),
-    # and no loop over the axes inside the cell loop (together 2.6 times faster than a cell loop
-    # with the axes inside, 12 against 31 ns a cell on the (r, z) grid at n = 200; a /tmp script)
-    for d in range(dims):
-        s = strides[d]
-        for row in prange(rows):
-            i0, i1 = _row_indices(row, n, dims)
+    # row by row, and in a row axis by axis: a cell's index on the axis from its row's (no per-cell
+    # division), and no loop over the axes inside the cell loop (together 1.6 times faster than a
+    # cell loop with the axes inside, 19 against 29 to 33 ns a cell on the (r, z) grid at n = 200; a
+    # /tmp script); three parallel loops (the pressure, the velocities, the energy), each one
+    # synchronisation of the threads
+    for row in prange(rows):
+        i0, i1 = _row_indices(row, n, dims)
+        for d in range(dims):
+            s = strides[d]
             for j in range(n):
                 c = row * n + j
                 i = _axis_index(d, dims, i0, i1, j)
@@ -146,10 +147,14 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
                 take[c, U_NEW + d] = vn if full else 0.0
                 take[c, THETA + d] = (vn if kick else 0.5 * (ud + vn)) if full else 0.0
                 take[c, U_OLD + d] = ud
-    for d in range(dims):
-        s = strides[d]
-        for row in prange(rows):
-            i0, i1 = _row_indices(row, n, dims)
+    negative = 0
+    nonfinite = 0
+    for row in prange(rows):
+        i0, i1 = _row_indices(row, n, dims)
+        for j in range(n):
+            take[row * n + j, Q_NEW] = 0.0  # the divergence's sum over the axes
+        for d in range(dims):
+            s = strides[d]
             for j in range(n):
                 c = row * n + j
                 i = _axis_index(d, dims, i0, i1, j)
@@ -157,22 +162,21 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
                 wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
                 wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
                 take[c, Q_NEW] += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
-    negative = 0
-    nonfinite = 0
-    for c in prange(cells):
-        div = take[c, Q_NEW]
-        k_old = 0.0
-        k_new = 0.0
-        for d in range(dims):
-            k_old += u[d, c] * u[d, c]
-            k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
-        e = eps[c] * (1.0 - tau * g1 * div)
-        e = e if rho[c] > 0.0 else 0.0
-        finite = np.isfinite(e) & np.isfinite(k_new)
-        nonfinite += 0 if finite else 1
-        negative += 1 if finite & (e < 0.0) else 0
-        take[c, Q_NEW] = e if internal else e + 0.5 * k_new
-        take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
+        for j in range(n):
+            c = row * n + j
+            div = take[c, Q_NEW]
+            k_old = 0.0
+            k_new = 0.0
+            for d in range(dims):
+                k_old += u[d, c] * u[d, c]
+                k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
+            e = eps[c] * (1.0 - tau * g1 * div)
+            e = e if rho[c] > 0.0 else 0.0
+            finite = np.isfinite(e) & np.isfinite(k_new)
+            nonfinite += 0 if finite else 1
+            negative += 1 if finite & (e < 0.0) else 0
+            take[c, Q_NEW] = e if internal else e + 0.5 * k_new
+            take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
     if nonfinite:
         return NONFINITE
     return NEGATIVE_ENERGY if negative else OK
