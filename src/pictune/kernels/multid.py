@@ -28,12 +28,13 @@ fraction of the annulus [a, b] below the face f being (f^2 - a^2) / (b^2 - a^2))
 Boundaries: every boundary plane reflects (the axis r = 0, the mirror planes, the outer walls):
 mirror ghosts for the pressure, zero face velocity, particles reflected.
 
-Parallel loops: stage one's cell loops, stage two's particle loop and the grid's conversion
-(:func:`grid_from_totals`) run over ``prange``; stage two, whose particles share cells, sums each
-thread's particles into its own copy of the grid totals (``acc[t]``) and then adds the copies (no
-races). Serial: the particles' sort, the entropy carrier's grid (:func:`grid_from_entropy`, its
-detector) and the adaptive step's signal speed. With one thread (the sweeps: one run per core)
-every loop runs serially.
+Parallel loops: stage one's row loops, stage two's particle loop, the grid's conversion
+(:func:`grid_from_totals`), the order check and the sort run over ``prange``; stage two, whose
+particles share cells, sums each thread's particles into its own copy of the grid totals
+(``acc[t]``) and then adds the copies (no races), and the sort gives each thread a chunk of the
+particles and its own row of counts. Serial: the entropy carrier's grid (:func:`grid_from_entropy`,
+its detector) and the adaptive step's signal speed. With one thread (the sweeps: one run per core)
+the step calls copies of stage one, the order check and the sort compiled without parallel loops.
 """
 
 import numpy as np
