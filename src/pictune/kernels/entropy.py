@@ -64,12 +64,14 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
     vn0 = vn1 = vo0 = vo1 = da0 = da1 = en0 = en1 = t0 = t1 = 0.0
     gc = g0 = g1 = r0 = r1 = 0.0
     on = False
+    shocked = False
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         if k != last:
             k2 = min(k + 1, n - 1)
             vn0, vn1, vo0, vo1 = v_new[k], v_new[k2], v_old[k], v_old[k2]
             da0, da1 = a_new[k] - a_old[k], a_new[k2] - a_old[k2]
+            shocked = (da0 != 0.0) | (da1 != 0.0)
             en0, en1 = e_new[k], e_new[k2]
             t0, t1 = theta[k], theta[k2]
             on = drift > 0.0 and k + 1 < n
@@ -83,7 +85,8 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
         if flip:
             vp = alpha * (up[p] + vp - (wl * vo0 + wr * vo1)) + beta * vp
         up[p] = vp
-        ap[p] += wl * da0 + wr * da1
+        if shocked:  # dA is exactly 0 outside the flagged cells: A kept bit for bit without the add
+            ap[p] += wl * da0 + wr * da1
         es[p - lo] = wl * en0 + wr * en1
         push[p - lo] = wl * t0 + wr * t1
         if on:
@@ -168,6 +171,7 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
     vn = vo = da = en = th = gw = ro = (0.0, 0.0, 0.0)
     ga = gb = 0.0
     on = False
+    shocked = False
     for p in range(uint64(lo), uint64(hi)):
         k = cell[p]
         if k != last:
@@ -176,6 +180,7 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
             vn = (v_new[k], v_new[k1], v_new[k2])
             vo = (v_old[k], v_old[k1], v_old[k2])
             da = (a_new[k] - a_old[k], a_new[k1] - a_old[k1], a_new[k2] - a_old[k2])
+            shocked = (da[0] != 0.0) | (da[1] != 0.0) | (da[2] != 0.0)
             en = (e_new[k], e_new[k1], e_new[k2])
             th = (theta[k], theta[k1], theta[k2])
             on = drift > 0.0 and k + 2 < n
@@ -193,7 +198,8 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
         if flip:
             vp = alpha * (up[p] + vp - (w0 * vo[0] + w1 * vo[1] + w2 * vo[2])) + beta * vp
         up[p] = vp
-        ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
+        if shocked:
+            ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
         es[p - lo] = w0 * en[0] + w1 * en[1] + w2 * en[2]
         push[p - lo] = w0 * th[0] + w1 * th[1] + w2 * th[2]
         if on:
