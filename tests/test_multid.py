@@ -45,21 +45,22 @@ def test_a_uniform_gas_stays_uniform_and_at_rest(grid, h):
     assert np.abs(p / p[(0,) * p.ndim] - 1).max() < 1e-13
 
 
-@pytest.mark.parametrize("grid, h", [("rz", 0.05), ("xyz", 0.1)])
-def test_mass_and_energy_are_kept_to_round_off(grid, h):
+@pytest.mark.parametrize("grid, h, ppc", [("rz", 0.05, PPC["rz"]), ("rz", 0.05, 16), ("xyz", 0.1, PPC["xyz"])])
+def test_mass_and_energy_are_kept_to_round_off(grid, h, ppc):
     """With the compatible gradient stage one keeps the total energy (the divergence and gradient are
     adjoint on the effective volumes and face areas), and stage two keeps mass, momentum and energy
     (each particle's weights sum to one; its momentum balance is the next test). Measured: energy 2e-15
-    (rz), 6e-14 (xyz); mass 2e-16, 1e-15.
+    (rz), 6e-14 (xyz); mass 2e-16, 1e-15. At ppc 16 on the (r, z) grid the deposit sums by segments
+    (kernels.multid.SEGMENT_MIN_PPC_RZ), which keep both alike (measured: energy 8e-16, mass 0).
     The bound is 1e-12: thousands of steps of round-off, far below the paper gradient's drift
     (1.8e-5 on the same rz run; in the octant the printed gradient (P_{i+1} - P_{i-1}) / 2h is the
     compatible one, every face factor being 1 and every effective measure h to round-off)."""
     scene = get_scene("paper", t_end=0.1)
-    ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid], gradient="compatible")
+    ds = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=ppc, gradient="compatible")
     e, m = ds["total_energy"].values, ds["total_mass"].values
     assert np.abs(e / e[0] - 1).max() < 1e-12
     assert np.abs(m / m[0] - 1).max() < 1e-12
-    paper = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=PPC[grid])
+    paper = run(scene, "pic", grid=grid, h=h, tau=1e-3, ppc=ppc)
     if grid == "rz":
         assert paper.attrs["energy_drift"] > 1e-8  # the check above can tell the two gradients apart
     else:
@@ -101,6 +102,23 @@ def test_planar_sod_along_an_axis_is_the_1d_planar_run(grid, h):
     rows = rho.reshape(rho.shape[0], rho.shape[1], -1)
     assert np.abs(rows - one["density"].values[:, :, None]).max() < 1e-12
     assert np.abs(rows[-1].std(axis=1)).max() < 1e-12  # uniform across the other axes
+    assert np.abs(one["density"].values[-1] - 1.0).max() > 0.5  # the shock tube has evolved
+
+
+@pytest.mark.parametrize("carrier", ["total", "entropy"])
+def test_planar_sod_with_many_particles_a_cell_is_the_1d_run(carrier):
+    """The (r, z) deposit sums segment by segment from 8 particles a cell
+    (kernels.multid.SEGMENT_MIN_PPC_RZ; by runs below): Sod along z at ppc 16 (4 along each axis) is
+    the 1-D planar run with 4 particles a cell, every row, to round-off, with the total-energy
+    carrier and with the adiabat carrier (whose segments also sum the shadow energy). Measured
+    4.3e-15 and 5.9e-15; the bound 1e-12 as in the test above."""
+    h = 0.02
+    assert 16 >= k.SEGMENT_MIN_PPC_RZ > 4
+    ds = run("sod", "pic", grid="rz", h=h, tau=0.2 * h, ppc=16, energy_carrier=carrier)
+    one = run("sod", "pic", h=h, tau=0.2 * h, ppc=4, energy_carrier=carrier)
+    rho = ds["density"].values
+    rows = rho.reshape(rho.shape[0], rho.shape[1], -1)
+    assert np.abs(rows - one["density"].values[:, :, None]).max() < 1e-12
     assert np.abs(one["density"].values[-1] - 1.0).max() > 0.5  # the shock tube has evolved
 
 
