@@ -65,13 +65,15 @@ def test_the_parallel_case_runs_with_two_numba_threads_and_agrees_to_round_off(t
 
 def test_the_large_runs_count_their_arrays(tiny):
     """Particles: D positions, D velocities, mass, energy, the int64 keys and the sort's copy of the
-    first five (2 + 2D), 8 bytes each; grid: at least density, D velocities, energy, the stage-one
-    take and the deposits."""
+    first five (2 + 2D), 8 bytes each, and on the (r, z) grid the kept kernel weights; grid: at
+    least density, D velocities, energy, the stage-one take and the deposits."""
     for key, grid, dims in (("rz", "rz", 2), ("xyz", "xyz", 3)):
         r = tiny["runs"][key]
         n, ppc = multid.QUICK[f"large_{key}"]
         assert r["grid"] == grid and r["particles"] == n**dims * ppc and r["cells"] == n**dims
-        assert r["particle_bytes"] == (2 * (2 * dims + 2) + 1) * 8 * r["particles"]
+        # and on the (r, z) grid each particle's kept kernel cells (2 x int32) and fractions (2 x 8)
+        kept = 2 * 4 + 2 * 8 if grid == "rz" else 0
+        assert r["particle_bytes"] == ((2 * (2 * dims + 2) + 1) * 8 + kept) * r["particles"]
         assert r["grid_bytes"] >= (2 + dims + 2 + dims) * 8 * r["cells"]
         assert r["snapshot_bytes"] == (4 + dims) * r["snapshots"] * r["cells"] * 8
         assert r["array_bytes"] == r["particle_bytes"] + r["grid_bytes"] + r["snapshot_bytes"]

@@ -214,6 +214,8 @@ class State:
     keys: np.ndarray  # (np,) int64 each particle's kernel's first cell (kernels.multid.sort_particles)
     spare: np.ndarray  # (2 + 2D, np) the sort's copy of the particles
     counts: np.ndarray  # (threads, N + 1) int64 the sort's counts, a row a thread
+    cells: np.ndarray  # (2, np) int32 on the (r, z) grid: each particle's kernel's left cells (z, r); (D, 0) else
+    fracs: np.ndarray  # (2, np) their fractions (kernels.multid.weigh_rz); (D, 0) in the octant
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
     acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
     aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
@@ -227,10 +229,10 @@ class State:
 
     def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0):
         """The work arguments of :func:`pictune.kernels.multid.advance` after ``energy_tol``: the sort's
-        arrays, take, acc, the entropy carrier's switch (``entropy``, the detector's ``threshold`` and
-        ``width``; off by default), aux and stats."""
-        return (self.keys, self.spare, self.counts, self.take, self.acc, entropy, threshold, width, self.aux,
-                self.stats)  # fmt: skip
+        arrays, the kept kernel weights, take, acc, the entropy carrier's switch (``entropy``, the
+        detector's ``threshold`` and ``width``; off by default), aux and stats."""
+        return (self.keys, self.spare, self.counts, self.cells, self.fracs, self.take, self.acc, entropy, threshold,
+                width, self.aux, self.stats)  # fmt: skip
 
 
 def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1):
@@ -263,7 +265,11 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     take = np.empty((cells, k.columns(d)[-1]))
     keys = (first[:, order] * g.strides[:, None]).sum(axis=0)
     spare, counts = np.empty((2 + 2 * d, m.size)), np.empty((threads, cells + 1), np.int64)
-    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, take, acc, aux, np.zeros(2))
+    rz = g.cyl_axis >= 0
+    kept, fracs = np.empty((d, m.size if rz else 0), np.int32), np.empty((d, m.size if rz else 0))
+    if rz:
+        k.weigh_rz(xs, g.h, g.length, g.n, True, kept, fracs)
+    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, kept, fracs, take, acc, aux, np.zeros(2))
 
 
 def _particle_state(scene: Scene, g: Mesh, ppc: int, xs):

@@ -218,7 +218,7 @@ def _blend(flip, alpha, beta, own, new, old):
 
 
 @njit(**_PAR)
-def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc):
+def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs):
     """Stage two on the (r, z) grid (axes (z, r); ``cyl``: the r axis's area weighting), one pass
     over the particles: each takes its velocity and carried energy from the grid at its kernel's
     four cells (PIC: the new values; a blend with FLIP fraction alpha: alpha (own + new - old) +
@@ -230,6 +230,10 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, c
     the grid's shock increment dA = a_new - a_old, exactly 0 outside flagged cells, so A is kept bit
     for bit there) and also deposits m I[|u^{n+1}|^2 / 2] (the SHADOW column: :func:`grid_from_entropy`).
 
+    ``cells`` ((2, np) int32) and ``fracs`` ((2, np)): each particle's kernel's left cell and
+    fraction along z and r at its position (:func:`weigh_rz`), read for the take and written for
+    the new positions.
+
     Returns the count of particles that left the domain even after reflection.
     """
     threads = acc.shape[0]
@@ -237,8 +241,17 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, c
     escaped = 0
     for t in prange(threads):
         escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t],
-                             count * t // threads, count * (t + 1) // threads)  # fmt: skip
+                             count * t // threads, count * (t + 1) // threads, cells, fracs)  # fmt: skip
     return escaped
+
+
+@njit(**_FAST)
+def weigh_rz(xs, h, length, n, cyl, cells, fracs):
+    """Every particle's kernel's left cell and fraction along z and r (:func:`axis_weight`) at its
+    position, into ``cells`` and ``fracs`` ((2, np)): at the start, and after a sort."""
+    count = xs.shape[1]
+    _weigh(xs[0], 0, count, h, length, n, False, cells[0], fracs[0])
+    _weigh(xs[1], 0, count, h, length, n, cyl, cells[1], fracs[1])
 
 
 # Particles per block of stage two's passes on the (r, z) grid: a block's positions, velocities,
@@ -420,15 +433,16 @@ SEGMENT_MIN_PPC_RZ = 8
 
 
 @njit(**_FAST)
-def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi):
+def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, cells, fracs):
     """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
     zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
     escapes. (The body of a parallel loop in a function of its own: numba's parallel analysis of the
     loop then sees one call.)
 
-    Block by block (:data:`BLOCK`) as in 1-D (:mod:`pictune.kernels.transfer`): weigh the block's
-    particles at their positions, take (:func:`_take_rz`), move, weigh at the new positions, and
-    deposit, the first and last three vectorised loops over contiguous arrays. The deposit sums a run
+    Block by block (:data:`BLOCK`) as in 1-D (:mod:`pictune.kernels.transfer`): take at the
+    particles' kernels (``cells``, ``fracs``, kept from the step before: weighing them again took 3
+    of 19 ns a particle at n = 100, ppc 16), move, weigh at the new positions, and deposit, the
+    move and the weighing vectorised loops over contiguous arrays. The deposit sums a run
     of particles that share a kernel's four cells in registers and adds them to the grid when the
     run ends, or with many particles per cell (:data:`SEGMENT_MIN_PPC_RZ`) segment by segment in
     vectorised sums (:func:`_deposit_segments_rz`). One loop doing all of it per particle, before
@@ -436,10 +450,6 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
     n = 200 ppc 4 and n = 100 ppc 16, a /tmp script timing both in one process; the same results bit
     for bit).
     """
-    k0s = np.empty(BLOCK, np.int32)
-    k1s = np.empty(BLOCK, np.int32)
-    f0s = np.empty(BLOCK)
-    f1s = np.empty(BLOCK)
     pz = np.empty(BLOCK)
     pr = np.empty(BLOCK)
     es = np.zeros(BLOCK)
@@ -452,8 +462,10 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
     m0 = m1 = m2 = m3 = pz0 = pz1 = pz2 = pz3 = pr0 = pr1 = pr2 = pr3 = e0 = e1 = e2 = e3 = 0.0
     for blo in range(lo, hi, BLOCK):
         bhi = min(blo + BLOCK, hi)
-        _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
-        _weigh(xs[1], blo, bhi, h, length, n, cyl, k1s, f1s)
+        k0s = cells[0, blo:bhi]
+        k1s = cells[1, blo:bhi]
+        f0s = fracs[0, blo:bhi]
+        f1s = fracs[1, blo:bhi]
         _take_rz(us, qp, take, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n)
         escaped += _move(xs[0], pz, blo, bhi, tau, length)
         escaped += _move(xs[1], pr, blo, bhi, tau, length)
@@ -953,7 +965,8 @@ def _entropy_take(take, aux, dims):
 
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
-         cyl, e_ref, energy_tol, keys, spare, counts, take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
+         cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy, threshold, width, aux,
+         stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
@@ -968,16 +981,19 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
     if entropy:
         _entropy_take(take, aux, xs.shape[0])
     if xs.shape[0] == 2:
-        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
+        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs)
     else:
         escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     if escaped:
         return ESCAPED, False
-    if acc.shape[0] > 1:
-        if descents_parallel(keys) > SORT_DESCENTS * m.shape[0]:
+    down = descents_parallel(keys) if acc.shape[0] > 1 else descents(keys)
+    if down > SORT_DESCENTS * m.shape[0]:
+        if acc.shape[0] > 1:
             sort_particles_parallel(xs, m, us, qp, keys, spare, counts)
-    elif descents(keys) > SORT_DESCENTS * m.shape[0]:
-        sort_particles(xs, m, us, qp, keys, spare, counts)
+        else:
+            sort_particles(xs, m, us, qp, keys, spare, counts)
+        if xs.shape[0] == 2:
+            weigh_rz(xs, h, length, n, cyl, cells, fracs)
     if entropy:
         code, e, heat, flagged = grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u,
                                                    eps, aux)  # fmt: skip
@@ -996,8 +1012,8 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
-            internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, take, acc, entropy, threshold, width,
-            aux, stats):  # fmt: skip
+            internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy,
+            threshold, width, aux, stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
     particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
@@ -1013,6 +1029,9 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     keys : (np,) int64 the particles' kernels' first cells, in ascending order but for at most
         :data:`SORT_DESCENTS` of them (work: :func:`sort_particles`, with spare and counts, whose
         rows are the sort's chunks: one a thread).
+    cells, fracs : (2, np) int32 and float: on the (r, z) grid each particle's kernel's left cell and
+        fraction along z and r at its position (kept from step to step; :func:`weigh_rz`); (D, 0)
+        in the octant, unused.
     take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
@@ -1025,7 +1044,7 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
-                               counts, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               counts, cells, fracs, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -1033,8 +1052,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
-               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, take, acc,
-               entropy, threshold, width, aux, stats):  # fmt: skip
+               paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, cells, fracs,
+               take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -1048,7 +1067,7 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
             tau = t_target - t
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
-                               counts, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               counts, cells, fracs, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if completed:
             t = t_target if tau == t_target - t else t + tau
         if code != OK:
