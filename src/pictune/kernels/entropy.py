@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
-from .transfer import BLOCK, _descents, _move, _weigh2, _weigh3, _weigh_ngp
+from .transfer import BLOCK, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
 
 _FAST = {"cache": True, "error_model": "numpy"}
 # Segment sums may be reassociated (vectorised): their round-off differs from a sequential sum's,
@@ -127,20 +127,10 @@ def _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot):
     n = mass.shape[0]
     p = lo
     while p < hi:
-        q = _segment_end_in(cell, p, hi)
+        q = _segment_end(cell, p, hi)
         ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, lo)
         _add2(cell[p], n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
         p = q
-
-
-@njit(**_FAST, inline="always")
-def _segment_end_in(cell, p, hi):
-    """One past the last particle before ``hi`` of the segment (particles of one cell) that starts at p."""
-    k = cell[p]
-    q = p + 1
-    while q < hi and cell[q] == k:
-        q += 1
-    return q
 
 
 @njit(cache=True, inline="always")
@@ -255,7 +245,7 @@ def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, e
     n = mass.shape[0]
     p = lo
     while p < hi:
-        q = _segment_end_in(cell, p, hi)
+        q = _segment_end(cell, p, hi)
         _add3(cell[p], n, _sums3(m, up, ap, frac, frac2, es, p, q, lo), mass, mom, atot, etot)
         p = q
 
