@@ -285,8 +285,9 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
     one of them must be covered by the job's code hash (the import graph read statically)."""
     logs = project / "work" / "results" / "tiny" / "logs"
     job_of = {"batch": "batch", "boundary": "boundary_batch", "fig2": "fig2"}
-    checked = 0
+    checked = served = 0
     for log in logs.glob("*.log"):
+        served += "(served by the job server)" in log.read_text()
         stem = log.stem
         job = "boundary_table" if stem == "boundary" else job_of.get(stem.split("-")[0], stem.split("-")[0])
         lines = [line for line in log.read_text().splitlines() if "modules loaded:" in line]
@@ -296,6 +297,9 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
         assert loaded <= covered, f"job {job} loaded {sorted(loaded - covered)} outside its code hash"
         checked += 1
     assert checked >= 10  # every kind of job of the tiny study was checked
+    # jobs run in forks of the job server (pictune.study.jobserver) are among them: what the server
+    # loaded before the fork is in their record too
+    assert served >= 1
 
 
 def test_snakemake_sees_every_run_file(project):

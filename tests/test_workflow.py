@@ -3,6 +3,7 @@ temporary folder, and configs that must be refused before any job runs."""
 
 import base64
 import importlib
+import os
 import re
 import shutil
 import subprocess
@@ -15,6 +16,7 @@ import pytest
 import yaml
 from helpers import planned_jobs
 
+from pictune.study import jobserver
 from pictune.study.configfile import load
 from pictune.study.plan import plan
 from pictune.study.schema import validate
@@ -24,11 +26,11 @@ SNAKEMAKE = Path(sys.executable).parent / "snakemake"
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def snakemake(workdir, *args, config=None):
+def snakemake(workdir, *args, config=None, env=None):
     cmd = [str(SNAKEMAKE), "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "-c2", *args]
     if config:
         cmd += ["--configfile", str(config)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env={**os.environ, **(env or {})})
 
 
 def _base():
@@ -168,10 +170,12 @@ def test_config_overrides_apply_on_top_of_the_default_study(dry_runs):
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    """config/test.yaml run end to end in a fresh folder."""
+    """config/test.yaml run end to end in a fresh folder, every job in a process of its own (no job
+    server, pictune.study.jobserver): Snakemake's benchmark files then hold each job's own memory,
+    which test_every_job_asks_for_resources_that_cover_what_it_used checks."""
     work = tmp_path_factory.mktemp("study")
     shutil.copy(ROOT / "config" / "test.yaml", work / "test.yaml")
-    first = snakemake(work, config=work / "test.yaml")
+    first = snakemake(work, config=work / "test.yaml", env={jobserver.ENV: "0"})
     assert first.returncode == 0, first.stderr[-3000:]
     return work
 

@@ -31,6 +31,7 @@ import yaml
 from . import paths
 from .configfile import load, merge, study_config
 from .errors import ConfigError
+from .jobserver import is_snakemake
 
 LOCK = Path(".snakemake") / "pictune-study.lock"
 BUSY = 75
@@ -44,8 +45,7 @@ def live_snakemake(folder=".") -> list[int]:
     pids = []
     for proc in psutil.process_iter(["pid", "cmdline", "cwd"]):  # a field it may not read is None
         pid, cmd, cwd = proc.info["pid"], proc.info["cmdline"] or [], proc.info["cwd"]
-        # `snakemake ...`, `python .../snakemake ...` and `python -m snakemake ...` alike
-        if pid in mine or not cwd or not any(Path(a).name == "snakemake" for a in cmd):
+        if pid in mine or not cwd or not is_snakemake(cmd):
             continue
         if Path(cwd).resolve() == folder:
             pids.append(pid)

@@ -4,13 +4,13 @@ logging to the job's log file, looks its scene's plan up, and calls one function
 
 from __future__ import annotations
 
-import atexit
+import functools
 import logging
 import os
 import sys
 import time
 
-from . import planfile
+from . import jobserver, planfile
 
 # Each function imports only what its job needs (a batch job does not pay for matplotlib, a table
 # job not for the solvers); code_hash reads these imports (pictune.provenance) to derive each rule's
@@ -62,20 +62,37 @@ def _logging(smk):
     configure_logging(smk.log[0] if smk.log else None)
     sys.excepthook = _log_failure
     if smk.log:
-        atexit.register(_log_modules, smk.log[0])
+        jobserver.at_exit(functools.partial(_log_modules, smk.log[0]))
+
+
+def _job(function):
+    """A job function of the workflow: run by this Snakemake run's job server when there is one
+    (:mod:`pictune.study.jobserver`: a fork of a process that has loaded the libraries already),
+    in this process otherwise. The job's exit status is this process's either way."""
+
+    @functools.wraps(function)
+    def job(smk):
+        status = jobserver.delegate(__name__, function.__name__, smk)
+        if status is None:
+            return function(smk)
+        if status:
+            raise SystemExit(status)
+        return None
+
+    return job
 
 
 def process_seconds() -> float:
-    """Seconds since this process started, interpreter start-up included."""
-    import psutil
-
-    return time.time() - psutil.Process().create_time()
+    """Seconds since the job's process started, interpreter start-up included (a served job's: since
+    its client started, :mod:`pictune.study.jobserver`)."""
+    return time.time() - jobserver.started()
 
 
 def _ready(first: str):
     """Log the job's fixed cost so far: process start to its first solve or figure (the benchmarks
     read it from the job logs: benchmarks/__main__.py, bench_study)."""
-    logging.getLogger(__name__).info("ready for the first %s after %.2f s", first, process_seconds())
+    how = " (served by the job server)" if jobserver.served() else ""
+    logging.getLogger(__name__).info("ready for the first %s after %.2f s%s", first, process_seconds(), how)
 
 
 def _plans(smk, scene=None):
@@ -112,6 +129,7 @@ def warm_up(*methods, grid="1d"):
     _warm_up(methods, grid)
 
 
+@_job
 def reference(smk):
     from . import sweep
 
@@ -120,6 +138,7 @@ def reference(smk):
     sweep.run_reference(p, smk.output[0])
 
 
+@_job
 def batch(smk):
     from . import sweep
 
@@ -135,6 +154,7 @@ def batch(smk):
     sweep.run_batch(p, smk.wildcards.batch, smk.output.manifest, smk.output.runs, ref, **limits)
 
 
+@_job
 def metrics(smk):
     from . import cube, tables
 
@@ -144,6 +164,7 @@ def metrics(smk):
     tables.metrics_html(smk.output.csv, p, smk.output.html)
 
 
+@_job
 def figures(smk):
     """Every map of one scene, and error against run time."""
     from ..results import read
@@ -176,6 +197,7 @@ def figures(smk):
     logging.getLogger(__name__).info("wrote %d figures (%s) in %.2f s", count, formats, process_seconds() - start)
 
 
+@_job
 def boundary_batch(smk):
     from . import boundary
 
@@ -185,6 +207,7 @@ def boundary_batch(smk):
     boundary.boundary_batch(p, p.boundary_batches[smk.wildcards.batch], smk.output.rows, smk.output.runs, ref)
 
 
+@_job
 def boundary_table(smk):
     from . import boundary
 
@@ -192,6 +215,7 @@ def boundary_table(smk):
     boundary.collect(p, list(smk.input), smk.output[0])
 
 
+@_job
 def claim(smk):
     from . import analysis, paper_figures
 
@@ -200,6 +224,7 @@ def claim(smk):
     paper_figures.error_vs_tau_ratio(p, smk.input.metrics, smk.input.boundary, smk.output.png, _pdf(smk.output.pdf))
 
 
+@_job
 def tuning(smk):
     from . import analysis
 
@@ -207,6 +232,7 @@ def tuning(smk):
     analysis.tuning(p, smk.input.metrics, smk.output[0], smk.input.get("boundary"))
 
 
+@_job
 def carry_over(smk):
     from . import carry_over as table
 
@@ -225,6 +251,7 @@ def carry_over(smk):
     )
 
 
+@_job
 def summary(smk):
     from . import analysis
 
@@ -234,6 +261,7 @@ def summary(smk):
     )
 
 
+@_job
 def headline(smk):
     """The report's front page: every scene's answer, from its tables."""
     from . import headline as front
@@ -254,6 +282,7 @@ def headline(smk):
     front.headline(plans, tables, smk.output.rst, pictures)
 
 
+@_job
 def fig1(smk):
     from . import paper_figures
 
@@ -261,6 +290,7 @@ def fig1(smk):
     paper_figures.fig1_initial(smk.input.reference, p.scene(), smk.output.png, _pdf(smk.output.pdf))
 
 
+@_job
 def fig2(smk):
     from . import paper_figures
 
