@@ -63,11 +63,18 @@ def _table(tmp_path):
 
 @pytest.fixture
 def drawn(monkeypatch):
-    """The figures the study's figure functions draw, kept as matplotlib objects (nothing saved)."""
+    """The figures the study's figure functions draw, kept as matplotlib objects (nothing saved),
+    each drawn when it would have been saved (its artists then hold what the file would show; a
+    figure closed after that draws nothing more)."""
     from pictune.study import figures
 
     kept = []
-    monkeypatch.setattr(figures, "save", lambda fig, *a, **k: kept.append(fig))
+
+    def keep(fig, *args, **kwargs):
+        fig.canvas.draw()
+        kept.append(fig)
+
+    monkeypatch.setattr(figures, "save", keep)
     return kept
 
 
@@ -145,3 +152,25 @@ def test_the_stability_map_marks_each_run_with_its_verdict(tmp_path, drawn):
                 assert c.get_label() == f"{style['label']} ({int((df['status'] == status).sum())} in all panels)"
         (cfl,) = [line for line in ax.get_lines() if line.get_label().startswith("CFL")]
         assert np.allclose(cfl.get_ydata(), cfl.get_xdata() / scene.max_signal_speed())
+
+
+def test_maps_drawn_together_are_the_maps_drawn_one_by_one(tmp_path):
+    """accuracy_maps draws a table's panels once and each metric into them in turn: every map's PNG
+    is byte for byte the map accuracy_map draws alone (the second and third included, drawn over
+    the first), whatever the metric's range or the runs that have its value."""
+    import numpy as np
+
+    from pictune.scenes import get_scene
+    from pictune.study.figures import accuracy_map, accuracy_maps
+
+    df, path = _table(tmp_path)
+    df["cavity_radius_err"] = np.where(df["status"] == "ok", 3.0 ** -np.arange(len(df)), np.nan)
+    df["front_speed_err"] = np.where(np.arange(len(df)) % 3 == 0, np.nan, 0.5)  # some runs without a value
+    df.to_csv(path, index=False)
+    columns = ["shock_radius_err", "cavity_radius_err", "front_speed_err"]
+    together = [tmp_path / f"together-{c}.png" for c in columns]
+    accuracy_maps(path, get_scene("paper"), columns, together, [False] * 3)
+    for column, png in zip(columns, together):
+        alone = tmp_path / f"alone-{column}.png"
+        accuracy_map(path, get_scene("paper"), column, alone, False)
+        assert png.read_bytes() == alone.read_bytes(), column

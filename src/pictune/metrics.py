@@ -65,7 +65,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .results import profile
+from .results import snapshots
 
 DEFAULTS = {
     "front_fraction": 0.1,
@@ -277,8 +277,9 @@ def time_series(ds, scene, options=None) -> dict:
         "central_entropy",
     )
     out = {k: np.full(ds.sizes["time"], np.nan) for k in keys}
+    at = snapshots(ds)
     for j, t in enumerate(ds["time"].values):
-        x, f = profile(ds, float(t))
+        x, f = at(float(t))
         if not np.all(np.isfinite(f["pressure"])):
             continue
         out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"])

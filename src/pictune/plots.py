@@ -31,6 +31,10 @@ STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "lines.linewidth": 1.2,
+    # Titles at the top of their axes, not placed above whatever the axes hold: matplotlib's placing
+    # lays each panel out once more before it draws (7% of a 12-panel map's time), and no figure
+    # here has ticks or labels above its axes.
+    "axes.titley": 1.0,
     # Fixed metadata so that two renderings of the same data give the same PDF bytes.
     "pdf.compression": 6,
     "svg.hashsalt": "pictune",
@@ -49,12 +53,13 @@ PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity",
 COLOURS = ("k", "tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 
-def save(fig, out_png, out_pdf=None, tight=True):
+def save(fig, out_png, out_pdf=None, tight=True, close=True):
     """Write PNG and PDF without timestamps: the PDF next to the PNG unless given, none when
     ``out_pdf`` is False; each atomically (:func:`pictune.atomic.atomic_write`: a crash leaves the
     old file or the new one, never a half-written one), making the folder. ``tight``: crop to the
     drawn content (one layout pass more); a figure laid out with fixed margins saves without it.
-    The figure is closed, whatever happens."""
+    The figure is closed, whatever happens, unless ``close`` is False (a figure drawn again with
+    other data; its caller closes it)."""
     out_png = Path(out_png)
     try:
         bbox = None
@@ -70,7 +75,8 @@ def save(fig, out_png, out_pdf=None, tight=True):
             pdf = {"format": "pdf", "metadata": {"CreationDate": None, "Producer": None, "Creator": None}}
             atomic_write(out_pdf, lambda tmp: fig.savefig(tmp, **pdf, bbox_inches=bbox), make_folder=True)
     finally:
-        plt.close(fig)
+        if close:
+            plt.close(fig)
 
 
 def variant_label(attrs) -> str:

@@ -160,7 +160,21 @@ def profile(ds: xr.Dataset, time: float) -> tuple[np.ndarray, dict]:
         Cell centres (PIC) or the zones' current centres (Lagrangian), ascending.
     fields : dict of (n,) arrays, keyed by the names of :data:`FIELDS`.
     """
-    d = np.abs(ds["time"].values - time)
-    j = int(np.flatnonzero(d == d.min())[-1])  # the nearest snapshot, the later on a tie (as Dataset.sel)
-    x = ds["position"].values[j] if "position" in ds else ds["r"].values
-    return x, {name: ds[name].values[j] for name in FIELDS}
+    return snapshots(ds)(time)
+
+
+def snapshots(ds: xr.Dataset):
+    """:func:`profile` of every time of ``ds`` with its arrays taken out of the dataset once: a
+    function of the time, for code that reads many snapshots (a run's metrics over time: taking
+    each field out of the dataset again for each snapshot was most of their cost)."""
+    times = ds["time"].values
+    positions = ds["position"].values if "position" in ds else None
+    r = ds["r"].values if positions is None else None
+    fields = {name: ds[name].values for name in FIELDS}
+
+    def at(time: float) -> tuple[np.ndarray, dict]:
+        d = np.abs(times - time)
+        j = int(np.flatnonzero(d == d.min())[-1])  # the nearest snapshot, the later on a tie (as Dataset.sel)
+        return (positions[j] if positions is not None else r), {name: a[j] for name, a in fields.items()}
+
+    return at

@@ -14,6 +14,7 @@ rule boundary_batch:
         "results/{scene}/logs/boundary-{batch}.log",
     benchmark:
         "results/{scene}/benchmarks/boundary-{batch}.tsv"
+    priority: job_priority("boundary_batch")
     threads: 1
     resources:
         **job_resources("boundary_batch"),

@@ -63,6 +63,17 @@ def job_resources(kind, scene=None):
     return {key: (lambda w, key=key: of(w)[key]) for key in ("mem_mb", "runtime", "cpus_per_task")}
 
 
+def job_priority(kind):
+    """A solver job's priority: its expected seconds (pictune.study.resources), so that of the jobs
+    ready to run the longest start first and no long batch is left to run alone at the end of a
+    study (a local run of the default study had 21 s of one busy core for that)."""
+    of = {
+        "sweep_batch": _resources.expected_batch_seconds,
+        "boundary_batch": _resources.expected_boundary_batch_seconds,
+    }[kind]
+    return lambda w: of(PLANS[w.scene], w.batch)
+
+
 def batch_limit(resource):
     """A batch's ``resource`` (runtime in minutes, mem_mb): what --set-resources gives for
     sweep_batch, else the plan's. A param of the batch, so that a rerun with another limit reruns it

@@ -10,6 +10,7 @@ rule sweep_batch:
         "results/{scene}/logs/batch-{batch}.log",
     benchmark:
         "results/{scene}/benchmarks/batch-{batch}.tsv"
+    priority: job_priority("sweep_batch")
     threads: 1
     resources:
         **job_resources("sweep_batch"),

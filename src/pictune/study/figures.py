@@ -17,7 +17,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
-from matplotlib.ticker import FixedLocator, FuncFormatter, LogFormatterSciNotation, LogLocator, NullFormatter  # noqa: E402
+from matplotlib.ticker import (  # noqa: E402
+    FixedLocator,
+    FuncFormatter,
+    LogFormatterSciNotation,
+    LogLocator,
+    NullLocator,
+)
 
 from .. import plots  # noqa: E402
 from ..plots import STYLE  # noqa: E402
@@ -26,7 +32,7 @@ from .analysis import pareto_front  # noqa: E402
 from .columns import label as column_label  # noqa: E402
 
 
-def save(fig, out_png, out_pdf=None, tight=True) -> None:
+def save(fig, out_png, out_pdf=None, tight=True, close=True) -> None:
     """:func:`pictune.plots.save` (PNG, and PDF beside it unless ``out_pdf`` is False, each written
     atomically: a crash leaves each file old or new, never half-written), after removing what a
     killed writer of the same files left (:func:`pictune.study.output.clear`)."""
@@ -35,7 +41,7 @@ def save(fig, out_png, out_pdf=None, tight=True) -> None:
     for out in (out_png, out_pdf):
         if out:
             output.clear(out)
-    plots.save(fig, out_png, out_pdf, tight=tight)
+    plots.save(fig, out_png, out_pdf, tight=tight, close=close)
 
 
 STATUS_STYLE = {
@@ -166,8 +172,10 @@ def _axes_labels(ax, first, ppc, hs, variant=None, last_row=True):
     # Ticks at the swept cell sizes, plainly written (log minor labels overlap on narrow panels).
     ax.xaxis.set_major_locator(FixedLocator(sorted(hs)))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    ax.xaxis.set_minor_formatter(NullFormatter())
     few_minor_ticks(ax)
+    # no minor ticks on h: a major tick marks each swept h already (and tick objects are most of a
+    # map's drawing time: a quarter of them were these)
+    ax.xaxis.set_minor_locator(NullLocator())
     ax.tick_params(axis="x", labelrotation=45)
     if last_row:
         ax.set_xlabel("cell size $h$")
@@ -207,49 +215,70 @@ def stability_map(metrics_csv, scene, out_png, out_pdf=None, boundary_csv=None, 
 
 
 def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv=None, title=None):
-    """One metric's error over (h, tau) for each ppc, log colour scale, failed runs masked."""
+    """One metric's error over (h, tau) for each ppc, log colour scale, failed runs masked
+    (:func:`accuracy_maps` of one metric)."""
+    accuracy_maps(metrics_csv, scene, [column], [out_png], [out_pdf], boundary_csv=boundary_csv, title=title)
+
+
+def accuracy_maps(metrics_csv, scene, columns, out_pngs, out_pdfs=None, boundary_csv=None, title=None):
+    """The accuracy map of each metric in ``columns``, to ``out_pngs`` (and ``out_pdfs``, as
+    :func:`save`): one metric's error over (h, tau) for each ppc, log colour scale, failed runs
+    masked. The maps of one table share their panels, so these, their ticks, CFL lines and failed
+    runs are drawn once and each map changes only its squares, colour scale and title: the panels
+    and their ticks were most of a map's drawing time. Every map frames all runs of the table (the
+    axes' limits do not follow which runs have a value of that metric)."""
     df = pd.read_csv(metrics_csv)
-    if column not in df:
-        raise KeyError(f"metrics table {metrics_csv} has no column {column!r}")
+    for column in columns:
+        if column not in df:
+            raise KeyError(f"metrics table {metrics_csv} has no column {column!r}")
+    out_pdfs = list(out_pdfs) if out_pdfs is not None else [None] * len(columns)
     boundary = pd.read_csv(boundary_csv) if boundary_csv else None
-    good = df[(df["status"] == "ok") & np.isfinite(df[column]) & (df[column] > 0)]
-    vmin, vmax = (good[column].min(), good[column].max()) if len(good) else (1e-3, 1.0)
-    if vmin == vmax:
-        vmin, vmax = vmin / 2, vmax * 2
-    norm = LogNorm(vmin=vmin, vmax=vmax)
     cmax = scene.max_signal_speed()
     fig, panels = _panels(df, colorbar=True)
     axes = [p[0] for p in panels]
     named = "variant" in df and df["variant"].nunique() > 1
     last = panels[-1][1]
-    with plt.rc_context(STYLE):
-        sc = None
-        for ax, variant, ppc, rows in panels:
-            sub = rows[(rows["status"] == "ok") & np.isfinite(rows[column]) & (rows[column] > 0)]
-            sc = ax.scatter(
-                sub["h"],
-                sub["tau"],
-                c=sub[column],
-                norm=norm,
-                cmap="viridis",
-                s=70,
-                marker="s",
-                edgecolors="none",
-                zorder=3,
-            )
-            bad = rows[rows["status"] != "ok"]
-            if len(bad):
-                ax.scatter(
-                    bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2
+    try:
+        with plt.rc_context(STYLE):
+            squares = []
+            for ax, variant, ppc, rows in panels:
+                # every run of the panel, so that the axes frame them all; each map then shows its own
+                squares.append(
+                    ax.scatter(
+                        rows["h"], rows["tau"], c=np.ones(len(rows)), norm=LogNorm(vmin=0.5, vmax=2.0),
+                        cmap="viridis", s=70, marker="s", edgecolors="none", zorder=3,
+                    )
+                )  # fmt: skip
+                bad = rows[rows["status"] != "ok"]
+                if len(bad):
+                    ax.scatter(
+                        bad["h"], bad["tau"], s=28, marker="x", color="0.6", label="unstable / nonphysical", zorder=2
+                    )
+                _cfl_line(ax, df, cmax, boundary, ppc, variant)
+                _axes_labels(
+                    ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last
                 )
-            _cfl_line(ax, df, cmax, boundary, ppc, variant)
-            _axes_labels(ax, ppc == panels[0][2], ppc, df["h"].unique(), variant if named else None, variant == last)
-        _legend_below(fig, axes)
-        cb = fig.colorbar(sc, ax=list(axes), shrink=0.9, pad=0.02)
-        cb.set_label(column_label(column))
-        few_minor_ticks(cb.ax)
-        _title(fig, f"{title or scene.name}: {column_label(column)}", x=0.45)
-    save(fig, out_png, out_pdf, tight=False)
+            _legend_below(fig, axes)
+            cb = fig.colorbar(squares[-1], ax=list(axes), shrink=0.9, pad=0.02)
+            for column, png, pdf in zip(columns, out_pngs, out_pdfs):
+                good = df[(df["status"] == "ok") & np.isfinite(df[column]) & (df[column] > 0)]
+                vmin, vmax = (good[column].min(), good[column].max()) if len(good) else (1e-3, 1.0)
+                if vmin == vmax:
+                    vmin, vmax = vmin / 2, vmax * 2
+                norm = LogNorm(vmin=vmin, vmax=vmax)
+                for sq, (_, _, _, rows) in zip(squares, panels):
+                    sub = rows[(rows["status"] == "ok") & np.isfinite(rows[column]) & (rows[column] > 0)]
+                    sq.set_offsets(np.column_stack([sub["h"].to_numpy(float), sub["tau"].to_numpy(float)]))
+                    sq.set_array(sub[column].to_numpy(float))
+                    sq.set_norm(norm)
+                # the colour bar follows the new norm of the squares it was made from (matplotlib
+                # updates it), with its default ticks again
+                cb.set_label(column_label(column))
+                few_minor_ticks(cb.ax)
+                _title(fig, f"{title or scene.name}: {column_label(column)}", x=0.45)  # its one title, set anew
+                save(fig, png, pdf, tight=False, close=False)
+    finally:
+        plt.close(fig)
 
 
 def error_vs_runtime(metrics_csv, scene, columns, out_png, out_pdf=None, reference_seconds=None, title=None):

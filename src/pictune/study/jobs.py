@@ -184,8 +184,9 @@ def figures(smk):
     fig.stability_map(
         smk.input.metrics, scene, smk.output.stability, stability_pdf, boundary_csv=boundary_csv, title=title
     )
-    for column, png, pdf in zip(smk.params.columns, smk.output.maps, map_pdfs):
-        fig.accuracy_map(smk.input.metrics, scene, column, png, pdf, boundary_csv=boundary_csv, title=title)
+    fig.accuracy_maps(
+        smk.input.metrics, scene, smk.params.columns, smk.output.maps, map_pdfs, boundary_csv=boundary_csv, title=title
+    )
     ref_seconds = read(smk.input.reference).attrs["wall_seconds"] if "reference" in smk.input.keys() else None
     fig.error_vs_runtime(
         smk.input.metrics, scene, p.error_columns, smk.output.cost, cost_pdf, reference_seconds=ref_seconds, title=title

@@ -129,6 +129,18 @@ def expected_seconds(point: Point, cmax: float, length: float, t_end: float, lim
     return min(seconds, limits.get("max_wall_seconds", 900.0)) + EXPECTED_SECONDS_PER_RUN
 
 
+def expected_batch_seconds(plan: ScenePlan, batch_id: str) -> float:
+    """Expected seconds of a sweep batch's runs (:func:`expected_seconds` of each point)."""
+    cmax, length, t_end, _ = _speeds(plan)
+    return sum(expected_seconds(p, cmax, length, t_end, plan.limits) for p in plan.batches[batch_id])
+
+
+def expected_boundary_batch_seconds(plan: ScenePlan, batch_id: str) -> float:
+    """Expected seconds of a bisection job (:func:`expected_bisection_seconds` of each pair)."""
+    pairs = plan.boundary_pairs
+    return sum(expected_bisection_seconds(plan, pairs[i]) for i in plan.boundary_batches[batch_id])
+
+
 def point_mb(plan: ScenePlan, point: Point) -> float:
     """A run's arrays: its particles and its snapshots' fields, on a grid of (L / h)^D cells."""
     _, length, _, snapshots = _speeds(plan)
