@@ -395,7 +395,9 @@ def test_a_figure_saved_atomically_has_the_bytes_savefig_writes_in_place(tmp_pat
 
     fig = figure()
     bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
-    fig.savefig(tmp_path / "direct.png", metadata={"Software": None}, bbox_inches=bbox)
+    fig.savefig(
+        tmp_path / "direct.png", metadata={"Software": None}, bbox_inches=bbox, pil_kwargs=plots.PNG_COMPRESSION
+    )
     fig.savefig(tmp_path / "direct.pdf", metadata={"CreationDate": None, "Producer": None, "Creator": None},
                 bbox_inches=bbox)  # fmt: skip
     plt.close(fig)

@@ -75,6 +75,7 @@ def drawn(monkeypatch):
         kept.append(fig)
 
     monkeypatch.setattr(figures, "save", keep)
+    monkeypatch.setattr(figures.plots, "save_drawn_png", keep)  # the maps' PNGs from kept pixels
     return kept
 
 
@@ -155,9 +156,10 @@ def test_the_stability_map_marks_each_run_with_its_verdict(tmp_path, drawn):
 
 
 def test_maps_drawn_together_are_the_maps_drawn_one_by_one(tmp_path):
-    """accuracy_maps draws a table's panels once and each metric into them in turn: every map's PNG
-    is byte for byte the map accuracy_map draws alone (the second and third included, drawn over
-    the first), whatever the metric's range or the runs that have its value."""
+    """accuracy_maps draws a table's panels once and each metric into them in turn, over the kept
+    pixels of the panels: every map's PNG is byte for byte the map that a full draw of its own
+    figure gives (accuracy_map alone, with every panel drawn again), the second and third included,
+    whatever the metric's range or the runs that have its value."""
     import numpy as np
 
     from pictune.scenes import get_scene
@@ -172,5 +174,7 @@ def test_maps_drawn_together_are_the_maps_drawn_one_by_one(tmp_path):
     accuracy_maps(path, get_scene("paper"), columns, together, [False] * 3)
     for column, png in zip(columns, together):
         alone = tmp_path / f"alone-{column}.png"
-        accuracy_map(path, get_scene("paper"), column, alone, False)
+        accuracy_maps(path, get_scene("paper"), [column], [alone], [False], redraw_panels=True)
+        assert png.read_bytes() == alone.read_bytes(), column
+        accuracy_map(path, get_scene("paper"), column, alone, False)  # the map of one metric, kept pixels
         assert png.read_bytes() == alone.read_bytes(), column

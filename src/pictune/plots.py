@@ -53,6 +53,33 @@ PANELS = (("temperature", "$T = P/\\rho$"), ("density", "$\\rho$"), ("velocity",
 COLOURS = ("k", "tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 
+# zlib level 3 for PNGs: a 12-panel map (2227 x 1590 pixels) encodes in 0.086 s against 0.142 s at
+# PIL's default 6, and takes 247 against 217 kB (levels 1 and 2 are no faster; measured on a map of
+# the default study, 22 December).
+PNG_COMPRESSION = {"compress_level": 3}
+
+
+def save_drawn_png(fig, out_png) -> Path:
+    """Write the PNG of what ``fig``'s Agg canvas holds now, without drawing it again (a figure
+    redrawn in part, :func:`pictune.study.figures.accuracy_maps`): the bytes ``savefig`` writes
+    after its own full draw, if the canvas holds the same pixels; atomically, as :func:`save`."""
+    import matplotlib.image
+
+    png = {"format": "png", "origin": "upper", "dpi": fig.dpi, "metadata": {"Software": None}}
+    png["pil_kwargs"] = PNG_COMPRESSION
+    atomic_write(
+        Path(out_png), lambda tmp: matplotlib.image.imsave(tmp, fig.canvas.buffer_rgba(), **png), make_folder=True
+    )
+    return Path(out_png)
+
+
+def save_pdf(fig, out_pdf, bbox=None) -> Path:
+    """Write ``fig`` as a PDF without timestamps (cropped to ``bbox`` if given), atomically."""
+    pdf = {"format": "pdf", "metadata": {"CreationDate": None, "Producer": None, "Creator": None}}
+    atomic_write(Path(out_pdf), lambda tmp: fig.savefig(tmp, **pdf, bbox_inches=bbox), make_folder=True)
+    return Path(out_pdf)
+
+
 def save(fig, out_png, out_pdf=None, tight=True, close=True):
     """Write PNG and PDF without timestamps: the PDF next to the PNG unless given, none when
     ``out_pdf`` is False; each atomically (:func:`pictune.atomic.atomic_write`: a crash leaves the
@@ -68,12 +95,10 @@ def save(fig, out_png, out_pdf=None, tight=True, close=True):
             # out again for each), padded as savefig pads it.
             bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
         # the format given: the temporary file's name has no suffix to take it from
-        png = {"format": "png", "metadata": {"Software": None}, "bbox_inches": bbox}
+        png = {"format": "png", "metadata": {"Software": None}, "bbox_inches": bbox, "pil_kwargs": PNG_COMPRESSION}
         atomic_write(out_png, lambda tmp: fig.savefig(tmp, **png), make_folder=True)
         if out_pdf is not False:
-            out_pdf = Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf")
-            pdf = {"format": "pdf", "metadata": {"CreationDate": None, "Producer": None, "Creator": None}}
-            atomic_write(out_pdf, lambda tmp: fig.savefig(tmp, **pdf, bbox_inches=bbox), make_folder=True)
+            save_pdf(fig, Path(out_pdf) if out_pdf else out_png.with_suffix(".pdf"), bbox)
     finally:
         if close:
             plt.close(fig)

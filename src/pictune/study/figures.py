@@ -136,8 +136,8 @@ def _panels(df, width=3.2, height=2.8, colorbar=False):
 
 
 def _title(fig, text, x=0.5):
-    """The figure's title, in its top margin."""
-    fig.suptitle(text, x=x, y=1 - 0.12 / fig.get_figheight(), va="top")
+    """The figure's title, in its top margin (its Text, the same one each time)."""
+    return fig.suptitle(text, x=x, y=1 - 0.12 / fig.get_figheight(), va="top")
 
 
 def _cfl_line(ax, df, cmax, boundary=None, ppc=None, variant="pic"):
@@ -220,13 +220,21 @@ def accuracy_map(metrics_csv, scene, column, out_png, out_pdf=None, boundary_csv
     accuracy_maps(metrics_csv, scene, [column], [out_png], [out_pdf], boundary_csv=boundary_csv, title=title)
 
 
-def accuracy_maps(metrics_csv, scene, columns, out_pngs, out_pdfs=None, boundary_csv=None, title=None):
+def accuracy_maps(
+    metrics_csv, scene, columns, out_pngs, out_pdfs=None, boundary_csv=None, title=None, redraw_panels=False
+):
     """The accuracy map of each metric in ``columns``, to ``out_pngs`` (and ``out_pdfs``, as
     :func:`save`): one metric's error over (h, tau) for each ppc, log colour scale, failed runs
-    masked. The maps of one table share their panels, so these, their ticks, CFL lines and failed
-    runs are drawn once and each map changes only its squares, colour scale and title: the panels
-    and their ticks were most of a map's drawing time. Every map frames all runs of the table (the
-    axes' limits do not follow which runs have a value of that metric)."""
+    masked. Every map frames all runs of the table (the axes' limits do not follow which runs have
+    a value of that metric).
+
+    The maps of one table share their panels, so these are made once and each map changes only its
+    squares, colour scale and title. Their pixels are drawn once too: the panels, ticks, CFL lines,
+    failed runs and legend are drawn without the squares, colour bar and title, kept, and each PNG
+    is that picture with its own squares, colour bar and title drawn over it (they lie above
+    everything else, so the PNG is the one a full draw gives, byte for byte:
+    tests/test_figures.py). Ticks and panels were most of a map's drawing time. ``redraw_panels``:
+    draw every map in full instead (what the test compares with). PDFs are always drawn in full."""
     df = pd.read_csv(metrics_csv)
     for column in columns:
         if column not in df:
@@ -260,6 +268,16 @@ def accuracy_maps(metrics_csv, scene, columns, out_pngs, out_pdfs=None, boundary
                 )
             _legend_below(fig, axes)
             cb = fig.colorbar(squares[-1], ax=list(axes), shrink=0.9, pad=0.02)
+            heading = _title(fig, "", x=0.45)
+            changing = [*squares, cb.ax, heading]
+            background = None
+            if not redraw_panels:
+                for artist in changing:
+                    artist.set_visible(False)
+                fig.canvas.draw()
+                background = fig.canvas.copy_from_bbox(fig.bbox)
+                for artist in changing:
+                    artist.set_visible(True)
             for column, png, pdf in zip(columns, out_pngs, out_pdfs):
                 good = df[(df["status"] == "ok") & np.isfinite(df[column]) & (df[column] > 0)]
                 vmin, vmax = (good[column].min(), good[column].max()) if len(good) else (1e-3, 1.0)
@@ -276,7 +294,20 @@ def accuracy_maps(metrics_csv, scene, columns, out_pngs, out_pdfs=None, boundary
                 cb.set_label(column_label(column))
                 few_minor_ticks(cb.ax)
                 _title(fig, f"{title or scene.name}: {column_label(column)}", x=0.45)  # its one title, set anew
-                save(fig, png, pdf, tight=False, close=False)
+                if background is None:
+                    save(fig, png, pdf, tight=False, close=False)
+                    continue
+                fig.canvas.restore_region(background)
+                for ax, sq in zip(axes, squares):
+                    ax.draw_artist(sq)
+                fig.draw_artist(cb.ax)
+                fig.draw_artist(heading)
+                output.clear(Path(png))
+                plots.save_drawn_png(fig, png)
+                if pdf is not False:
+                    pdf = Path(pdf) if pdf else Path(png).with_suffix(".pdf")
+                    output.clear(pdf)
+                    plots.save_pdf(fig, pdf)
     finally:
         plt.close(fig)
 

@@ -105,8 +105,23 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
     markers = dict(zip(variants, [".", "s", "^", "D", "v", "x", "+", "*"] * 4))
     ncol = min(len(cols), 3)
     nrow = int(np.ceil(len(cols) / ncol))
+    handles = [plt.Line2D([], [], color=colours[h], label=f"h = {h:g}") for h in hs]
+    handles += [plt.Line2D([], [], color="k", ls=styles[p], label=f"ppc = {p}") for p in ppcs]
+    if len(variants) > 1:
+        handles += [plt.Line2D([], [], color="k", ls="", marker=markers[v], label=v) for v in variants]
+    legend_ncol = max(min(len(handles), 6), 1)
+    # fixed margins (inches), not tight_layout, which laid the figure out again and took a third of
+    # its time: the suptitle above, the y labels and ticks on the left, the x labels, ticks and the
+    # legend's rows below; room between panels for their own tick labels and y labels
+    left, right, top = 0.85, 0.2, 0.45
+    bottom = 0.55 + 0.2 * int(np.ceil(len(handles) / legend_ncol)) + 0.1
+    width, height = 3.2 * ncol + left + right, 2.6 * nrow + top + bottom
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False, sharex=True)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(width, height), squeeze=False, sharex=True)
+        fig.subplots_adjust(
+            left=left / width, right=1 - right / width, top=1 - top / height, bottom=bottom / height,
+            wspace=0.45, hspace=0.35,
+        )  # fmt: skip
         for ax, col in zip(axes.flat, cols):
             drawn = 0
             for (variant, h, ppc), sub in df.groupby(["variant", "h", "ppc"]):
@@ -121,13 +136,11 @@ def error_vs_tau_ratio(plan, metrics_csv, boundary_csv, out_png, out_pdf=None):
             ax.set_ylabel(col)
         for ax in axes.flat[len(cols) :]:
             ax.set_visible(False)
-        handles = [plt.Line2D([], [], color=colours[h], label=f"h = {h:g}") for h in hs]
-        handles += [plt.Line2D([], [], color="k", ls=styles[p], label=f"ppc = {p}") for p in ppcs]
-        if len(variants) > 1:
-            handles += [plt.Line2D([], [], color="k", ls="", marker=markers[v], label=v) for v in variants]
         fig.legend(
-            handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 6), frameon=False
+            handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.05 / height), ncol=legend_ncol, frameon=False
         )
-        fig.suptitle(f"{plan.name}: error against $\\tau / \\tau_{{max}}$ (stable runs; 1 = the stability boundary)")
-        fig.tight_layout()
-    save(fig, out_png, out_pdf)
+        fig.suptitle(
+            f"{plan.name}: error against $\\tau / \\tau_{{max}}$ (stable runs; 1 = the stability boundary)",
+            y=1 - 0.08 / height, va="top",
+        )  # fmt: skip
+    save(fig, out_png, out_pdf, tight=False)
