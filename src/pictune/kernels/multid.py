@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit, prange, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
+from .timestep import adaptive_tau, time_after
 
 _PAR = {"cache": True, "error_model": "numpy", "parallel": True}
 _FAST = {"cache": True, "error_model": "numpy"}
@@ -1062,14 +1063,12 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
         if t >= t_target:
             return OK, k, t, tau
         speed = max_signal_speed(rho, u, eps, gamma)
-        tau = courant * h / speed if speed > 0.0 else t_target - t
-        if t + tau >= t_target * (1.0 - 1e-14):
-            tau = t_target - t
+        tau = adaptive_tau(t, t_target, courant, h, speed)
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
                                counts, cells, fracs, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
         if completed:
-            t = t_target if tau == t_target - t else t + tau
+            t = time_after(t, tau, t_target)
         if code != OK:
             return code, k + completed, t, tau
     return OK, max_steps, t, tau

@@ -19,6 +19,7 @@ from numba import njit, uint64
 
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK  # noqa: F401 (re-exported)
 from .entropy import entropy_stage_two, grid_from_entropy
+from .timestep import adaptive_tau, time_after
 from .transfer import lagrangian_stage, lagrangian_stage3, stage_two  # noqa: F401 (the stages, also for callers)
 from .weights import _weights, _weights3, all_weights, particle_weights, particle_weights3  # noqa: F401 (re-exported)
 from .xpic import take_values
@@ -459,16 +460,14 @@ def advance_to(
         if t >= t_target:
             return OK, k, t, tau
         speed = max_signal_speed(rho, v, eps, gamma)
-        tau = courant * h / speed if speed > 0.0 else t_target - t
-        if t + tau >= t_target * (1.0 - 1e-14):
-            tau = t_target - t
+        tau = adaptive_tau(t, t_target, courant, h, speed)
         code, completed = step(
             x, m, up, qp, cell, frac, frac2, grad, push, rho, v, eps, area, vol, h, length, tau, gamma, sph,
             paper_gradient, alpha, internal, kernel, affine, e_ref, energy_tol, v_new, theta, mass, mom, etot,
             q_old, q_new, es, aux, entropy, shock_threshold, shock_width, xpic_order, drift, expansions, stats,
         )  # fmt: skip
         if completed:
-            t = t_target if tau == t_target - t else t + tau
+            t = time_after(t, tau, t_target)
         if code != OK:
             return code, k + completed, t, tau
     return OK, max_steps, t, tau
