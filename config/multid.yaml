@@ -5,19 +5,19 @@
 # the same sweep on the 1-D spherical grid (scene paper_1d), whose tuning each multi-D scene's
 # carry-over table runs on its grid (results/<scene>/carry_over.csv, pictune.study.carry_over):
 # does the 1-D tuning carry over?
-# Planned: 314 PIC runs (paper_rz 90 = 2 variants x 3 h x 5 sigma x 3 ppc, paper_3d 24 = 2 x 2 x 3
-# x 2, paper_1d 200 = 2 x 4 x 5 x 5) in 6 batch jobs, 66 bisections of tau_max (18 + 8 + 40
-# (variant, h, ppc)) in 12 bisection jobs, 3 Lagrangian reference runs (one per scene) and two
-# carry-over tables; 43 jobs in all.
+# Planned: 394 PIC runs (paper_rz 120 = 2 variants x 4 h x 5 sigma x 3 ppc, paper_3d 24 = 2 x 2 x 3
+# x 2, paper_1d 250 = 2 x 5 x 5 x 5) in 16 batch jobs, 82 bisections of tau_max (24 + 8 + 50
+# (variant, h, ppc)) in 20 bisection jobs, 3 Lagrangian reference runs (one per scene) and two
+# carry-over tables; 61 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x --configfile config/multid.yaml`
 # (jobs) and the points of pictune.study.plan.plan per scene; recount after changing a sweep.
 # A multi-D particle-step costs 12 (rz) and 18 (xyz) 1-D ones in the plan
-# (pictune.study.resources.MULTID_COST_RATIO). The sweep stops at 100 cells along each axis in
-# (r, z) (160,000 particles at ppc 16) and 25 in the octant (422,000 at ppc 27), so that the study
+# (pictune.study.resources.MULTID_COST_RATIO). The sweep stops at 200 cells along each axis in
+# (r, z) (640,000 particles at ppc 16) and 25 in the octant (422,000 at ppc 27), so that the study
 # runs on two cores in well under an hour (its time: docs/findings.md, "In more than one
-# dimension"); h = 0.005 in (r, z) (640,000 particles at ppc 16) and h = 0.025 in the octant
-# (1.7 million at ppc 27) take minutes a run: add them to the sweeps (and to paper_1d's) on a
-# cluster (profiles/slurm).
+# dimension"); h = 0.025 in the octant (1.7 million particles at ppc 27) takes a minute or more a
+# run: add it to the sweeps (and h = 0.0025 to paper_rz's and paper_1d's) on a cluster
+# (profiles/slurm).
 batch_seconds: 60
 figure_formats: [png]
 variants:
@@ -40,8 +40,9 @@ scenes:
     carry_over: {from: paper_1d}
     sweep:
       variants: [pic, entropy]
-      # From 25 to 100 cells along each axis.
-      h: [0.04, 0.02, 0.01]
+      # From 25 to 200 cells along each axis (h = 0.005: 640,000 particles at ppc 16, seconds a run
+      # since the multi-D step was made faster: docs/performance.md).
+      h: [0.04, 0.02, 0.01, 0.005]
       # Courant numbers on c0 = 5/3; the CFL limit of the initial state sits at sigma = 0.32 (the
       # hot spot's sound speed is 3.2 c0), and the 1-D boundary near it: the sweep crosses both.
       sigma: [0.1, 0.2, 0.3, 0.4, 0.6]
@@ -74,6 +75,6 @@ scenes:
     tuning: {enabled: true, reference_point: {h: 0.01, ppc: 4}}
     sweep:
       variants: [pic, entropy]
-      h: [0.05, 0.04, 0.02, 0.01]
+      h: [0.05, 0.04, 0.02, 0.01, 0.005]
       sigma: [0.1, 0.2, 0.3, 0.4, 0.6]
       ppc: [4, 8, 9, 16, 27]
