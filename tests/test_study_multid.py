@@ -221,3 +221,33 @@ def test_the_figures_job_pictures_each_variant_s_run_nearest_the_boundary(tiny_r
     df.assign(status="unstable").to_csv(csv, index=False)
     figures.multid_runs(csv, sp, None, [tmp_path / "none.png"], [False])
     assert (tmp_path / "none.png").stat().st_size > 0
+
+
+def test_the_front_page_picture_draws_a_multid_run_by_its_angle_average(tiny_rz, tmp_path, monkeypatch):
+    """The report's front-page picture (pictune.study.answer) of a multi-D scene: the recommended
+    run's profiles are its volume-weighted angle average at the reference's snapshot (the profile
+    its metrics read), beside the reference's; before, the picture read the run file as a 1-D run
+    and the headline job of config/multid.yaml failed (no field 'velocity' on an (r, z) grid)."""
+    import numpy as np
+
+    from pictune.results import profile, read
+    from pictune.run import run
+    from pictune.study import answer
+    from pictune.study.analysis import recommended_run
+    from pictune.views import angle_average
+
+    sp, df, _ = tiny_rz
+    csv = tmp_path / "metrics.csv"
+    df.to_csv(csv, index=False)
+    run(sp.scene(), "lagrangian", cells=200, out=tmp_path / "ref.nc")
+    kept = []
+    monkeypatch.setattr(answer, "save", lambda fig, *a, **k: kept.append(fig))
+    answer.answer_figure(sp, csv, None, tmp_path / "ref.nc", tmp_path / "answer.png")
+    (fig,) = kept
+    best, _ = recommended_run(sp, csv, None)
+    t = float(read(tmp_path / "ref.nc")["time"].values[-1])
+    x, f = profile(angle_average(read(best["run_file"])), t)
+    density_axes = fig.axes[1]  # the panels top to bottom: temperature, density, velocity, pressure
+    lines = {line.get_label(): line for line in density_axes.get_lines()}
+    drawn = lines["the recommended run (star), angle-averaged"]
+    assert np.array_equal(drawn.get_xdata(), x) and np.array_equal(drawn.get_ydata(), f["density"], equal_nan=True)

@@ -18,7 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import plots  # noqa: E402
+from ..grid import AXES  # noqa: E402
 from ..results import read  # noqa: E402
+from ..views import angle_average  # noqa: E402
 from .analysis import pareto_front, recommended_run, run_where, scored  # noqa: E402
 from .figures import save, variant_order  # noqa: E402
 from .model import ScenePlan  # noqa: E402
@@ -61,7 +63,11 @@ def answer_figure(plan: ScenePlan, metrics_csv, boundary_csv, reference_file, ou
             ax.tick_params(labelbottom=False)
         t = plots.snapshot_time(reference, t_end)
         labels = [f"reference ({reference.attrs.get('cells')} zones)", "the recommended run (star)"]
-        plots.draw_profiles(left, [reference, read(run["run_file"])], t, labels)
+        best = read(run["run_file"])
+        if best.attrs.get("geometry") in AXES:  # a multi-D run: its angle average, the profile its metrics read
+            best = angle_average(best)
+            labels[1] += ", angle-averaged"
+        plots.draw_profiles(left, [reference, best], t, labels)
         left[0].set_title(f"t = {t:g}", fontsize=8)
         front = fig.add_subplot(grid[:, 1])
         ok = df[np.isfinite(df["combined_error"]) & (df["combined_error"] > 0)]
