@@ -496,6 +496,10 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
     }
 
 
+# The default study's share of core time outside the solvers in run o (make bench from a fresh clone
+# of 5f70045, 15 December: 128 s wall, 80.6 s solving, 59 jobs), which issue 22 asks to halve.
+RUN_O_OUTSIDE_SOLVER_FRACTION = 0.685
+
 # Targets (docs/performance.md): ratios and costs measured side by side in one run.
 TARGETS = {
     "pic_ns_per_particle_step": ("<=", 6.0),
@@ -507,6 +511,8 @@ TARGETS = {
     "scaling_exponent_max": ("within", (0.9, 1.1)),
     "warm_start_seconds": ("<", 2.0),
     "study_outside_solver_fraction": ("<=", 0.15),
+    # issue 22: halve the share outside the solvers of run o (make bench at 5f70045: 0.685)
+    "study_outside_solver_vs_run_o": ("<=", 0.5),
     "core_utilisation": (">=", 0.85),
     "peak_memory_ratio": ("<", 4.0),
     # planning (benchmarks.plan): a 100,000-point study's dry run, the plan's growth with the points,
@@ -634,6 +640,8 @@ def main(argv=None):
             "warm_start_seconds": startup["warm_start_seconds"],
             "cold_start_seconds": startup["cold_start_seconds"],
             "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
+            "study_outside_solver_vs_run_o": study.get("study_outside_solver_fraction", float("nan"))
+            / RUN_O_OUTSIDE_SOLVER_FRACTION,
             "core_utilisation": study.get("core_utilisation", float("nan")),
             "plan_dry_run_seconds": planning.get("dry_run_seconds", float("nan")),
             "plan_exponent": planning.get("plan_exponent", float("nan")),

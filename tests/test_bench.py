@@ -45,6 +45,7 @@ def _bench():
         "cold_start_seconds": 9.5,
         "study": {"study_wall_seconds": 200.0, "study_solver_seconds": 150.0, "study_jobs": 81},
         "study_outside_solver_fraction": 0.625,
+        "study_outside_solver_vs_run_o": 0.625 / 0.685,
         "core_utilisation": 0.91,
         "batch_fixed_seconds": 1.75,
         "figure_seconds": float("nan"),
@@ -70,6 +71,7 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     assert "| PIC step, ns per particle-step (20000 cells, 32 ppc) | 5.75 | <= 6.0: met |" in text
     assert "middle half of its 11 rounds (spread over the cases' timing) | 5.5 to 6.25 |" in text
     assert "| share of core time outside the solvers | 0.625 | <= 0.15: **missed** |" in text
+    assert "| that share against run o's 0.685 (5f70045; issue 22: halve it) | 0.912 | <= 0.5: **missed** |" in text
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
     assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
