@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,3 +42,58 @@ def test_a_failed_jobs_log_holds_its_traceback(tmp_path):
     assert 'pictune/study/sweep.py", line' in log  # where it was raised
     # the job looked its plan up in the file the workflow wrote, rather than planning again
     assert "plan read from " in log and ".snakemake/pictune-plan/" in log
+
+
+def _signatures() -> dict:
+    """{kernel: compiled signatures} of every numba kernel of pictune.kernels."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import pictune.kernels
+
+    out = {}
+    for info in pkgutil.iter_modules(pictune.kernels.__path__):
+        mod = importlib.import_module(f"pictune.kernels.{info.name}")
+        for name, obj in vars(mod).items():
+            if isinstance(obj, CPUDispatcher):
+                out[f"{info.name}.{name}"] = len(obj.signatures)
+    return out
+
+
+@pytest.mark.parametrize(
+    "variant",
+    [
+        (("energy_carrier", "entropy"), ("flip_fraction", 0.5), ("kernel", "quadratic"), ("transfer", "blend")),
+        (("drift_correction", 1.0), ("energy_carrier", "entropy"), ("flip_fraction", 0.5), ("kernel", "quadratic"),
+         ("timestep", "adaptive"), ("transfer", "blend")),
+        (("transfer", "xpic"), ("xpic_order", 3)),
+    ],
+)  # fmt: skip
+def test_a_batch_s_warm_up_loads_every_kernel_its_variants_run(variant):
+    """pictune.run.warm_up with a batch's variants (pictune.study.jobs.batch) leaves nothing for the
+    runs to compile: a run of the variant afterwards adds no signature to any kernel, so its wall
+    time (the study's solver time, its wall-clock limit) holds no compiling. In a fresh process
+    (numba's dispatchers are per process)."""
+    import json
+
+    code = f"""
+import json, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from test_jobs import _signatures
+from pictune.run import run, warm_up
+from pictune.scenes import get_scene
+variant = {variant!r}
+warm_up(("pic",), "1d", [variant])
+before = _signatures()
+options = dict(variant)
+step = {{"courant": 0.3}} if options.get("timestep") == "adaptive" else {{"tau": 1e-3}}
+run(get_scene("paper", t_end=0.01, snapshots=[0.01]), "pic", h=0.02, ppc=4, **step, **options)
+after = _signatures()
+print(json.dumps({{k: (before.get(k, 0), v) for k, v in after.items() if v != before.get(k, 0)}}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    grown = json.loads(done.stdout.strip().splitlines()[-1])
+    assert grown == {}, f"compiled by the run after the warm-up: {grown}"

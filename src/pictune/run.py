@@ -111,15 +111,23 @@ def _run_multid(scene: Scene, resolved: dict, out) -> xr.Dataset:
     return ds
 
 
-def warm_up(methods=("pic", "lagrangian"), grid: str = "1d") -> None:
+def warm_up(methods=("pic", "lagrangian"), grid: str = "1d", variants=((),)) -> None:
     """Load (or compile) the kernels of ``methods`` with a tiny run, PIC's on ``grid`` ('1d', 'rz' or
-    'xyz': the multi-D kernels are others), so that the wall time recorded by the runs that follow,
-    and their wall-clock limit, measure the solver, not numba's cache loading (tenths of a second)
-    or, with a cold cache, its compiling (a minute and more for the multi-D kernels)."""
+    'xyz': the multi-D kernels are others) once for each of ``variants`` (PIC options as (key,
+    value) pairs: a variant's transfer, kernel, energy carrier or time step runs kernels, or kernel
+    specialisations, of its own), so that the wall time recorded by the runs that follow, and their
+    wall-clock limit, measure the solver, not numba's cache loading (tenths of a second) or, with a
+    cold cache, its compiling (a minute and more for the multi-D kernels)."""
     scene = get_scene("paper", t_end=1e-3, snapshots=[1e-3])
-    tiny = {"pic": {"h": 0.25, "tau": 1e-3, "ppc": 1}, "lagrangian": {"cells": 4}}
-    if grid != "1d":
-        tiny["pic"] = {"h": 0.25, "tau": 1e-3, "ppc": 2 ** len(grid), "grid": grid}
     for method in methods:
-        p = resolve(method, tiny[method])
-        (multid.solve if method == "pic" and grid != "1d" else SOLVERS[method])(scene, p)
+        if method != "pic":
+            SOLVERS[method](scene, resolve(method, {"cells": 4}))
+            continue
+        for variant in variants:
+            options = dict(variant)
+            tiny = {"h": 0.25, "ppc": 1 if grid == "1d" else 2 ** len(grid)}
+            tiny |= {"courant": 0.5} if options.get("timestep") == "adaptive" else {"tau": 1e-3}
+            if grid != "1d":
+                tiny["grid"] = grid
+            p = resolve("pic", {**options, **tiny})
+            (multid.solve if grid != "1d" else SOLVERS["pic"])(scene, p)

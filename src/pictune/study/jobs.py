@@ -123,10 +123,10 @@ def _pdf(paths):
     return paths[0] if len(paths) else False
 
 
-def warm_up(*methods, grid="1d"):
+def warm_up(*methods, grid="1d", variants=((),)):
     from ..run import warm_up as _warm_up
 
-    _warm_up(methods, grid)
+    _warm_up(methods, grid, variants)
 
 
 @_job
@@ -143,7 +143,9 @@ def batch(smk):
     from . import sweep
 
     p = _setup(smk)
-    warm_up("pic", grid=p.grid)
+    # the kernels of each variant the batch runs (so that run wall times hold no compiling)
+    variants = dict.fromkeys(q.variant for q in p.batches[smk.wildcards.batch])
+    warm_up("pic", grid=p.grid, variants=[p.extra_of(v) for v in variants])
     _ready("solve")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     # Under a scheduler the job's runtime and memory are hard limits: the batch stays within them
@@ -203,7 +205,8 @@ def boundary_batch(smk):
     from . import boundary
 
     p = _setup(smk)
-    warm_up("pic", grid=p.grid)
+    variants = dict.fromkeys(p.boundary_pairs[i].variant for i in p.boundary_batches[smk.wildcards.batch])
+    warm_up("pic", grid=p.grid, variants=[p.extra_of(v) for v in variants])
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     boundary.boundary_batch(p, p.boundary_batches[smk.wildcards.batch], smk.output.rows, smk.output.runs, ref)
 
