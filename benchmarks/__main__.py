@@ -319,13 +319,32 @@ def solver_seconds(results: Path) -> tuple[float, int]:
     return total, runs
 
 
+def warm_study_kernels(config) -> None:
+    """Load every kernel the study ``config`` runs into numba's cache: the reference's, and PIC's on
+    each scene's grid for each of its variants (:func:`pictune.run.warm_up`)."""
+    from pictune.run import warm_up
+    from pictune.study.configfile import load
+    from pictune.study.plan import plan
+    from pictune.study.schema import validate
+
+    with tempfile.TemporaryDirectory(prefix="pictune-plan-") as folder:
+        plans = plan(validate(load(config), root=ROOT), root=folder)
+    warm_up(("lagrangian",))
+    for p in plans.values():
+        warm_up(("pic",), p.grid, [p.extra_of(v) for v in p.variants])
+
+
 def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
     """The default study in a fresh folder (numba cache shared and warm): wall time, the sum of
     solver times (:func:`solver_seconds`), the share of the cores' time outside the solvers,
     1 - solver / (wall x cores), and core utilisation, sum of job times / (wall x cores), with
-    job times from Snakemake's benchmark files."""
+    job times from Snakemake's benchmark files. The kernels of every scene's grid and variants are
+    loaded (compiled, in a fresh clone) into the cache first, untimed: the study measures what its
+    jobs cost with a warm cache, and the cold cache is measured apart (:func:`bench_startup`);
+    before, a fresh clone's study compiled the multi-D kernels in one of its batches (35 to 39 s)."""
     import pandas as pd
 
+    warm_study_kernels(config)
     work = Path(tempfile.mkdtemp(prefix="pictune-study-"))
     failed = False
     try:
