@@ -129,6 +129,12 @@ def warm_up(*methods, grid="1d", variants=((),)):
     _warm_up(methods, grid, variants)
 
 
+def _warm_up_variants(p, variants):
+    """PIC's kernels on the scene's grid for each of ``variants`` (names, repeats allowed) that a
+    solver job runs, so that its runs' wall times hold no compiling."""
+    warm_up("pic", grid=p.grid, variants=[p.extra_of(v) for v in dict.fromkeys(variants)])
+
+
 @_job
 def reference(smk):
     from . import sweep
@@ -143,9 +149,7 @@ def batch(smk):
     from . import sweep
 
     p = _setup(smk)
-    # the kernels of each variant the batch runs (so that run wall times hold no compiling)
-    variants = dict.fromkeys(q.variant for q in p.batches[smk.wildcards.batch])
-    warm_up("pic", grid=p.grid, variants=[p.extra_of(v) for v in variants])
+    _warm_up_variants(p, (q.variant for q in p.batches[smk.wildcards.batch]))
     _ready("solve")
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     # Under a scheduler the job's runtime and memory are hard limits: the batch stays within them
@@ -205,8 +209,7 @@ def boundary_batch(smk):
     from . import boundary
 
     p = _setup(smk)
-    variants = dict.fromkeys(p.boundary_pairs[i].variant for i in p.boundary_batches[smk.wildcards.batch])
-    warm_up("pic", grid=p.grid, variants=[p.extra_of(v) for v in variants])
+    _warm_up_variants(p, (p.boundary_pairs[i].variant for i in p.boundary_batches[smk.wildcards.batch]))
     ref = smk.input.reference if "reference" in smk.input.keys() else None
     boundary.boundary_batch(p, p.boundary_batches[smk.wildcards.batch], smk.output.rows, smk.output.runs, ref)
 
