@@ -45,6 +45,72 @@ def test_a_uniform_gas_stays_uniform_and_at_rest(grid, h):
     assert np.abs(p / p[(0,) * p.ndim] - 1).max() < 1e-13
 
 
+def _stage_one_numpy(rho, u, eps, mu, phi, n, h, tau, gamma, paper_gradient, internal, kick):
+    """Stage one written out in numpy, axis by axis on the (n,) * D array of the grid (the docstring
+    of kernels.multid._stage_one): mirror ghosts for the pressure, zero face velocity on every
+    boundary plane, vacuum cells at rest with no energy."""
+    dims = u.shape[0]
+    shape = (n,) * dims
+    r, e = rho.reshape(shape), eps.reshape(shape)
+    p = (gamma - 1.0) * r * e
+    full = r > 0.0
+    un, th = np.empty((dims, *shape)), np.empty((dims, *shape))
+    div = np.zeros(shape)
+    for d in range(dims):
+        along = [1] * dims
+        along[d] = n
+        ph_l, ph_r, mu_d = phi[d, :-1].reshape(along), phi[d, 1:].reshape(along), mu[d].reshape(along)
+        pm = np.concatenate([np.take(p, [0], axis=d), np.take(p, range(n - 1), axis=d)], axis=d)
+        pp = np.concatenate([np.take(p, range(1, n), axis=d), np.take(p, [n - 1], axis=d)], axis=d)
+        grad = (pp - pm) / (2.0 * h) if paper_gradient else (ph_r * (pp - p) + ph_l * (p - pm)) / (2.0 * mu_d)
+        ud = u[d].reshape(shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vn = ud - tau * grad / r
+        un[d] = np.where(full, vn, 0.0)
+        th[d] = np.where(full, vn if kick else 0.5 * (ud + vn), 0.0)
+        zero = np.zeros_like(np.take(th[d], [0], axis=d))
+        inner = 0.5 * (np.take(th[d], range(n - 1), axis=d) + np.take(th[d], range(1, n), axis=d))
+        faces = np.concatenate([zero, inner, zero], axis=d)  # the face velocities, n + 1 along d
+        w_l, w_r = np.take(faces, range(n), axis=d), np.take(faces, range(1, n + 1), axis=d)
+        div += (ph_r * w_r - ph_l * w_l) / mu_d
+    e_new = np.where(full, e * (1.0 - tau * (gamma - 1.0) * div), 0.0)
+    k_new, k_old = (un**2).sum(axis=0), (u.reshape(dims, *shape) ** 2).sum(axis=0)
+    q_new = e_new if internal else e_new + 0.5 * k_new
+    q_old = e if internal else e + 0.5 * k_old
+    return un.reshape(dims, -1), th.reshape(dims, -1), q_new.ravel(), q_old.ravel()
+
+
+@pytest.mark.parametrize("grid", ["rz", "xyz"])
+@pytest.mark.parametrize("paper_gradient", [True, False])
+@pytest.mark.parametrize("internal, kick", [(False, False), (True, False), (False, True)])
+def test_stage_one_is_the_scheme_written_out_in_numpy(grid, paper_gradient, internal, kick):
+    """Stage one (row by row on contiguous planes, the boundary cells peeled off: the kernel's
+    docstring) against :func:`_stage_one_numpy` on a random grid with empty (vacuum) cells, on both
+    geometries' effective measures and face factors, serial and parallel: every column of the take
+    to round-off (1e-13 relative to the column's largest value; the two differ only in the order of
+    a few products, e.g. tau * grad / rho)."""
+    scene = get_scene("paper")
+    g = multid.mesh(scene, 1.0 / 12, grid, PPC[grid])
+    rng = np.random.default_rng(7)
+    cells = g.n**g.dims
+    rho = rng.uniform(0.5, 2.0, cells)
+    rho[rng.choice(cells, cells // 10, replace=False)] = 0.0
+    eps = np.where(rho > 0, rng.uniform(0.1, 3.0, cells), 0.0)
+    u = np.where(rho > 0, rng.normal(0.0, 0.3, (g.dims, cells)), 0.0)
+    tau = 2e-3
+    want = _stage_one_numpy(rho, u, eps, g.mu, g.phi, g.n, g.h, tau, scene.gamma, paper_gradient, internal, kick)
+    U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _, width = k.columns(g.dims)
+    for stage in (k.stage_one_serial, k.stage_one):
+        take = np.full((cells, width), np.nan)
+        code = stage(rho, u, eps, g.mu, g.phi, g.strides, g.n, g.h, tau, scene.gamma, paper_gradient, internal, take,
+                     kick)  # fmt: skip
+        assert code == k.OK
+        got = (take[:, U_NEW : U_NEW + g.dims].T, take[:, THETA : THETA + g.dims].T, take[:, Q_NEW], take[:, Q_OLD])
+        for a, b in zip(got, want):
+            assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+        assert np.array_equal(take[:, U_OLD : U_OLD + g.dims].T, u)
+
+
 @pytest.mark.parametrize("grid, h, ppc", [("rz", 0.05, PPC["rz"]), ("rz", 0.05, 16), ("xyz", 0.1, PPC["xyz"])])
 def test_mass_and_energy_are_kept_to_round_off(grid, h, ppc):
     """With the compatible gradient stage one keeps the total energy (the divergence and gradient are

@@ -57,7 +57,10 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
     move, the deposit after it: the caller moves and weighs them in between, see
     :func:`entropy_stage_two`). Take: the velocity (PIC, or a blend with the FLIP fraction alpha),
     the adiabat's increment I[a_new - a_old] and the shadow energy I[e_new] (to es[p - lo]), the
-    moving velocity to push[p - lo]; cell values read once per run of particles sharing a cell."""
+    moving velocity to push[p - lo]; cell values read once per run of particles sharing a cell.
+    (A take segment by segment, a vector loop per run of particles sharing a cell as PIC's, made
+    the step at 20,000 cells and ppc 32 1.1 times as long: a /tmp script timing the kernels
+    before and after in one process.)"""
     n = v_new.shape[0]
     beta = 1.0 - alpha
     last = -1
@@ -65,7 +68,8 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
     gc = g0 = g1 = r0 = r1 = 0.0
     on = False
     shocked = False
-    for p in range(uint64(lo), uint64(hi)):
+    o = uint64(lo)
+    for p in range(o, uint64(hi)):
         k = cell[p]
         if k != last:
             k2 = min(k + 1, n - 1)
@@ -87,12 +91,12 @@ def _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_o
         up[p] = vp
         if shocked:  # dA is exactly 0 outside the flagged cells: A kept bit for bit without the add
             ap[p] += wl * da0 + wr * da1
-        es[p - lo] = wl * en0 + wr * en1
-        push[p - lo] = wl * t0 + wr * t1
+        es[p - o] = wl * en0 + wr * en1
+        push[p - o] = wl * t0 + wr * t1
         if on:
             rp = wl * r0 + wr * r1
             if rp > 0.0:
-                push[p - lo] -= drift * tau * (gc - (wl * g0 + wr * g1)) / rp
+                push[p - o] -= drift * tau * (gc - (wl * g0 + wr * g1)) / rp
 
 
 @njit(**_SUMS)
@@ -100,13 +104,17 @@ def _sums2(m, up, ap, frac, es, lo, hi, off):
     """The deposit of one segment (particles lo to hi - 1, sharing a cell pair) with two-cell
     weights: mass, momentum, m A and the shadow energy, left and right (eight scalar sums, so that
     the loop vectorises; es of particle p at es[p - off])."""
+    # an unsigned offset: with es[p - off] (p unsigned, off signed, so a signed index that numba
+    # wraps if negative) the deposit took 4.1 against 2.6 ns a particle (a /tmp script, 20000
+    # cells, ppc 32)
+    o = uint64(off)
     ml = mr = pl = pr = al = ar = el = er = 0.0
     for p in range(uint64(lo), uint64(hi)):
         a = m[p] * frac[p]
         b = m[p] - a
         u = up[p]
         w = ap[p]
-        e = es[p - off]
+        e = es[p - o]
         ml += a
         mr += b
         pl += a * u
@@ -162,7 +170,8 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
     ga = gb = 0.0
     on = False
     shocked = False
-    for p in range(uint64(lo), uint64(hi)):
+    o = uint64(lo)
+    for p in range(o, uint64(hi)):
         k = cell[p]
         if k != last:
             k1 = min(k + 1, n - 1)
@@ -190,14 +199,14 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
         up[p] = vp
         if shocked:
             ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
-        es[p - lo] = w0 * en[0] + w1 * en[1] + w2 * en[2]
-        push[p - lo] = w0 * th[0] + w1 * th[1] + w2 * th[2]
+        es[p - o] = w0 * en[0] + w1 * en[1] + w2 * en[2]
+        push[p - o] = w0 * th[0] + w1 * th[1] + w2 * th[2]
         if on:
             rp = w0 * ro[0] + w1 * ro[1] + w2 * ro[2]
             if rp > 0.0:
                 # xi = w2 - w0, the planar B-spline's offset from the middle cell's centre
                 gc = ga + (w2 - w0) * gb
-                push[p - lo] -= drift * tau * (gc - (w0 * gw[0] + w1 * gw[1] + w2 * gw[2])) / rp
+                push[p - o] -= drift * tau * (gc - (w0 * gw[0] + w1 * gw[1] + w2 * gw[2])) / rp
 
 
 @njit(cache=True, inline="always")
@@ -215,6 +224,7 @@ def _add3(k, n, s, mass, mom, atot, etot):
 def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
     """:func:`_sums2` with three-cell weights: twelve scalar sums (the cell triple's mass,
     momentum, m A and shadow energy)."""
+    o = uint64(off)  # unsigned, as in _sums2
     m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
     for p in range(uint64(lo), uint64(hi)):
         w0 = m[p] * frac[p]
@@ -222,7 +232,7 @@ def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
         w2 = m[p] - w0 - w1
         u = up[p]
         a = ap[p]
-        e = es[p - off]
+        e = es[p - o]
         m0 += w0
         m1 += w1
         m2 += w2

@@ -74,14 +74,8 @@ def axis_weight(x, h, inv_h, length, n, cyl):
 def columns(dims):
     """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, width) of the ``take`` array for ``dims`` axes
     (SHADOW: the entropy carrier's |u^{n+1}|^2 / 2, whose deposit measures the kinetic energy the
-    velocity transfer removes; the last column, :func:`press_column`, is stage one's pressure)."""
-    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 4
-
-
-@njit(cache=True, inline="always")
-def press_column(dims):
-    """The column of ``take`` where stage one keeps each cell's pressure while it works."""
-    return 3 * dims + 3
+    velocity transfer removes)."""
+    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 3
 
 
 @njit(**_PAR)
@@ -113,75 +107,159 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
     (q = eps + |u|^2 / 2, or eps with ``internal``) and u^n. With ``kick`` (the entropy carrier:
     particles move with the new velocity, kick then drift) the THETA columns hold u^{n+1}.
 
+    Row by row (the cells that differ in the last, fastest axis only), and in a row axis by axis,
+    on contiguous planes of the pressure, the new and the time-centred velocity and the divergence
+    (allocated per call), so that the loops over a row vectorise: along the last axis the first
+    and last cells are peeled off, across it the row's index on the axis is one number and the
+    mirror ghost is an offset of 0. The take's rows are written at the end, a cell's columns
+    together. Before, the same sums read the pressure and theta from the take's columns (a stride
+    of a take row apart) with the boundary tests in every cell: 14.2 against 11.3 ns a cell now, on
+    the (r, z) grid at n = 200 with one thread (a /tmp script timing both in one process, which
+    also found the takes of both the same bit for bit in both geometries, with either gradient and
+    carrier; ``tests/test_multid.py`` checks them against the scheme in numpy). At that size the
+    stage is bound by the traffic of its planes and the take (about 160 bytes a cell, read or
+    written more than once) from the third-level cache. Four parallel loops (the pressure, the
+    velocities, the energy, the take), each one synchronisation of the threads.
+
     Returns OK, NEGATIVE_ENERGY or NONFINITE.
     """
     cells = rho.shape[0]
     dims = u.shape[0]
     rows = cells // n
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
-    P = press_column(dims)
     g1 = gamma - 1.0
     inv_2h = 1.0 / (2.0 * h)
+    press = np.empty(cells)
+    un = np.empty((dims, cells))
+    th = np.empty((dims, cells))
+    div = np.empty(cells)
     for c in prange(cells):
-        take[c, P] = g1 * rho[c] * eps[c]
-    # row by row, and in a row axis by axis: a cell's index on the axis from its row's (no per-cell
-    # division), and no loop over the axes inside the cell loop (together 1.6 times faster than a
-    # cell loop with the axes inside, 19 against 29 to 33 ns a cell on the (r, z) grid at n = 200; a
-    # /tmp script); three parallel loops (the pressure, the velocities, the energy), each one
-    # synchronisation of the threads
+        press[c] = g1 * rho[c] * eps[c]
     for row in prange(rows):
         i0, i1 = _row_indices(row, n, dims)
+        base = np.int64(row) * n  # prange's index may be unsigned (see _row_indices)
         for d in range(dims):
-            s = strides[d]
-            for j in range(n):
-                c = row * n + j
-                i = _axis_index(d, dims, i0, i1, j)
-                pc = take[c, P]
-                pm = take[c - s, P] if i > 0 else pc
-                pp = take[c + s, P] if i < n - 1 else pc
-                if paper_gradient:
-                    grad = (pp - pm) * inv_2h
-                else:
-                    grad = (phi[d, i + 1] * (pp - pc) + phi[d, i] * (pc - pm)) / (2.0 * mu[d, i])
-                ud = u[d, c]
-                vn = ud - tau * grad / rho[c]
-                full = rho[c] > 0.0
-                take[c, U_NEW + d] = vn if full else 0.0
-                take[c, THETA + d] = (vn if kick else 0.5 * (ud + vn)) if full else 0.0
-                take[c, U_OLD + d] = ud
+            if d == dims - 1:
+                _velocities_along(press, rho, u[d], un[d], th[d], phi[d], mu[d], base, n, tau, inv_2h,
+                                  paper_gradient, kick)  # fmt: skip
+            else:
+                i = i0 if d == 0 else i1
+                s = strides[d]
+                _velocities_across(press, rho, u[d], un[d], th[d], phi[d, i], phi[d, i + 1], mu[d, i], base, n,
+                                   s if i > 0 else 0, s if i < n - 1 else 0, tau, inv_2h, paper_gradient,
+                                   kick)  # fmt: skip
     negative = 0
     nonfinite = 0
     for row in prange(rows):
         i0, i1 = _row_indices(row, n, dims)
+        base = np.int64(row) * n  # prange's index may be unsigned (see _row_indices)
         for j in range(n):
-            take[row * n + j, Q_NEW] = 0.0  # the divergence's sum over the axes
+            div[base + j] = 0.0  # the divergence's sum over the axes
         for d in range(dims):
-            s = strides[d]
-            for j in range(n):
-                c = row * n + j
-                i = _axis_index(d, dims, i0, i1, j)
-                th = take[c, THETA + d]
-                wl = 0.5 * (take[c - s, THETA + d] + th) if i > 0 else 0.0
-                wr = 0.5 * (th + take[c + s, THETA + d]) if i < n - 1 else 0.0
-                take[c, Q_NEW] += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+            if d == dims - 1:
+                _divergence_along(th[d], phi[d], mu[d], div, base, n)
+            else:
+                i = i0 if d == 0 else i1
+                s = strides[d]
+                _divergence_across(th[d], phi[d, i], phi[d, i + 1], mu[d, i], div, base, n, s if i > 0 else 0,
+                                   s if i < n - 1 else 0, i > 0, i < n - 1)  # fmt: skip
         for j in range(n):
-            c = row * n + j
-            div = take[c, Q_NEW]
+            c = base + j
             k_old = 0.0
             k_new = 0.0
             for d in range(dims):
                 k_old += u[d, c] * u[d, c]
-                k_new += take[c, U_NEW + d] * take[c, U_NEW + d]
-            e = eps[c] * (1.0 - tau * g1 * div)
+                k_new += un[d, c] * un[d, c]
+            e = eps[c] * (1.0 - tau * g1 * div[c])
             e = e if rho[c] > 0.0 else 0.0
             finite = np.isfinite(e) & np.isfinite(k_new)
             nonfinite += 0 if finite else 1
             negative += 1 if finite & (e < 0.0) else 0
-            take[c, Q_NEW] = e if internal else e + 0.5 * k_new
-            take[c, Q_OLD] = eps[c] if internal else eps[c] + 0.5 * k_old
+            div[c] = e if internal else e + 0.5 * k_new  # the carried energy after the stage
+            press[c] = eps[c] if internal else eps[c] + 0.5 * k_old  # and before it
+    for c in prange(cells):
+        for d in range(dims):
+            take[c, U_NEW + d] = un[d, c]
+            take[c, THETA + d] = th[d, c]
+            take[c, U_OLD + d] = u[d, c]
+        take[c, Q_NEW] = div[c]
+        take[c, Q_OLD] = press[c]
     if nonfinite:
         return NONFINITE
     return NEGATIVE_ENERGY if negative else OK
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _new_velocity(pm, pc, pp, phl, phr, mui, inv_2h, rho_c, ud, tau, paper_gradient, kick):
+    """Stage one's new and time-centred velocity along one axis in a cell, from the pressures of its
+    neighbours (pm, pp; the mirror ghost is the cell's own) and its own (pc), the axis's face
+    factors and measure (an empty, vacuum cell keeps u = 0)."""
+    if paper_gradient:
+        grad = (pp - pm) * inv_2h
+    else:
+        grad = (phr * (pp - pc) + phl * (pc - pm)) / (2.0 * mui)
+    vn = ud - tau * grad / rho_c
+    full = rho_c > 0.0
+    return (vn if full else 0.0), ((vn if kick else 0.5 * (ud + vn)) if full else 0.0)
+
+
+@njit(**_FAST, inline="always")
+def _velocities_along(press, rho, ud, un, th, ph, mud, base, n, tau, inv_2h, paper_gradient, kick):
+    """:func:`_new_velocity` along the last axis for the cells base to base + n - 1 of one row (the
+    first and last peeled off, the interior a loop without branches)."""
+    c = base
+    pc = press[c]
+    un[c], th[c] = _new_velocity(pc, pc, press[c + 1] if n > 1 else pc, ph[0], ph[1], mud[0], inv_2h, rho[c], ud[c],
+                                 tau, paper_gradient, kick)  # fmt: skip
+    for j in range(uint64(1), uint64(n - 1)):
+        c = uint64(base) + j
+        un[c], th[c] = _new_velocity(press[c - uint64(1)], press[c], press[c + uint64(1)], ph[j], ph[j + uint64(1)],
+                                     mud[j], inv_2h, rho[c], ud[c], tau, paper_gradient, kick)  # fmt: skip
+    if n > 1:
+        c = base + n - 1
+        pc = press[c]
+        un[c], th[c] = _new_velocity(press[c - 1], pc, pc, ph[n - 1], ph[n], mud[n - 1], inv_2h, rho[c], ud[c], tau,
+                                     paper_gradient, kick)  # fmt: skip
+
+
+@njit(**_FAST, inline="always")
+def _velocities_across(press, rho, ud, un, th, phl, phr, mui, base, n, om, op, tau, inv_2h, paper_gradient, kick):
+    """:func:`_new_velocity` along an axis across the row (the row's index on it one number, so its
+    face factors and measure are too) for the cells base to base + n - 1: the neighbours at
+    offsets -om and +op (0 on a boundary plane: the mirror ghost)."""
+    for j in range(uint64(n)):
+        c = uint64(base) + j
+        un[c], th[c] = _new_velocity(press[c - uint64(om)], press[c], press[c + uint64(op)], phl, phr, mui, inv_2h,
+                                     rho[c], ud[c], tau, paper_gradient, kick)  # fmt: skip
+
+
+@njit(**_FAST, inline="always")
+def _divergence_along(th, ph, mud, div, base, n):
+    """The last axis's term of the divergence of theta in the cells base to base + n - 1 (face
+    velocity zero on the boundary planes), added to ``div``."""
+    c = base
+    wr = 0.5 * (th[c] + th[c + 1]) if n > 1 else 0.0
+    div[c] += (ph[1] * wr - ph[0] * 0.0) / mud[0]
+    for j in range(uint64(1), uint64(n - 1)):
+        c = uint64(base) + j
+        wl = 0.5 * (th[c - uint64(1)] + th[c])
+        wr = 0.5 * (th[c] + th[c + uint64(1)])
+        div[c] += (ph[j + uint64(1)] * wr - ph[j] * wl) / mud[j]
+    if n > 1:
+        c = base + n - 1
+        wl = 0.5 * (th[c - 1] + th[c])
+        div[c] += (ph[n] * 0.0 - ph[n - 1] * wl) / mud[n - 1]
+
+
+@njit(**_FAST, inline="always")
+def _divergence_across(th, phl, phr, mui, div, base, n, om, op, has_left, has_right):
+    """An axis's term across the row (as :func:`_velocities_across`; the face velocity zero on a
+    boundary plane: ``has_left``, ``has_right``)."""
+    for j in range(uint64(n)):
+        c = uint64(base) + j
+        wl = 0.5 * (th[c - uint64(om)] + th[c]) if has_left else 0.0
+        wr = 0.5 * (th[c] + th[c + uint64(op)]) if has_right else 0.0
+        div[c] += (phr * wr - phl * wl) / mui
 
 
 @njit(**_FAST, inline="always")
@@ -267,8 +345,9 @@ def _weigh(x, lo, hi, h, length, n, cyl, k, f):
     hi - 1 at their coordinates ``x`` into the block arrays ``k`` and ``f`` (particle p at p - lo):
     a loop the compiler vectorises."""
     inv_h = 1.0 / h
-    for p in range(uint64(lo), uint64(hi)):
-        k[p - lo], f[p - lo] = axis_weight(x[p], h, inv_h, length, n, cyl)
+    o = uint64(lo)  # unsigned offsets: a signed p - lo is an index numba checks for wraparound
+    for p in range(o, uint64(hi)):
+        k[p - o], f[p - o] = axis_weight(x[p], h, inv_h, length, n, cyl)
 
 
 @njit(**_FAST)
@@ -276,8 +355,9 @@ def _move(x, push, lo, hi, tau, length):
     """Move the coordinates ``x`` of particles lo to hi - 1 by tau push (particle p's at push[p - lo]),
     reflected (:func:`_reflect`); returns the count of escapes."""
     escaped = 0
-    for p in range(uint64(lo), uint64(hi)):
-        xn, e = _reflect(x[p], push[p - lo], tau, length)
+    o = uint64(lo)
+    for p in range(o, uint64(hi)):
+        xn, e = _reflect(x[p], push[p - o], tau, length)
         x[p] = xn
         escaped += e
     return escaped
@@ -300,8 +380,9 @@ def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entrop
     sh0 = sh1 = sh2 = sh3 = 0.0
     vz0 = vz1 = vz2 = vz3 = vr0 = vr1 = vr2 = vr3 = tz0 = tz1 = tz2 = tz3 = tr0 = tr1 = tr2 = tr3 = 0.0
     qn0 = qn1 = qn2 = qn3 = oz0 = oz1 = oz2 = oz3 = or0 = or1 = or2 = or3 = oq0 = oq1 = oq2 = oq3 = 0.0
-    for p in range(lo, hi):
-        b = p - lo
+    o = uint64(lo)
+    for p in range(o, uint64(hi)):
+        b = p - o
         k0 = k0s[b]
         k1 = k1s[b]
         key = k0 * n + k1
@@ -405,8 +486,9 @@ def _deposit_segments_rz(m, us, qp, keys, a, lo, hi, k0s, f0s, k1s, f1s, es, ent
     """The deposit of a block's particles lo to hi - 1 (kernels at their new positions in the block
     arrays) segment by segment of particles whose kernels cover the same four cells
     (:func:`_sums_rz`), their keys into ``keys``."""
-    for p in range(lo, hi):
-        keys[p] = k0s[p - lo] * n + k1s[p - lo]
+    o = uint64(lo)
+    for j in range(o, uint64(hi)):
+        keys[j] = k0s[j - o] * n + k1s[j - o]
     u0 = us[0]
     u1 = us[1]
     p = lo
@@ -475,8 +557,9 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
         if segments:
             _deposit_segments_rz(m, us, qp, keys, a, blo, bhi, k0s, f0s, k1s, f1s, es, entropy, n)
             continue
-        for p in range(blo, bhi):
-            b = p - blo
+        bo = uint64(blo)
+        for p in range(bo, uint64(bhi)):
+            b = p - bo
             k0 = k0s[b]
             k1 = k1s[b]
             key = k0 * n + k1
