@@ -230,7 +230,9 @@ def _preload() -> None:
         import matplotlib
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot  # noqa: F401
+        import matplotlib.pyplot
+
+        _draw_once(matplotlib.pyplot)
     if "xarray" in sys.modules:
         import xarray
 
@@ -239,6 +241,25 @@ def _preload() -> None:
         import numba
 
         numba.njit(lambda x: x + 1)(1)  # numba's compiler and its type registries, set up once
+
+
+def _draw_once(plt) -> None:
+    """Draw and save one small figure with what the study's figures use (text, mathtext, a log
+    axis, a colour bar, a legend), so that the font cache, the fonts and the mathtext parser are
+    loaded once in the server and every fork inherits them: the first map of a figure job then
+    took 0.14 against 0.21 to 0.26 s (a /tmp script drawing a scene's stability map in a fresh
+    process with and without this first)."""
+    import io
+
+    fig, ax = plt.subplots(figsize=(2, 2))
+    mesh = ax.pcolormesh([[0.0, 1.0], [2.0, 3.0]])
+    fig.colorbar(mesh, ax=ax)
+    ax.plot([1, 2], [1, 2], "o-", label="a")
+    ax.set_xscale("log")
+    ax.set_title(r"$\sigma$, $h$")
+    ax.legend()
+    fig.savefig(io.BytesIO(), format="png")
+    plt.close(fig)
 
 
 def _alive(pid: int) -> bool:
