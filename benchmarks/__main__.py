@@ -396,6 +396,7 @@ def bench_study(cores=2, config=ROOT / "config" / "config.yaml"):
             "study_jobs": njobs,
             "cores": cores,
             "study_outside_solver_fraction": 1.0 - solver / (wall * cores),
+            "study_outside_core_seconds": wall * cores - solver,
             "core_utilisation": jobs / (wall * cores),
         }
     finally:
@@ -515,9 +516,13 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
     }
 
 
-# The default study's share of core time outside the solvers in run o (make bench from a fresh clone
-# of 5f70045, 15 December: 128 s wall, 80.6 s solving, 59 jobs), which issue 22 asks to halve.
-RUN_O_OUTSIDE_SOLVER_FRACTION = 0.685
+# The default study's core time outside the solvers in run o (make bench from a fresh clone of
+# 5f70045, 15 December: 128 s wall on 2 cores, 80.6 s solving, 59 jobs: 2 x 128 - 80.6 = 175.4 s, a
+# share of 0.685), which issue 22 asks to halve. Against the core time, not the share: the share
+# rises when the solvers run faster (a fast hour of the machine, or a faster kernel) with the same
+# overhead (24 December: 117.9 s wall, 130.2 s solving, share 0.448; run t: 148 s, 190 s, 0.357;
+# outside the solvers 105.6 and 106 s both).
+RUN_O_OUTSIDE_SOLVER_CORE_SECONDS = 2 * 128.0 - 80.6
 
 # Targets (docs/performance.md): ratios and costs measured side by side in one run.
 TARGETS = {
@@ -530,8 +535,8 @@ TARGETS = {
     "scaling_exponent_max": ("within", (0.9, 1.1)),
     "warm_start_seconds": ("<", 2.0),
     "study_outside_solver_fraction": ("<=", 0.15),
-    # issue 22: halve the share outside the solvers of run o (make bench at 5f70045: 0.685)
-    "study_outside_solver_vs_run_o": ("<=", 0.5),
+    # issue 22: halve the core time outside the solvers of run o (make bench at 5f70045: 175.4 s)
+    "study_outside_core_seconds_vs_run_o": ("<=", 0.5),
     "core_utilisation": (">=", 0.85),
     "peak_memory_ratio": ("<", 4.0),
     # planning (benchmarks.plan): a 100,000-point study's dry run, the plan's growth with the points,
@@ -659,8 +664,9 @@ def main(argv=None):
             "warm_start_seconds": startup["warm_start_seconds"],
             "cold_start_seconds": startup["cold_start_seconds"],
             "study_outside_solver_fraction": study.get("study_outside_solver_fraction", float("nan")),
-            "study_outside_solver_vs_run_o": study.get("study_outside_solver_fraction", float("nan"))
-            / RUN_O_OUTSIDE_SOLVER_FRACTION,
+            "study_outside_core_seconds": study.get("study_outside_core_seconds", float("nan")),
+            "study_outside_core_seconds_vs_run_o": study.get("study_outside_core_seconds", float("nan"))
+            / RUN_O_OUTSIDE_SOLVER_CORE_SECONDS,
             "core_utilisation": study.get("core_utilisation", float("nan")),
             "plan_dry_run_seconds": planning.get("dry_run_seconds", float("nan")),
             "plan_exponent": planning.get("plan_exponent", float("nan")),

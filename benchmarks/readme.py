@@ -72,9 +72,11 @@ def render(bench: dict) -> str:
          f"{study.get('study_jobs', 'not measured')}", ""),
         ("share of core time outside the solvers", _num(bench["study_outside_solver_fraction"]),
          _target(bench, "study_outside_solver_fraction")),
-        ("that share against run o's 0.685 (5f70045; issue 22: halve it)",
-         _num(bench.get("study_outside_solver_vs_run_o", float("nan"))),
-         _target(bench, "study_outside_solver_vs_run_o")),
+        ("core time outside the solvers, wall x cores - solver time (s), against run o's 175.4 (5f70045; issue "
+         "22: halve it)",
+         f"{_num(bench.get('study_outside_core_seconds', float('nan')))}, "
+         f"{_num(bench.get('study_outside_core_seconds_vs_run_o', float('nan')))}",
+         _target(bench, "study_outside_core_seconds_vs_run_o")),
         ("core utilisation", _num(bench["core_utilisation"]), _target(bench, "core_utilisation")),
         ("fixed cost of a batch job, process start to first solve (s, median)", _num(bench["batch_fixed_seconds"]),
          ""),

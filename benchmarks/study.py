@@ -35,7 +35,8 @@ def main(argv=None) -> dict:
     print(
         f"{config}: {result['study_jobs']} jobs in {result['study_wall_seconds']:.1f} s on {args.cores} cores, "
         f"{result['study_solver_seconds']:.1f} s solving; outside the solvers "
-        f"{result['study_outside_solver_fraction']:.3f} of the cores' time, utilisation "
+        f"{result['study_outside_solver_fraction']:.3f} of the cores' time "
+        f"({result['study_outside_core_seconds']:.1f} core-seconds), utilisation "
         f"{result['core_utilisation']:.3f} (written to {out})"
     )
     return result

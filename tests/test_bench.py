@@ -45,7 +45,8 @@ def _bench():
         "cold_start_seconds": 9.5,
         "study": {"study_wall_seconds": 200.0, "study_solver_seconds": 150.0, "study_jobs": 81},
         "study_outside_solver_fraction": 0.625,
-        "study_outside_solver_vs_run_o": 0.625 / 0.685,
+        "study_outside_core_seconds": 150.0,
+        "study_outside_core_seconds_vs_run_o": 150.0 / 175.4,
         "core_utilisation": 0.91,
         "batch_fixed_seconds": 1.75,
         "figure_seconds": float("nan"),
@@ -71,7 +72,10 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     assert "| PIC step, ns per particle-step (20000 cells, 32 ppc) | 5.75 | <= 6.0: met |" in text
     assert "middle half of its 11 rounds (spread over the cases' timing) | 5.5 to 6.25 |" in text
     assert "| share of core time outside the solvers | 0.625 | <= 0.15: **missed** |" in text
-    assert "| that share against run o's 0.685 (5f70045; issue 22: halve it) | 0.912 | <= 0.5: **missed** |" in text
+    assert (
+        "| core time outside the solvers, wall x cores - solver time (s), against run o's 175.4 (5f70045; issue 22: "
+        "halve it) | 150, 0.855 | <= 0.5: **missed** |" in text
+    )
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
     assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
@@ -176,6 +180,7 @@ def test_the_study_bench_writes_what_it_measured(tmp_path, monkeypatch, capsys):
         "study_wall_seconds": 12.5,
         "study_solver_seconds": 20.0,
         "study_outside_solver_fraction": 0.2,
+        "study_outside_core_seconds": 5.0,
         "core_utilisation": 0.9,
     }
     calls = []
@@ -186,7 +191,7 @@ def test_the_study_bench_writes_what_it_measured(tmp_path, monkeypatch, capsys):
     assert calls == [(1, config.resolve())]
     written = json.loads(out.read_text())
     assert written["config"] == str(config) and written["study_outside_solver_fraction"] == 0.2
-    assert "0.200 of the cores' time" in capsys.readouterr().out
+    assert "0.200 of the cores' time (5.0 core-seconds)" in capsys.readouterr().out
 
 
 def test_the_study_s_solver_time_counts_every_run_file_once(tmp_path):
