@@ -236,3 +236,32 @@ def test_outside_snakemake_a_job_runs_in_its_own_process(tmp_path):
     """No Snakemake process above this one (a test, or a job script run by hand): not served."""
     assert jobserver.delegate("testjobs", "record", {"out": str(tmp_path / "x")}) is None
     assert not (tmp_path / "x").exists()
+
+
+def test_a_server_serves_only_the_package_sources_it_loaded(tmp_path, monkeypatch):
+    """The server imports every module of the package (jobserver._preload_package), so its address
+    holds a hash of all their sources: an edit of any module, or the same sources in another
+    folder, gives another address, and the next job starts a server of the code on disk instead of
+    being served the old one. (A stand-in package in tmp_path, found as the package's spec.)"""
+    import importlib.util
+    from types import SimpleNamespace
+
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    module = package / "sub" / "kernels.py"
+    module.write_text("X = 1\n")
+    spec = SimpleNamespace(origin=str(package / "__init__.py"))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: spec)
+    before = jobserver.address(123)
+    assert jobserver.address(123) == before
+    module.write_text("X = 2\n")
+    edited = jobserver.address(123)
+    assert edited != before
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "sub").mkdir()
+    (copy / "__init__.py").write_text("")
+    (copy / "sub" / "kernels.py").write_text("X = 2\n")
+    spec.origin = str(copy / "__init__.py")
+    assert jobserver.address(123) != edited

@@ -8,13 +8,16 @@ than half the cores' time outside the solvers. So, in a local run, the first job
 process starts a *job server* beside it, and every later job hands itself to that server: the job's
 own process (the client) sends its ``snakemake`` object, working folder, environment and standard
 streams over a Unix socket, the server forks, and the fork runs the job function while the client
-waits for its exit status. The fork imports the package's modules itself (the server preloads
-third-party libraries only), so it runs the code on disk, as a fresh process would.
+waits for its exit status. The server preloads the third-party libraries and every module of the
+package; a job is served only by a server whose package sources are byte for byte the ones on disk
+(their hash is part of the server's address), so a served job runs the code on disk, as a fresh
+process would, and a job started after an edit of the package finds no server of that code and
+starts one.
 
 - **One server per Snakemake process.** Its address (an abstract Unix socket, nothing on disk)
   holds that process's pid, the user and a hash of what the server fixes at its start (the
-  interpreter, numba's and the BLAS's environment variables, this module's and the package's
-  ``__init__`` sources). The server stops when that Snakemake process has ended, or after
+  interpreter, numba's and the BLAS's environment variables, the package's folder and the sources
+  of all its modules). The server stops when that Snakemake process has ended, or after
   :data:`IDLE_SECONDS` without a job.
 - **Nothing is lost when there is no server.** A job that finds none (the first ones, while it
   starts) runs in its own process as before; so does every job under SLURM (``SLURM_JOB_ID``: each
@@ -47,8 +50,8 @@ ENV = "PICTUNE_JOB_SERVER"  # "0": every job runs in its own process
 IDLE_SECONDS = 120.0  # the server stops after this long without a job
 # Environment variables read once, when a library loads: a server serves only jobs that agree.
 FIXED_AT_START = ("NUMBA_", "OMP_", "OPENBLAS_", "MKL_", "MPLBACKEND", "PYTHONHASHSEED")
-# Libraries the server loads before it serves (what a job would import; none of the package's own
-# modules, which each fork imports from disk).
+# Libraries the server loads before it serves (what a job would import); then every module of the
+# package (:func:`_preload`).
 PRELOAD = ("numpy", "pandas", "xarray", "netCDF4", "numba", "matplotlib", "psutil", "yaml", "snakemake.iocontainers")
 
 _HEADER = struct.Struct("!Q")
@@ -135,9 +138,11 @@ def _fixed() -> str:
     h.update(sys.version.encode())
     for key in sorted(k for k in os.environ if k.startswith(FIXED_AT_START)):
         h.update(f"{key}={os.environ[key]}\n".encode())
-    for name in ("pictune", "pictune.study", __name__):
-        spec = importlib.util.find_spec(name)
-        h.update(Path(spec.origin).read_bytes())
+    package = Path(importlib.util.find_spec("pictune").origin).parent
+    h.update(str(package).encode())
+    for source in sorted(package.rglob("*.py")):  # what the server imports (about 5 ms for all)
+        h.update(source.relative_to(package).as_posix().encode())
+        h.update(source.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -241,6 +246,24 @@ def _preload() -> None:
         import numba
 
         numba.njit(lambda x: x + 1)(1)  # numba's compiler and its type registries, set up once
+    _preload_package()
+
+
+def _preload_package() -> None:
+    """Import every module of the package, so that a fork finds them loaded (a batch job imported
+    them in 0.12 to 0.2 s; the hash of their sources in the server's address keeps a served job on
+    the code on disk). Only imports: no kernel is loaded or compiled here, because a cold numba
+    cache would keep the server compiling while the first jobs compile the same kernels, and numba's
+    parallel kernels must not start their threads in a process that forks."""
+    import pkgutil
+
+    import pictune
+
+    for info in pkgutil.walk_packages(pictune.__path__, "pictune."):
+        try:
+            importlib.import_module(info.name)
+        except Exception:  # noqa: BLE001 (a module that fails to import fails in the job, as before)
+            continue
 
 
 def _draw_once(plt) -> None:
