@@ -8,11 +8,11 @@ than half the cores' time outside the solvers. So, in a local run, the first job
 process starts a *job server* beside it, and every later job hands itself to that server: the job's
 own process (the client) sends its ``snakemake`` object, working folder, environment and standard
 streams over a Unix socket, the server forks, and the fork runs the job function while the client
-waits for its exit status. The server preloads the third-party libraries and every module of the
-package; a job is served only by a server whose package sources are byte for byte the ones on disk
-(their hash is part of the server's address), so a served job runs the code on disk, as a fresh
-process would, and a job started after an edit of the package finds no server of that code and
-starts one.
+waits for its exit status. The server preloads the third-party libraries and the package's modules
+that every job can execute; a job is served only by a server whose package sources are byte for
+byte the ones on disk (their hash is part of the server's address), so a served job runs the code
+on disk, as a fresh process would, and a job started after an edit of the package finds no server
+of that code and starts one.
 
 - **One server per Snakemake process.** Its address (an abstract Unix socket, nothing on disk)
   holds that process's pid, the user and a hash of what the server fixes at its start (the
@@ -50,8 +50,8 @@ ENV = "PICTUNE_JOB_SERVER"  # "0": every job runs in its own process
 IDLE_SECONDS = 120.0  # the server stops after this long without a job
 # Environment variables read once, when a library loads: a server serves only jobs that agree.
 FIXED_AT_START = ("NUMBA_", "OMP_", "OPENBLAS_", "MKL_", "MPLBACKEND", "PYTHONHASHSEED")
-# Libraries the server loads before it serves (what a job would import); then every module of the
-# package (:func:`_preload`).
+# Libraries the server loads before it serves (what a job would import); then the package's modules
+# that every job can execute (:func:`_preload_package`).
 PRELOAD = ("numpy", "pandas", "xarray", "netCDF4", "numba", "matplotlib", "psutil", "yaml", "snakemake.iocontainers")
 
 _HEADER = struct.Struct("!Q")
@@ -250,18 +250,22 @@ def _preload() -> None:
 
 
 def _preload_package() -> None:
-    """Import every module of the package, so that a fork finds them loaded (a batch job imported
-    them in 0.12 to 0.2 s; the hash of their sources in the server's address keeps a served job on
-    the code on disk). Only imports: no kernel is loaded or compiled here, because a cold numba
-    cache would keep the server compiling while the first jobs compile the same kernels, and numba's
-    parallel kernels must not start their threads in a process that forks."""
-    import pkgutil
-
-    import pictune
-
-    for info in pkgutil.walk_packages(pictune.__path__, "pictune."):
+    """Import the package's modules that every job function can execute
+    (:func:`pictune.study.jobs.modules`; 50 of its 69 modules, the solvers among them), so that a
+    fork finds them loaded: a batch job imported them in 0.12 to 0.2 s. Those only, so that what a
+    served job records as loaded (tests/test_integrity.py) is still what its own code hash covers.
+    The hash of the package's sources in the server's address keeps a served job on the code on
+    disk. Only imports: no kernel is loaded or compiled here, because a cold numba cache would keep
+    the server compiling while the first jobs compile the same kernels, and numba's parallel
+    kernels must not start their threads in a process that forks."""
+    # imported by name, not by an import statement: pictune.provenance reads this module's import
+    # statements into the code hash of every job (pictune.study.jobs imports this module), and the
+    # job functions' module would put every job's modules into each job's hash
+    jobs = importlib.import_module("pictune.study.jobs")
+    names = [n for n, f in vars(jobs).items() if hasattr(f, "__wrapped__") and f.__module__ == jobs.__name__]
+    for name in sorted(set.intersection(*(set(jobs.modules(n)) for n in names))):
         try:
-            importlib.import_module(info.name)
+            importlib.import_module(name)
         except Exception:  # noqa: BLE001 (a module that fails to import fails in the job, as before)
             continue
 
