@@ -261,9 +261,13 @@ def _preload_package() -> None:
     # imported by name, not by an import statement: pictune.provenance reads this module's import
     # statements into the code hash of every job (pictune.study.jobs imports this module), and the
     # job functions' module would put every job's modules into each job's hash
-    jobs = importlib.import_module("pictune.study.jobs")
-    names = [n for n, f in vars(jobs).items() if hasattr(f, "__wrapped__") and f.__module__ == jobs.__name__]
-    for name in sorted(set.intersection(*(set(jobs.modules(n)) for n in names))):
+    try:
+        jobs = importlib.import_module("pictune.study.jobs")
+        names = [n for n, f in vars(jobs).items() if hasattr(f, "__wrapped__") and f.__module__ == jobs.__name__]
+        common = set.intersection(*(set(jobs.modules(n)) for n in names))
+    except Exception:  # noqa: BLE001 (the server serves without them: each fork imports what it needs)
+        return
+    for name in sorted(common):
         try:
             importlib.import_module(name)
         except Exception:  # noqa: BLE001 (a module that fails to import fails in the job, as before)
