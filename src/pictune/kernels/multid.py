@@ -272,13 +272,6 @@ def _row_indices(row, n, dims):
 
 
 @njit(**_FAST, inline="always")
-def _axis_index(d, dims, i0, i1, j):
-    """A cell's index on axis d from its row's indices (:func:`_row_indices`) and its index j on
-    the last axis."""
-    return j if d == dims - 1 else (i0 if d == 0 else i1)
-
-
-@njit(**_FAST, inline="always")
 def _reflect(x0, push, tau, length):
     """A particle coordinate moved by tau push and reflected at 0 and at L, and 1 if it left the
     domain even so (a blow-up: then clipped into it, a non-finite move keeping the old position)."""
