@@ -162,7 +162,7 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
                 i = i0 if d == 0 else i1
                 s = strides[d]
                 _divergence_across(th[d], phi[d, i], phi[d, i + 1], mu[d, i], div, base, n, s if i > 0 else 0,
-                                   s if i < n - 1 else 0, i > 0, i < n - 1)  # fmt: skip
+                                   s if i < n - 1 else 0)  # fmt: skip
         for j in range(n):
             c = base + j
             k_old = 0.0
@@ -252,13 +252,13 @@ def _divergence_along(th, ph, mud, div, base, n):
 
 
 @njit(**_FAST, inline="always")
-def _divergence_across(th, phl, phr, mui, div, base, n, om, op, has_left, has_right):
+def _divergence_across(th, phl, phr, mui, div, base, n, om, op):
     """An axis's term across the row (as :func:`_velocities_across`; the face velocity zero on a
-    boundary plane: ``has_left``, ``has_right``)."""
+    boundary plane, where the offset is 0)."""
     for j in range(uint64(n)):
         c = uint64(base) + j
-        wl = 0.5 * (th[c - uint64(om)] + th[c]) if has_left else 0.0
-        wr = 0.5 * (th[c] + th[c + uint64(op)]) if has_right else 0.0
+        wl = 0.5 * (th[c - uint64(om)] + th[c]) if om > 0 else 0.0
+        wr = 0.5 * (th[c] + th[c + uint64(op)]) if op > 0 else 0.0
         div[c] += (phr * wr - phl * wl) / mui
 
 

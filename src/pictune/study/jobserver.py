@@ -140,7 +140,7 @@ def _fixed() -> str:
         h.update(f"{key}={os.environ[key]}\n".encode())
     package = Path(importlib.util.find_spec("pictune").origin).parent
     h.update(str(package).encode())
-    for source in sorted(package.rglob("*.py")):  # what the server imports (about 5 ms for all)
+    for source in sorted(package.rglob("*.py")):  # what the server imports (3 ms for all, measured)
         h.update(source.relative_to(package).as_posix().encode())
         h.update(source.read_bytes())
     return h.hexdigest()[:16]
