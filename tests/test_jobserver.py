@@ -188,7 +188,10 @@ def test_a_failing_job_fails_its_client_with_its_traceback_and_its_exit_status(o
 def _gone(pid, timeout=10.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+        try:
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+                return True
+        except psutil.NoSuchProcess:  # ended (also between a pid_exists and a Process call, as before)
             return True
         time.sleep(0.05)
     return False
