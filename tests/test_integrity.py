@@ -439,6 +439,30 @@ def test_leftover_temporary_files_are_removed(tmp_path, small_scene):
     assert not leftover.exists()
 
 
+def test_leftovers_are_those_of_the_name_and_the_age(tmp_path):
+    """remove_leftovers takes a name's temporary files only (not the file itself, not another
+    file's, not one whose name extends it), all of them for '*', and only the old ones when asked;
+    the run store clears the shared cache's old ones when it opens, and leaves a fresh one (another
+    job may be writing it)."""
+    from pictune.atomic import remove_leftovers
+
+    names = [".p.nc.abc_12.tmp", ".p.nc.x.nc.abc.tmp", ".q.nc.zz9.tmp", "p.nc", ".p.nc..tmp"]
+    for name in names:
+        (tmp_path / name).write_bytes(b"x")
+    assert [p.name for p in remove_leftovers(tmp_path, "p.nc")] == [".p.nc.abc_12.tmp"]
+    assert sorted(p.name for p in remove_leftovers(tmp_path, "*", older_than=3600.0)) == []
+    assert sorted(p.name for p in remove_leftovers(tmp_path)) == [".p.nc..tmp", ".p.nc.x.nc.abc.tmp", ".q.nc.zz9.tmp"]
+    assert [p.name for p in tmp_path.iterdir()] == ["p.nc"]
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    old, fresh = cache / ".k1.nc.aaa.tmp", cache / ".k2.nc.bbb.tmp"
+    for f in (old, fresh):
+        f.write_bytes(b"x")
+    os.utime(old, (0, 0))
+    RunStore(tmp_path / "job", cache)
+    assert not old.exists() and fresh.exists()
+
+
 def test_damaged_names_changed_and_missing_runs(tmp_path, small_scene):
     store = RunStore(tmp_path / "runs", tmp_path / "cache")
     rows = []

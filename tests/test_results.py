@@ -19,7 +19,43 @@ def test_round_trip(tmp_path, small):
     back = read(path)
     assert np.array_equal(back["density"].values, small["density"].values)
     assert back.attrs["status"] == "ok"
-    assert back["density"].encoding.get("zlib") is True
+    assert back["density"].encoding.get("zlib") is False  # a 1-D run file is uncompressed (results.write)
+
+
+def test_the_direct_writer_writes_what_xarray_writes(tmp_path, small):
+    """results.write writes with the netCDF4 library directly; read back, its file is identical to
+    the one Dataset.to_netcdf writes (values, NaN snapshots, attributes, the fill values: NaN on the
+    data, none on the coordinates)."""
+    import netCDF4
+    import xarray as xr
+
+    from pictune import cf
+
+    ds = small.copy(deep=True)
+    ds["density"][-1, :5] = np.nan  # a failed run's snapshots are NaN
+    ds.to_netcdf(tmp_path / "xr.nc", engine="netcdf4", encoding=cf.coordinate_encoding(ds))
+    write(ds, tmp_path / "direct.nc")
+    xr.testing.assert_identical(read(tmp_path / "direct.nc"), read(tmp_path / "xr.nc"))
+    with netCDF4.Dataset(tmp_path / "direct.nc") as a, netCDF4.Dataset(tmp_path / "xr.nc") as b:
+        for name in b.variables:
+            assert a[name].ncattrs() == b[name].ncattrs(), name
+            assert a[name].dtype == b[name].dtype and a[name].dimensions == b[name].dimensions
+        assert a.ncattrs() == b.ncattrs()
+        assert np.isnan(a["density"].getncattr("_FillValue"))
+
+
+def test_a_multid_run_file_is_compressed(tmp_path, small):
+    """Only a multi-D run file (attribute grid 'rz' or 'xyz') is compressed: zlib and shuffle on the
+    data, the coordinates contiguous; the values come back unchanged."""
+    import netCDF4
+
+    write(small.assign_attrs(grid="rz"), tmp_path / "rz.nc")
+    write(small, tmp_path / "1d.nc")
+    with netCDF4.Dataset(tmp_path / "rz.nc") as rz, netCDF4.Dataset(tmp_path / "1d.nc") as one:
+        assert rz["density"].filters()["zlib"] and rz["density"].filters()["shuffle"]
+        assert not one["density"].filters()["zlib"]
+        assert rz["r"].chunking() == "contiguous" and not rz["r"].filters()["zlib"]
+        assert np.array_equal(rz["density"][:].data, small["density"].values, equal_nan=True)
 
 
 def test_a_failed_write_leaves_no_file(tmp_path, small, monkeypatch):
@@ -28,7 +64,9 @@ def test_a_failed_write_leaves_no_file(tmp_path, small, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(type(small), "to_netcdf", boom)
+    import pictune.results
+
+    monkeypatch.setattr(pictune.results, "_write_netcdf", boom)
     with pytest.raises(RuntimeError):
         write(small, tmp_path / "b.nc")
     assert list(tmp_path.iterdir()) == []

@@ -41,15 +41,30 @@ def atomic_write(path, write: Callable[[Path], object], *, make_folder: bool = F
 
 
 def remove_leftovers(folder, name: str = "*", older_than: float = 0.0) -> list[Path]:
-    """Delete the temporary files of :func:`atomic_write` for ``name`` left in ``folder`` (only
-    those last modified more than ``older_than`` seconds ago)."""
+    """Delete the temporary files of :func:`atomic_write` for ``name`` (``"*"``: for any name) left
+    in ``folder`` (only those last modified more than ``older_than`` seconds ago).
+
+    One listing of the folder with plain string tests: a glob pattern per name compiled a regular
+    expression each time (0.8 ms a call; a study calls this for every run it stores). The random
+    part :func:`tempfile.mkstemp` puts between has no dot, so the temporary file of ``p.nc.x.nc``
+    is not taken for one of ``p.nc``."""
+    prefix = "." if name == "*" else f".{name}."
     gone = []
     now = time.time()
-    for tmp in Path(folder).glob(f".{name}.*.tmp"):
+    try:
+        entries = list(os.scandir(folder))
+    except FileNotFoundError:
+        return gone
+    for entry in entries:
+        if not (entry.name.startswith(prefix) and entry.name.endswith(".tmp")):
+            continue
+        middle = entry.name[len(prefix) : -len(".tmp")]
+        if not middle or (name != "*" and "." in middle):  # mkstemp's part has no dot: not another file's
+            continue
         try:
-            if now - tmp.stat().st_mtime >= older_than:
-                tmp.unlink()
-                gone.append(tmp)
+            if now - entry.stat().st_mtime >= older_than:
+                os.unlink(entry.path)
+                gone.append(Path(entry.path))
         except FileNotFoundError:
             pass
     return gone

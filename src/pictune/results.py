@@ -124,14 +124,50 @@ def make_dataset_multid(*, times, time_actual, axes, centres, cell_volume, field
 
 def write(ds: xr.Dataset, path) -> Path:
     """Write ``ds`` to ``path`` atomically (:func:`pictune.atomic.atomic_write`): a crash at any
-    point leaves either the old file or the new one, never a half-written file."""
-    # zlib level 1: 24 against 28 ms a run file of the default study's paper scene (36 snapshots of
-    # 1600 cells), 549 against 534 kB (uncompressed: 12 ms, 2030 kB); a study writes thousands.
-    encoding = {name: {"zlib": True, "complevel": 1} for name in ds.data_vars} | cf.coordinate_encoding(ds)
+    point leaves either the old file or the new one, never a half-written file.
+
+    A 1-D run file is written uncompressed, a multi-D one (attribute ``grid`` 'rz' or 'xyz') with
+    zlib at level 1 and the shuffle filter. A study writes a 1-D file for each of its hundreds to
+    thousands of runs, and zlib was most of that write's time for a third less disk: by xarray, the
+    paper scene's file of 36 snapshots of 200 cells took 20 ms at level 1 against 12 ms
+    uncompressed (249 against 311 kB), of 1600 cells 49 to 65 ms against 9.8 ms (1.49 against 2.34
+    MB; the median of 15 writes of each, 25 December). A multi-D file is one of a few, of tens of
+    megabytes, after a solve of seconds to minutes.
+    """
+    compress = ds.attrs.get("grid", "1d") not in ("", "1d")
     try:
-        return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding))
+        return atomic_write(path, lambda tmp: _write_netcdf(ds, tmp, compress))
     except FileNotFoundError as exc:
         raise ResultError(str(exc)) from None
+
+
+def _write_netcdf(ds: xr.Dataset, path, compress: bool) -> None:
+    """``ds`` as a netCDF-4 file, by the netCDF4 library directly: what ``Dataset.to_netcdf`` writes
+    for a run's dataset of float variables (the data variables with a NaN ``_FillValue``, the
+    coordinates with none, CF 2.5.1), read back identical by :func:`read` (tests/test_results.py).
+    Every variable is defined before any is written: a definition after a write takes the file back
+    into define mode, and leaving it writes the file's metadata again (0.4 ms a variable). A small
+    run file (36 snapshots of 200 cells, 11 variables, 54 attributes) took 5.8 ms so against 12 ms
+    by xarray, uncompressed both (median of 40 writes, 25 December)."""
+    import netCDF4
+
+    with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
+        for dim, size in ds.sizes.items():
+            nc.createDimension(dim, size)
+        data = []
+        for name, var in (*ds.coords.items(), *ds.data_vars.items()):
+            values = np.asarray(var.values)
+            if values.dtype.kind != "f":
+                raise TypeError(f"run file variable {name!r} has dtype {values.dtype}; run files hold floats only")
+            options = {"fill_value": False} if name in ds.coords else {"fill_value": np.nan}
+            if compress and name not in ds.coords:
+                options |= {"zlib": True, "complevel": 1, "shuffle": True}
+            out = nc.createVariable(name, values.dtype, var.dims, **options)
+            out.setncatts(var.attrs)
+            data.append((out, values))
+        nc.setncatts(ds.attrs)
+        for out, values in data:
+            out[...] = values
 
 
 def read(path) -> xr.Dataset:

@@ -23,7 +23,7 @@ def run(scene: Scene | str, method: str, *, out: str | Path | None = None, **par
     scene : Scene or str
     method : {"pic", "lagrangian"}
     out : path, optional
-        Write the result there (netCDF4, zlib, atomically).
+        Write the result there (netCDF-4, atomically: :func:`pictune.results.write`).
     **params
         Solver parameters (:mod:`pictune.params`: ``h``, ``tau``, ``ppc`` for PIC; ``cells`` for the
         Lagrangian scheme; limits for both).

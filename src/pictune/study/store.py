@@ -102,6 +102,9 @@ class RunStore:
         self.cache = Path(cache) if cache is not None else CACHE
         for d in (self.folder, self.cache):
             d.mkdir(parents=True, exist_ok=True)
+        # Temporary files killed jobs left in the cache, once a job: only old ones (another job may
+        # be writing the same key this moment), and one listing of a folder that holds every run.
+        remove_leftovers(self.cache, older_than=3600.0)
 
     def path(self, name: str) -> Path:
         return self.folder / f"{name}.nc"
@@ -115,10 +118,7 @@ class RunStore:
         complete run with the same key is there, else solved and stored. Returns (dataset, reused)."""
         key = run_key(scene, method, params)
         cached = self.cache / f"{key}.nc"
-        # Temporary files a killed job left: this run's in the job's folder; the cache's only when
-        # old (another job may be writing the same key this moment).
-        remove_leftovers(self.folder, self.path(name).name)
-        remove_leftovers(self.cache, cached.name, older_than=3600.0)
+        remove_leftovers(self.folder, self.path(name).name)  # this run's, which a killed job left
         ds = None
         if cached.exists():
             try:
