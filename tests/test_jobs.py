@@ -97,3 +97,20 @@ print(json.dumps({{k: (before.get(k, 0), v) for k, v in after.items() if v != be
     assert done.returncode == 0, done.stderr[-2000:]
     grown = json.loads(done.stdout.strip().splitlines()[-1])
     assert grown == {}, f"compiled by the run after the warm-up: {grown}"
+
+
+def test_a_job_runs_with_the_garbage_collectors_larger_threshold(monkeypatch):
+    """A job function runs with pictune.study.jobs.GC_THRESHOLD (its reason is next to it), in its
+    own process as in a fork of the job server."""
+    import gc
+
+    from pictune.study import jobs, jobserver
+
+    seen = []
+    monkeypatch.setattr(jobserver, "delegate", lambda *args: None)  # not served: run here
+    before = gc.get_threshold()
+    try:
+        jobs._job(lambda smk: seen.append(gc.get_threshold()))(None)
+    finally:
+        gc.set_threshold(*before)
+    assert seen == [jobs.GC_THRESHOLD] and jobs.GC_THRESHOLD[0] > before[0]

@@ -31,7 +31,7 @@ from pictune.study import jobserver
 
 def record(smk):
     Path = __import__("pathlib").Path
-    Path(smk["out"]).write_text(f"{os.getpid()} {jobserver.served()}")
+    Path(smk["out"]).write_text(f"{os.getpid()} {jobserver.served()} {__import__('gc').get_freeze_count()}")
     print("the job's own output")
 
 def fails(smk):
@@ -170,8 +170,9 @@ def test_a_job_runs_in_a_fork_of_the_server_with_its_clients_output_and_status(o
     assert done["rc"] == 0, done
     assert "ran in its own process" not in done["out"]
     assert "the job's own output" in done["out"]  # the fork wrote to its client's standard output
-    pid, served = (owner.tmp / "served.txt").read_text().split()
+    pid, served, frozen = (owner.tmp / "served.txt").read_text().split()
     assert served == "True"
+    assert int(frozen) > 10_000  # the server's preloaded heap, frozen before it forks
     server = owner.server()
     assert int(pid) != server.pid  # a fork of the server, not the server itself
 

@@ -5,6 +5,7 @@ logging to the job's log file, looks its scene's plan up, and calls one function
 from __future__ import annotations
 
 import functools
+import gc
 import logging
 import os
 import sys
@@ -74,12 +75,26 @@ def _job(function):
     def job(smk):
         status = jobserver.delegate(__name__, function.__name__, smk)
         if status is None:
+            _fewer_collections()
             return function(smk)
         if status:
             raise SystemExit(status)
         return None
 
     return job
+
+
+# Python's cyclic garbage collector runs after every 700 net allocations of container objects by
+# default; a figure job allocates millions (matplotlib's artists, transforms and ticks). At 20,000
+# the paper scene's figures spent 0.06 to 0.09 s in collections against 0.50 to 0.60 s (0.22 to
+# 0.31 s with the job server's heap frozen only), of 3.8 to 5.7 s; a batch job spends 4 ms in them
+# either way. The garbage a collection waits for is at most those 20,000 objects, a few megabytes.
+# Measured 25 December with a /tmp script timing gc.callbacks around the paper scene's figures.
+GC_THRESHOLD = (20_000, 20, 20)
+
+
+def _fewer_collections() -> None:
+    gc.set_threshold(*GC_THRESHOLD)
 
 
 def process_seconds() -> float:

@@ -33,6 +33,7 @@ of that code and starts one.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import importlib
 import importlib.util
@@ -311,6 +312,11 @@ def serve(owner: int) -> None:
     except OSError:  # a server of this Snakemake process holds the address
         return
     _preload()
+    # The preloaded heap (about 150,000 objects) is never garbage: frozen, the forks' collections
+    # do not walk it (a figure job's collections took 0.50 to 0.60 s of the paper scene's figures
+    # before, 0.22 to 0.31 s frozen; /tmp script timing gc.callbacks), nor touch its pages.
+    gc.collect()
+    gc.freeze()
     sock.listen(64)
     sock.settimeout(1.0)
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # the forks are reaped by the kernel
