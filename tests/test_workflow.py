@@ -292,6 +292,15 @@ def test_the_rz_scene_has_its_picture_and_its_carry_over_table(study):
     assert "Carry-over from paper_rz_1d" in (study / "reports" / "headline.rst").read_text()
 
 
+def test_a_scene_judged_by_its_exact_solution_has_no_reference_rule(study):
+    """Asking for the reference run of a scene without one (acoustic and sedov are judged against
+    their exact solutions) is a missing rule, not a job that fails asking for a Lagrangian mesh."""
+    for scene in ("acoustic", "sedov"):
+        out = snakemake(study, "-n", f"results/{scene}/reference.nc", config=study / "test.yaml")
+        assert out.returncode != 0 and "MissingRuleException" in out.stdout + out.stderr, out.stdout[-2000:]
+    assert snakemake(study, "-n", "results/paper/reference.nc", config=study / "test.yaml").returncode == 0
+
+
 def test_second_run_executes_nothing(study):
     again = snakemake(study, "-n", config=study / "test.yaml")
     assert again.returncode == 0
