@@ -69,8 +69,9 @@ def arrays_of(args) -> list:
 
 
 # The scheme of every timed step: the paper's gradient, PIC (FLIP fraction 0), the total energy
-# carried (so no entropy carrier: its flags off, its threshold infinite).
-SCHEME = {"paper_gradient": True, "alpha": 0.0, "internal": False, "entropy": False, "threshold": np.inf, "width": 0}
+# carried (so no entropy carrier: its flags off, its threshold infinite, no drift correction).
+SCHEME = {"paper_gradient": True, "alpha": 0.0, "internal": False, "entropy": False, "threshold": np.inf, "width": 0,
+          "drift": 0.0}  # fmt: skip
 
 
 def advance_arguments(k, s, tau, gamma, grid):

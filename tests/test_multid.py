@@ -336,31 +336,85 @@ def test_the_cli_runs_and_draws_a_multid_run(tmp_path, capsys):
     assert "--ppc" in capsys.readouterr().err and not bad.exists()
 
 
-def test_the_adiabat_carrier_keeps_every_particle_s_adiabat_where_no_shock_is():
+@pytest.mark.parametrize("drift", [0.0, 1.0])
+def test_the_adiabat_carrier_keeps_every_particle_s_adiabat_where_no_shock_is(drift):
     """The acoustic pulse (no cell flagged): after 100 steps the particles' A are the initial ones bit
-    for bit (as a multiset: the kernels reorder the particles), dA being exactly 0 outside flagged cells."""
+    for bit (as a multiset: the kernels reorder the particles), dA being exactly 0 outside flagged
+    cells; with the drift correction too, which moves positions only (and does move them)."""
     scene = get_scene("acoustic", t_end=0.2)
     s = multid.initial_state(scene, 0.02, 4, "rz", "entropy")
     before = np.sort(s.qp)
-    work = s.work(True, 0.1, 1)
+    m0 = s.m.sum()
+    work = s.work(True, 0.1, 1, drift)
     e0 = k.total_energy(s.rho, s.u, s.eps, s.g.vol)
     code, done = k.advance(
         *s.advance_args(), 0.2 * 0.02 / C0, scene.gamma, True, 0.0, False, True, 100, e0, 0.05, *work
     )
     assert (code, done) == (k.OK, 100) and s.stats[1] == 0
     assert np.array_equal(np.sort(s.qp), before)
+    assert abs(s.m.sum() / m0 - 1.0) < 1e-14
     assert np.abs(s.u).max() > 1e-5  # the pulse moved the gas
+    if drift:
+        plain = multid.initial_state(scene, 0.02, 4, "rz", "entropy")
+        k.advance(*plain.advance_args(), 0.2 * 0.02 / C0, scene.gamma, True, 0.0, False, True, 100, e0, 0.05,
+                  *plain.work(True, 0.1, 1))  # fmt: skip
+        assert np.abs(np.sort(s.xs[1]) - np.sort(plain.xs[1])).max() > 0.0  # the correction acts
 
 
-@pytest.mark.parametrize("grid, h", [("rz", 0.02), ("xyz", 0.05)])
-def test_the_adiabat_carrier_on_planar_sod_is_the_1d_run(grid, h):
+def _drift_push(press, xs, h, n, cyl=False, drift=1.0, tau=0.01):
+    """The moving velocities (z, r) that the (r, z) grid's drift correction gives particles at
+    ``xs`` ((2, np)) on a grid at rest with density 1 and the cells' pressures ``press`` ((n, n),
+    axes (z, r)): kernels.multid.drift_fields, then kernels.multid._drift_rz on theta = 0."""
+    count = xs.shape[1]
+    cells, fracs = np.empty((2, count), np.int32), np.empty((2, count))
+    k.weigh_rz(xs, h, n * h, n, cyl, cells, fracs)
+    aux = np.zeros((k.AUX_ROWS, n * n))
+    gamma = 1.4
+    eps = press.ravel() / (gamma - 1.0)  # P = (gamma - 1) rho eps with rho = 1
+    k.drift_fields(np.ones(n * n), eps, gamma, np.array([n, 1], np.int64), n, h, aux)
+    pz, pr = np.zeros(count), np.zeros(count)
+    k._drift_rz(aux, 0, count, cells[0], fracs[0], cells[1], fracs[1], pz, pr, n, h, tau, drift)
+    return pz, pr
+
+
+@pytest.mark.parametrize("cyl", [False, True])
+def test_the_rz_drift_correction_leaves_a_smooth_pressure_alone_and_restores_the_odd_even_mode(cyl):
+    """As in 1-D (tests/test_entropy.py), along each axis of the (r, z) grid, for interior particles.
+    A pressure linear in z and r: the bilinear interpolant's gradient at a particle and the
+    interpolated central differences are both the slope (whatever the kernel's weights, which sum
+    to 1), so the push is 0 to round-off. An odd-even mode along z, P = 1 + d (-1)^i, which the
+    central difference does not see: a particle moves out of a high-pressure plane into a low one,
+    by c tau |G_p| / rho with |G_p| = 2 d / h (the linear interpolant's slope between its kernel's
+    two planes); the push along r stays 0 (the mode is uniform in r)."""
+    h, n = 0.1, 12
+    rng = np.random.default_rng(3)
+    xs = rng.uniform(0.25, 0.95, (2, 200))  # kernels within cells 1 to 9: interior along both axes
+    centres = (np.arange(n) + 0.5) * h
+    linear = 2.0 + 3.0 * centres[:, None] - 1.5 * centres[None, :]
+    for push in _drift_push(linear, xs, h, n, cyl):
+        assert np.abs(push).max() < 1e-12
+    d = 0.01
+    odd_even = np.broadcast_to(1.0 + d * (-1.0) ** np.arange(n)[:, None], (n, n)).copy()
+    pz, pr = _drift_push(odd_even, xs, h, n, cyl)
+    own = np.floor(xs[0] / h).astype(int)
+    off = xs[0] / h - (own + 0.5)
+    away = np.where(odd_even[own, 0] > 1.0, np.sign(off), -np.sign(off))
+    assert np.all(np.sign(pz) == away) and np.abs(pr).max() < 1e-15
+    assert np.allclose(np.abs(pz), 0.01 * 2 * d / h, rtol=1e-12)
+    assert not np.any(np.concatenate(_drift_push(odd_even, xs, h, n, cyl, drift=0.0)))
+
+
+@pytest.mark.parametrize("grid, h, drift", [("rz", 0.02, 0.0), ("xyz", 0.05, 0.0), ("rz", 0.02, 1.0)])
+def test_the_adiabat_carrier_on_planar_sod_is_the_1d_run(grid, h, drift):
     """Sod along an axis with energy_carrier = entropy: every row is the 1-D entropy-carrier run (the
-    detector, the shock heat and the particles' A alike), to round-off. Measured 6e-15 (rz) and 5e-15
-    (xyz); the shock heat equal to 1e-15 relative, the flagged cell-steps the 1-D count times the
-    cells across (432 x 50, 123 x 400)."""
+    detector, the shock heat and the particles' A alike), to round-off; with the drift correction
+    too (the (r, z) grid's, against 1-D's). Measured 6e-15 (rz) and 5e-15 (xyz); the shock heat
+    equal to 1e-15 relative, the flagged cell-steps the 1-D count times the cells across (432 x 50,
+    123 x 400)."""
     tau = 0.2 * h
-    ds = run("sod", "pic", grid=grid, h=h, tau=tau, ppc=PPC[grid], energy_carrier="entropy")
-    one = run("sod", "pic", h=h, tau=tau, ppc=2, energy_carrier="entropy")
+    member = {"energy_carrier": "entropy", "drift_correction": drift}
+    ds = run("sod", "pic", grid=grid, h=h, tau=tau, ppc=PPC[grid], **member)
+    one = run("sod", "pic", h=h, tau=tau, ppc=2, **member)
     rho = ds["density"].values
     rows = rho.reshape(rho.shape[0], rho.shape[1], -1)
     assert np.abs(rows - one["density"].values[:, :, None]).max() < 1e-12

@@ -227,12 +227,13 @@ class State:
         return (self.xs, self.m, self.us, self.qp, self.rho, self.u, self.eps, g.mu, g.phi, g.vol, g.strides, g.n,
                 g.h, g.length)  # fmt: skip
 
-    def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0):
+    def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0, drift: float = 0.0):
         """The work arguments of :func:`pictune.kernels.multid.advance` after ``energy_tol``: the sort's
         arrays, the kept kernel weights, take, acc, the entropy carrier's switch (``entropy``, the
-        detector's ``threshold`` and ``width``; off by default), aux and stats."""
+        detector's ``threshold`` and ``width``, the drift correction's coefficient ``drift``; off by
+        default), aux and stats."""
         return (self.keys, self.spare, self.counts, self.cells, self.fracs, self.take, self.acc, entropy, threshold,
-                width, self.aux, self.stats)  # fmt: skip
+                width, float(drift), self.aux, self.stats)  # fmt: skip
 
 
 def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1):
@@ -320,7 +321,7 @@ def solve(scene: Scene, p: dict) -> dict:
     args = s.advance_args()
     scheme = (scene.gamma, p["gradient"] == "paper", p["flip_fraction"], internal, g.cyl_axis >= 0)
     entropy = p["energy_carrier"] == "entropy"
-    work = s.work(entropy, p["shock_threshold"], p["shock_width"]) if entropy else s.work()
+    work = s.work(entropy, p["shock_threshold"], p["shock_width"], p["drift_correction"]) if entropy else s.work()
     snaps = np.asarray(scene.snapshots)
     names = ["density", "specific_internal_energy"] + [f"velocity_{a}" for a in AXES[grid]]
     out = {name: np.full((snaps.size, *g.shape), np.nan) for name in names}

@@ -290,7 +290,7 @@ def _blend(flip, alpha, beta, own, new, old):
 
 
 @njit(**_PAR)
-def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs):
+def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs, aux, drift):
     """Stage two on the (r, z) grid (axes (z, r); ``cyl``: the r axis's area weighting), one pass
     over the particles: each takes its velocity and carried energy from the grid at its kernel's
     four cells (PIC: the new values; a blend with FLIP fraction alpha: alpha (own + new - old) +
@@ -313,7 +313,7 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, c
     escaped = 0
     for t in prange(threads):
         escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t],
-                             count * t // threads, count * (t + 1) // threads, cells, fracs)  # fmt: skip
+                             count * t // threads, count * (t + 1) // threads, cells, fracs, aux, drift)  # fmt: skip
     return escaped
 
 
@@ -418,6 +418,52 @@ def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entrop
         pr[b] = w0 * tr0 + w1 * tr1 + w2 * tr2 + w3 * tr3
 
 
+@njit(**_FAST)
+def _drift_rz(aux, lo, hi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift):
+    """The drift correction of particles lo to hi - 1 on the (r, z) grid (as in 1-D,
+    :func:`pictune.kernels.entropy._block2`): along z and along r, the moving velocity less
+    ``drift`` tau (G_p - I[G]) / I[rho], G_p the gradient at the particle of the bilinear
+    interpolant of the cells' pressure at t^n, (P_right - P_left) / h along the axis averaged with
+    the other axis's weights, and I[G], I[rho] the kernel's interpolation of the cells' central
+    differences and densities (:func:`drift_fields`). Along an axis it is not applied where the
+    kernel reaches the last plane (the wall's clipped weights), as in 1-D; momentum, mass and the
+    particles' A are untouched."""
+    last = -1
+    p0 = p1 = p2 = p3 = r0 = r1 = r2 = r3 = gz0 = gz1 = gz2 = gz3 = gr0 = gr1 = gr2 = gr3 = 0.0
+    on_z = on_r = False
+    press, dens, grad_z, grad_r = aux[DRIFT_P], aux[DRIFT_RHO], aux[DRIFT_G], aux[DRIFT_G + 1]
+    c = drift * tau
+    inv_h = 1.0 / h
+    for b in range(hi - lo):
+        k0 = k0s[b]
+        k1 = k1s[b]
+        key = k0 * n + k1
+        if key != last:
+            on_z = k0 + 1 < n
+            on_r = k1 + 1 < n
+            j0 = min(k0 + 1, n - 1)
+            j1 = min(k1 + 1, n - 1)
+            c0, c1, c2, c3 = key, k0 * n + j1, j0 * n + k1, j0 * n + j1
+            p0, p1, p2, p3 = press[c0], press[c1], press[c2], press[c3]
+            r0, r1, r2, r3 = dens[c0], dens[c1], dens[c2], dens[c3]
+            gz0, gz1, gz2, gz3 = grad_z[c0], grad_z[c1], grad_z[c2], grad_z[c3]
+            gr0, gr1, gr2, gr3 = grad_r[c0], grad_r[c1], grad_r[c2], grad_r[c3]
+            last = key
+        f0 = f0s[b]
+        f1 = f1s[b]
+        g0 = 1.0 - f0
+        g1 = 1.0 - f1
+        w0, w1, w2, w3 = f0 * f1, f0 * g1, g0 * f1, g0 * g1
+        rp = w0 * r0 + w1 * r1 + w2 * r2 + w3 * r3
+        if rp > 0.0:
+            if on_z:
+                gp = (f1 * (p2 - p0) + g1 * (p3 - p1)) * inv_h
+                pz[b] -= c * (gp - (w0 * gz0 + w1 * gz1 + w2 * gz2 + w3 * gz3)) / rp
+            if on_r:
+                gp = (f0 * (p1 - p0) + g0 * (p3 - p2)) * inv_h
+                pr[b] -= c * (gp - (w0 * gr0 + w1 * gr1 + w2 * gr2 + w3 * gr3)) / rp
+
+
 @njit(**_SUMS)
 def _sums_rz(m, u0, u1, qp, f0s, f1s, lo, hi, off):
     """The deposit of one segment (particles lo to hi - 1 whose kernels cover the same four cells;
@@ -509,7 +555,8 @@ SEGMENT_MIN_PPC_RZ = 8
 
 
 @njit(**_FAST)
-def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, cells, fracs):
+def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, cells, fracs, aux,
+              drift):  # fmt: skip
     """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
     zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
     escapes. (The body of a parallel loop in a function of its own: numba's parallel analysis of the
@@ -543,6 +590,8 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
         f0s = fracs[0, blo:bhi]
         f1s = fracs[1, blo:bhi]
         _take_rz(us, qp, take, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n)
+        if drift > 0.0:
+            _drift_rz(aux, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift)
         escaped += _move(xs[0], pz, blo, bhi, tau, length)
         escaped += _move(xs[1], pr, blo, bhi, tau, length)
         _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
@@ -914,9 +963,33 @@ def max_signal_speed(rho, u, eps, gamma):
 
 
 # Rows of the entropy carrier's (AUX_ROWS, N) grid work array ``aux``: the grid's A before and after
-# the shock increment (carried from one step to the next), the pressure, and the detector's flags.
-A_OLD, A_NEW, PRESS, RAW, FLAGS = range(5)
-AUX_ROWS = 5
+# the shock increment (carried from one step to the next), the pressure, and the detector's flags;
+# then the drift correction's (:func:`drift_fields`): the pressure and density at t^n and the
+# central pressure gradient along each axis (rows DRIFT_G + d).
+A_OLD, A_NEW, PRESS, RAW, FLAGS, DRIFT_P, DRIFT_RHO, DRIFT_G = range(8)
+AUX_ROWS = DRIFT_G + 3
+
+
+@njit(**_FAST)
+def drift_fields(rho, eps, gamma, strides, n, h, aux):
+    """The grid fields of the entropy carrier's drift correction (as in 1-D,
+    :func:`pictune.kernels.entropy.entropy_stage_two`) into ``aux``: the pressure P = (gamma - 1) rho
+    eps and the density at t^n (stage one's state), and along each axis d the central difference
+    (P_{i+1} - P_{i-1}) / 2h, 0 on the first and last plane of the axis (the 1-D grid's centre and
+    wall, here the axis, the mirror planes and the walls). Serial, as the adiabat carrier's grid
+    (a pass over the cells, against stage two's over the particles)."""
+    cells = rho.shape[0]
+    dims = strides.shape[0]
+    press = aux[DRIFT_P]
+    for c in range(cells):
+        press[c] = (gamma - 1.0) * rho[c] * eps[c]
+        aux[DRIFT_RHO, c] = rho[c]
+    inv_2h = 1.0 / (2.0 * h)
+    for c in range(cells):
+        for d in range(dims):
+            st = strides[d]
+            i = (c // st) % n
+            aux[DRIFT_G + d, c] = (press[c + st] - press[c - st]) * inv_2h if (i > 0) & (i < n - 1) else 0.0
 
 
 @njit(**_FAST)
@@ -1042,12 +1115,14 @@ def _entropy_take(take, aux, dims):
 
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
-         cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy, threshold, width, aux,
-         stats):  # fmt: skip
+         cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy, threshold, width, drift,
+         aux, stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
     """
+    if entropy and drift > 0.0:  # P, rho and the central gradients at t^n, before stage one
+        drift_fields(rho, eps, gamma, strides, n, h, aux)
     if acc.shape[0] > 1:  # the run's threads: one copy of the deposit's totals each
         code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, entropy)
     else:
@@ -1058,7 +1133,8 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
     if entropy:
         _entropy_take(take, aux, xs.shape[0])
     if xs.shape[0] == 2:
-        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs)
+        escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs,
+                               aux, drift)  # fmt: skip
     else:
         escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
     if escaped:
@@ -1090,7 +1166,7 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
             internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy,
-            threshold, width, aux, stats):  # fmt: skip
+            threshold, width, drift, aux, stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
     particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
@@ -1113,6 +1189,10 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
         comes from :func:`grid_from_entropy` with the detector's ``threshold`` and ``width``.
+    drift : the entropy carrier's drift correction coefficient c (0: none; the (r, z) grid only): a
+        particle moves with I[theta] - c tau (G_p - I[G]) / I[rho] along each axis, G_p the
+        gradient of the bilinear interpolant of the cells' pressure at t^n at the particle and G the
+        cells' central difference (:func:`drift_fields`, :func:`_take_rz`), as in 1-D.
     aux : (AUX_ROWS, N) the entropy carrier's grid arrays (rows A_OLD, A_NEW carried between steps).
     stats : (2,) accumulated: the internal energy the shock switch added, the flagged cell-steps.
 
@@ -1120,8 +1200,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     """
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
-                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
-                               counts, cells, fracs, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
+                               cells, fracs, take, acc, entropy, threshold, width, drift, aux, stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -1130,7 +1210,7 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
                paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, cells, fracs,
-               take, acc, entropy, threshold, width, aux, stats):  # fmt: skip
+               take, acc, entropy, threshold, width, drift, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -1141,8 +1221,8 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
         speed = max_signal_speed(rho, u, eps, gamma)
         tau = adaptive_tau(t, t_target, courant, h, speed)
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
-                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare,
-                               counts, cells, fracs, take, acc, entropy, threshold, width, aux, stats)  # fmt: skip
+                               paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
+                               cells, fracs, take, acc, entropy, threshold, width, drift, aux, stats)  # fmt: skip
         if completed:
             t = time_after(t, tau, t_target)
         if code != OK:
