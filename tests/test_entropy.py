@@ -341,7 +341,6 @@ def test_the_drift_correction_is_refused_where_it_does_not_apply():
     for bad, named in (
         (dict(drift_correction=1.0), "energy_carrier = 'entropy'"),
         (dict(energy_carrier="entropy", drift_correction=-1.0), "drift_correction = -1.0 is invalid"),
-        (dict(energy_carrier="entropy", drift_correction=1.0, grid="xyz", ppc=8), "not extended to grid"),
     ):
         with pytest.raises(ParameterError, match=named) as info:
             resolve("pic", dict(dict(h=0.02, tau=0.002, ppc=4), **bad))

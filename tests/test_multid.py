@@ -404,11 +404,43 @@ def test_the_rz_drift_correction_leaves_a_smooth_pressure_alone_and_restores_the
     assert not np.any(np.concatenate(_drift_push(odd_even, xs, h, n, cyl, drift=0.0)))
 
 
-@pytest.mark.parametrize("grid, h, drift", [("rz", 0.02, 0.0), ("xyz", 0.05, 0.0), ("rz", 0.02, 1.0)])
+def test_the_octant_s_drift_correction_leaves_a_smooth_pressure_alone_and_restores_the_odd_even_mode():
+    """The octant's drift correction (kernels.multid._drift_xyz) as the (r, z) grid's above: no push
+    for a pressure linear in x, y and z (to round-off); for an odd-even mode along x (uniform in y
+    and z) a push out of the high-pressure planes of c tau 2 d / h along x and none along y and z."""
+    h, n = 0.1, 10
+    rng = np.random.default_rng(5)
+    xs = rng.uniform(0.25, 0.75, (3, 100))  # kernels within cells 1 to 7 along every axis
+    centres = (np.arange(n) + 0.5) * h
+    cx, cy, cz = np.meshgrid(centres, centres, centres, indexing="ij")
+    strides = np.array([n * n, n, 1], np.int64)
+
+    def pushes(press):
+        aux = np.zeros((k.AUX_ROWS, n**3))
+        k.drift_fields(np.ones(n**3), press.ravel() / 0.4, 1.4, strides, n, h, aux)
+        out = []
+        for x, y, z in xs.T:
+            c, w = k._corners3(x, y, z, h, 1.0 / h, n * h, n)
+            out.append(k._drift_xyz(aux, x, y, z, c, w, h, 1.0 / h, n * h, n, 0.01))
+        return -np.array(out).T  # the moving velocity's change (the kernel returns what it subtracts)
+
+    assert np.abs(pushes(2.0 + 3.0 * cx - 1.5 * cy + 0.5 * cz)).max() < 1e-12
+    d = 0.01
+    odd_even = 1.0 + d * (-1.0) ** np.rint(cx / h - 0.5)  # P_i = 1 + d (-1)^i along x
+    px, py, pz = pushes(odd_even)
+    own = np.floor(xs[0] / h).astype(int)
+    off = xs[0] / h - (own + 0.5)
+    high = (-1.0) ** own > 0
+    assert np.all(np.sign(px) == np.where(high, np.sign(off), -np.sign(off)))
+    assert np.allclose(np.abs(px), 0.01 * 2 * d / h, rtol=1e-12) and np.abs([py, pz]).max() < 1e-15
+
+
+@pytest.mark.parametrize("grid, h", [("rz", 0.02), ("xyz", 0.05)])
+@pytest.mark.parametrize("drift", [0.0, 1.0])
 def test_the_adiabat_carrier_on_planar_sod_is_the_1d_run(grid, h, drift):
     """Sod along an axis with energy_carrier = entropy: every row is the 1-D entropy-carrier run (the
     detector, the shock heat and the particles' A alike), to round-off; with the drift correction
-    too (the (r, z) grid's, against 1-D's). Measured 6e-15 (rz) and 5e-15 (xyz); the shock heat
+    too (the grids', against 1-D's). Measured 6e-15 (rz) and 5e-15 (xyz); the shock heat
     equal to 1e-15 relative, the flagged cell-steps the 1-D count times the cells across (432 x 50,
     123 x 400)."""
     tau = 0.2 * h

@@ -350,13 +350,6 @@ MULTID = {
 
 def _check_multid(out: dict) -> None:
     """Refuse, by name, what the multi-D solver does not extend."""
-    if out.get("drift_correction") and out["grid"] != "rz":
-        raise ParameterError(
-            "drift_correction",
-            f"drift_correction = {out['drift_correction']!r} is not extended to grid = {out['grid']!r}; "
-            "valid there: 0 (the octant's entropy carrier moves its particles with I[v] alone; the (r, z) "
-            "grid has it)",
-        )
     if out.get("shock_detector") not in (None, "compression"):
         raise ParameterError(
             "shock_detector",

@@ -813,8 +813,48 @@ def _corners3(x, y, z, h, inv_h, length, n):
     return cells, weights
 
 
+@njit(**_FAST, inline="always")
+def _drift_xyz(aux, x, y, z, c, w, h, inv_h, length, n, ct):
+    """The drift correction's change of a particle's moving velocity in the octant (as
+    :func:`_drift_rz`, axis by axis): ct (G_p - I[G]) / I[rho] along x, y and z, G_p the gradient of
+    the trilinear interpolant of the cells' pressure at t^n (the difference across the kernel's two
+    planes along the axis over h, averaged with the other two axes' weights), 0 along an axis where
+    the kernel reaches its last plane. ``c``, ``w``: the kernel's eight cells and weights, corner
+    bits (x, y, z) = (4, 2, 1) (:func:`_corners3`)."""
+    rp = _interpolate8(aux, DRIFT_RHO, c, w)
+    if rp <= 0.0:
+        return 0.0, 0.0, 0.0
+    kx, fx = axis_weight(x, h, inv_h, length, n, False)
+    ky, fy = axis_weight(y, h, inv_h, length, n, False)
+    kz, fz = axis_weight(z, h, inv_h, length, n, False)
+    gx, gy, gz = 1.0 - fx, 1.0 - fy, 1.0 - fz
+    p = aux[DRIFT_P]
+    dx = dy = dz = 0.0
+    if kx + 1 < n:  # left corners 0-3, right corners 4-7
+        gp = (fy * fz * (p[c[4]] - p[c[0]]) + fy * gz * (p[c[5]] - p[c[1]]) + gy * fz * (p[c[6]] - p[c[2]])
+              + gy * gz * (p[c[7]] - p[c[3]])) * inv_h  # fmt: skip
+        dx = ct * (gp - _interpolate8(aux, DRIFT_G, c, w)) / rp
+    if ky + 1 < n:  # left corners 0, 1, 4, 5; right 2, 3, 6, 7
+        gp = (fx * fz * (p[c[2]] - p[c[0]]) + fx * gz * (p[c[3]] - p[c[1]]) + gx * fz * (p[c[6]] - p[c[4]])
+              + gx * gz * (p[c[7]] - p[c[5]])) * inv_h  # fmt: skip
+        dy = ct * (gp - _interpolate8(aux, DRIFT_G + 1, c, w)) / rp
+    if kz + 1 < n:  # left corners 0, 2, 4, 6; right 1, 3, 5, 7
+        gp = (fx * fy * (p[c[1]] - p[c[0]]) + fx * gy * (p[c[3]] - p[c[2]]) + gx * fy * (p[c[5]] - p[c[4]])
+              + gx * gy * (p[c[7]] - p[c[6]])) * inv_h  # fmt: skip
+        dz = ct * (gp - _interpolate8(aux, DRIFT_G + 2, c, w)) / rp
+    return dx, dy, dz
+
+
+@njit(**_FAST, inline="always")
+def _interpolate8(aux, row, c, w):
+    """The weighted sum of row ``row`` of ``aux`` over the eight cells ``c`` with weights ``w``."""
+    a = aux[row]
+    return (w[0] * a[c[0]] + w[1] * a[c[1]] + w[2] * a[c[2]] + w[3] * a[c[3]] + w[4] * a[c[4]] + w[5] * a[c[5]]
+            + w[6] * a[c[6]] + w[7] * a[c[7]])  # fmt: skip
+
+
 @njit(**_PAR)
-def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc):
+def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift):
     """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells; ``cyl``
     unused, the signature kept alike)."""
     threads = acc.shape[0]
@@ -822,12 +862,12 @@ def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, 
     escaped = 0
     for t in prange(threads):
         escaped += _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, acc[t],
-                              count * t // threads, count * (t + 1) // threads)  # fmt: skip
+                              count * t // threads, count * (t + 1) // threads, aux, drift)  # fmt: skip
     return escaped
 
 
 @njit(**_FAST)
-def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi):
+def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi, aux, drift):
     """:func:`stage_two_xyz` for particles lo to hi - 1, deposited into ``a`` and their new kernels'
     first cells into ``keys`` (as :func:`_rz_chunk`, but gathering and depositing each particle's
     eight cells directly: no run cache)."""
@@ -853,9 +893,13 @@ def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, 
             q = _blend(flip, alpha, beta, qp[p], q, _gather8(take, Q_OLD, c, w))
         es = _gather8(take, SHADOW, c, w) if entropy else 0.0
         us[0, p], us[1, p], us[2, p], qp[p] = v0, v1, v2, q
-        x, e0 = _reflect(x, _gather8(take, THETA, c, w), tau, length)
-        y, e1 = _reflect(y, _gather8(take, THETA + 1, c, w), tau, length)
-        z, e2 = _reflect(z, _gather8(take, THETA + 2, c, w), tau, length)
+        tx, ty, tz = _gather8(take, THETA, c, w), _gather8(take, THETA + 1, c, w), _gather8(take, THETA + 2, c, w)
+        if drift > 0.0:
+            dx, dy, dz = _drift_xyz(aux, x, y, z, c, w, h, inv_h, length, n, drift * tau)
+            tx, ty, tz = tx - dx, ty - dy, tz - dz
+        x, e0 = _reflect(x, tx, tau, length)
+        y, e1 = _reflect(y, ty, tau, length)
+        z, e2 = _reflect(z, tz, tau, length)
         escaped += e0 + e1 + e2
         xs[0, p], xs[1, p], xs[2, p] = x, y, z
         c, w = _corners3(x, y, z, h, inv_h, length, n)
@@ -1136,7 +1180,7 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
         escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs,
                                aux, drift)  # fmt: skip
     else:
-        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc)
+        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift)
     if escaped:
         return ESCAPED, False
     down = descents_parallel(keys) if acc.shape[0] > 1 else descents(keys)
@@ -1189,10 +1233,10 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
         comes from :func:`grid_from_entropy` with the detector's ``threshold`` and ``width``.
-    drift : the entropy carrier's drift correction coefficient c (0: none; the (r, z) grid only): a
-        particle moves with I[theta] - c tau (G_p - I[G]) / I[rho] along each axis, G_p the
-        gradient of the bilinear interpolant of the cells' pressure at t^n at the particle and G the
-        cells' central difference (:func:`drift_fields`, :func:`_take_rz`), as in 1-D.
+    drift : the entropy carrier's drift correction coefficient c (0: none): a particle moves with
+        I[theta] - c tau (G_p - I[G]) / I[rho] along each axis, G_p the gradient of the bilinear
+        (trilinear) interpolant of the cells' pressure at t^n at the particle and G the cells'
+        central difference (:func:`drift_fields`, :func:`_drift_rz`, :func:`_drift_xyz`), as in 1-D.
     aux : (AUX_ROWS, N) the entropy carrier's grid arrays (rows A_OLD, A_NEW carried between steps).
     stats : (2,) accumulated: the internal energy the shock switch added, the flagged cell-steps.
 
