@@ -20,6 +20,7 @@ from pictune import provenance
 from pictune.problems import METRICS, PROBLEMS
 from pictune.results import read
 from pictune.scenes import SCENES, get_scene
+from pictune.study import jobs
 from pictune.study.errors import ConfigError
 from pictune.study.ids import exact_id
 from pictune.study.model import Point
@@ -293,7 +294,7 @@ def test_every_module_a_job_loads_is_in_its_code_hash(project):
         lines = [line for line in log.read_text().splitlines() if "modules loaded:" in line]
         assert lines, f"{log.name} has no module record"
         loaded = set(lines[-1].split("modules loaded:")[1].split())
-        covered = set(provenance.job_modules(job))
+        covered = set(jobs.modules(job))
         assert loaded <= covered, f"job {job} loaded {sorted(loaded - covered)} outside its code hash"
         checked += 1
     assert checked >= 10  # every kind of job of the tiny study was checked

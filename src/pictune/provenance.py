@@ -249,12 +249,6 @@ def entry_hash(module: str, function: str) -> str:
     return _hash(entry_modules(module, function))
 
 
-def job_modules(function: str, module: str = "pictune.study.jobs") -> tuple[str, ...]:
-    """Transitional alias of :func:`entry_modules` for tests/test_integrity.py, until it calls
-    :func:`pictune.study.jobs.modules`; remove then (nothing in the package calls it)."""
-    return entry_modules(module, function)
-
-
 def solver_hash() -> str:
     """Code hash of the solvers: everything :func:`pictune.run.run` can execute. A stored run
     whose recorded hash differs was made by other code."""
