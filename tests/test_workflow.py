@@ -485,3 +485,34 @@ def test_the_requests_of_large_jobs_are_the_cost_model_s_worked_by_hand():
     assert len(rows.points) == 2000
     assert resources.table(rows) == {"runtime": 6, "mem_mb": 420, "cpus_per_task": 1}
     assert resources.table(rows, figures=True) == {"runtime": 16, "mem_mb": 612, "cpus_per_task": 1}
+
+
+def test_the_schema_says_which_keys_have_a_default():
+    """The schema's description (workflow/schemas/config.schema.yaml) claims: a required key has no
+    default (it could never apply); every other key has one, but for the solver options of a
+    variant and of a sweep's `pic:` (the solver's own), and a scene's reference, metrics and
+    carry_over. Checked on the completed schema, every object of it walked."""
+    from pictune.study.schema import complete, load_schema
+    from pictune.study.variants import VARIANT_OPTIONS
+
+    with_default, without = [], []
+
+    def walk(node, path):
+        if not isinstance(node, dict):
+            return
+        required = set(node.get("required", []))
+        for key, sub in node.get("properties", {}).items():
+            where = f"{path}.{key}" if path else key
+            if isinstance(sub, dict):
+                (with_default if "default" in sub else without).append((where, key in required))
+            walk(sub, where)
+        if isinstance(node.get("additionalProperties"), dict):
+            walk(node["additionalProperties"], f"{path}.*")
+        for name, sub in node.get("$defs", {}).items():
+            walk(sub, f"#{name}")
+
+    walk(complete(load_schema(ROOT)), "")
+    assert [w for w, req in with_default if req] == []
+    options = {f"{where}.{k}" for where in ("variants.*", "#scene.sweep.pic") for k in VARIANT_OPTIONS}
+    named = {"#scene.reference", "#scene.metrics", "#scene.carry_over"}
+    assert {w for w, req in without if not req} == options | named

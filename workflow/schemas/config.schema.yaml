@@ -1,8 +1,12 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >
-  Configuration of a pictune study. Every key has a description; every key has a default except
-  the required ones (`scenes`; a scene's `problem` and `sweep`; a sweep's `h`, `ppc`, and `tau` or
-  `sigma`), which must be given. Unknown keys are refused.
+  Configuration of a pictune study. Every key has a description. The required keys (`scenes`; a
+  scene's `problem` and `sweep`; a sweep's `h`, `ppc`, and `tau` or `sigma`) must be given and have
+  no default. Every other key has its default here, but for those whose default depends on
+  something else: a variant's and a sweep's `pic:` solver options (the solver's own,
+  pictune.params.PIC, for the options a variant does not name), a scene's `reference` and
+  `metrics` (the problem's, as their descriptions say) and `carry_over` (none: no carry-over table).
+  tests/test_workflow.py checks this. Unknown keys are refused.
   Checks a schema cannot express (h divides the domain, a metric makes sense for its
   scene and reference) are made by pictune.study.plan.plan before any job runs.
 type: object
@@ -67,7 +71,6 @@ properties:
       under results/ and reports/).
     type: object
     minProperties: 1
-    default: {}
     propertyNames:
       pattern: "^[A-Za-z0-9_-]+$"
     additionalProperties:
