@@ -356,6 +356,15 @@ def _move(x, push, lo, hi, tau, length):
     return escaped
 
 
+@njit(**_FAST, inline="always")
+def _bilinear(f0, f1):
+    """A particle's (r, z) kernel weights from its left cells' fractions f0 (z) and f1 (r): 1 - f0,
+    1 - f1 and the weights of its four cells (left cells k0, k1; c0..c3 as in :func:`_take_rz`)."""
+    g0 = 1.0 - f0
+    g1 = 1.0 - f1
+    return g0, g1, f0 * f1, f0 * g1, g0 * f1, g0 * g1
+
+
 @njit(**_FAST)
 def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n):
     """The transfer of particles lo to hi - 1 on the (r, z) grid at their kernels (left cells ``k0s``,
@@ -397,9 +406,7 @@ def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entrop
             last = key
         f0 = f0s[b]
         f1 = f1s[b]
-        g0 = 1.0 - f0
-        g1 = 1.0 - f1
-        w0, w1, w2, w3 = f0 * f1, f0 * g1, g0 * f1, g0 * g1
+        g0, g1, w0, w1, w2, w3 = _bilinear(f0, f1)
         vz = w0 * vz0 + w1 * vz1 + w2 * vz2 + w3 * vz3
         vr = w0 * vr0 + w1 * vr1 + w2 * vr2 + w3 * vr3
         q = w0 * qn0 + w1 * qn1 + w2 * qn2 + w3 * qn3
@@ -451,9 +458,7 @@ def _drift_rz(aux, lo, hi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift):
             last = key
         f0 = f0s[b]
         f1 = f1s[b]
-        g0 = 1.0 - f0
-        g1 = 1.0 - f1
-        w0, w1, w2, w3 = f0 * f1, f0 * g1, g0 * f1, g0 * g1
+        g0, g1, w0, w1, w2, w3 = _bilinear(f0, f1)
         rp = w0 * r0 + w1 * r1 + w2 * r2 + w3 * r3
         if rp > 0.0:
             if on_z:
