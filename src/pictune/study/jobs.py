@@ -88,8 +88,10 @@ def _job(function):
 # default; a figure job allocates millions (matplotlib's artists, transforms and ticks). At 20,000
 # the paper scene's figures spent 0.06 to 0.09 s in collections against 0.50 to 0.60 s (0.22 to
 # 0.31 s with the job server's heap frozen only), of 3.8 to 5.7 s; a batch job spends 4 ms in them
-# either way. The garbage a collection waits for is at most those 20,000 objects, a few megabytes.
-# Measured 25 December with a /tmp script timing gc.callbacks around the paper scene's figures.
+# either way. The garbage waits longer for its collection: the paper scene's figures, drawn twice
+# in a fresh process, peaked at 225 against 186 MB (resource.getrusage), within the 512 MB a
+# figure job asks for (pictune.study.resources.BASE_MB). Measured 25 December with /tmp scripts
+# timing gc.callbacks around those figures and reading the peak after them.
 GC_THRESHOLD = (20_000, 20, 20)
 
 
