@@ -128,7 +128,7 @@ def write(ds: xr.Dataset, path) -> Path:
 
     A 1-D run file is written uncompressed, a multi-D one (attribute ``grid`` 'rz' or 'xyz') with
     zlib at level 1 and the shuffle filter. A study writes a 1-D file for each of its hundreds to
-    thousands of runs, and zlib was most of that write's time for a third less disk: by xarray, the
+    thousands of runs, and zlib was most of that write's time for a fifth to a third less disk: by xarray, the
     paper scene's file of 36 snapshots of 200 cells took 20 ms at level 1 against 12 ms
     uncompressed (249 against 311 kB), of 1600 cells 49 to 65 ms against 9.8 ms (1.49 against 2.34
     MB; the median of 15 writes of each, 25 December). A multi-D file is one of a few, of tens of
