@@ -373,7 +373,7 @@ def _drift_push(press, xs, h, n, cyl=False, drift=1.0, tau=0.01):
     eps = press.ravel() / (gamma - 1.0)  # P = (gamma - 1) rho eps with rho = 1
     k.drift_fields(np.ones(n * n), eps, gamma, np.array([n, 1], np.int64), n, h, aux)
     pz, pr = np.zeros(count), np.zeros(count)
-    k._drift_rz(aux, 0, count, cells[0], fracs[0], cells[1], fracs[1], pz, pr, n, h, tau, drift)
+    k._drift_rz(aux, np.ones(n * n), 0, count, cells[0], fracs[0], cells[1], fracs[1], pz, pr, n, h, tau, drift)
     return pz, pr
 
 
@@ -421,7 +421,7 @@ def test_the_octant_s_drift_correction_leaves_a_smooth_pressure_alone_and_restor
         out = []
         for x, y, z in xs.T:
             c, w = k._corners3(x, y, z, h, 1.0 / h, n * h, n)
-            out.append(k._drift_xyz(aux, x, y, z, c, w, h, 1.0 / h, n * h, n, 0.01))
+            out.append(k._drift_xyz(aux, np.ones(n**3), x, y, z, c, w, h, 1.0 / h, n * h, n, 0.01))
         return -np.array(out).T  # the moving velocity's change (the kernel returns what it subtracts)
 
     assert np.abs(pushes(2.0 + 3.0 * cx - 1.5 * cy + 0.5 * cz)).max() < 1e-12

@@ -290,7 +290,8 @@ def _blend(flip, alpha, beta, own, new, old):
 
 
 @njit(**_PAR)
-def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs, aux, drift):
+def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs, aux, drift,
+                 rho):  # fmt: skip
     """Stage two on the (r, z) grid (axes (z, r); ``cyl``: the r axis's area weighting), one pass
     over the particles: each takes its velocity and carried energy from the grid at its kernel's
     four cells (PIC: the new values; a blend with FLIP fraction alpha: alpha (own + new - old) +
@@ -313,7 +314,8 @@ def stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, c
     escaped = 0
     for t in prange(threads):
         escaped += _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t],
-                             count * t // threads, count * (t + 1) // threads, cells, fracs, aux, drift)  # fmt: skip
+                             count * t // threads, count * (t + 1) // threads, cells, fracs, aux, drift,
+                             rho)  # fmt: skip
     return escaped
 
 
@@ -426,19 +428,19 @@ def _take_rz(us, qp, take, lo, hi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entrop
 
 
 @njit(**_FAST)
-def _drift_rz(aux, lo, hi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift):
+def _drift_rz(aux, rho, lo, hi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift):
     """The drift correction of particles lo to hi - 1 on the (r, z) grid (as in 1-D,
     :func:`pictune.kernels.entropy._block2`): along z and along r, the moving velocity less
     ``drift`` tau (G_p - I[G]) / I[rho], G_p the gradient at the particle of the bilinear
     interpolant of the cells' pressure at t^n, (P_right - P_left) / h along the axis averaged with
     the other axis's weights, and I[G], I[rho] the kernel's interpolation of the cells' central
-    differences and densities (:func:`drift_fields`). Along an axis it is not applied where the
+    differences (:func:`drift_fields`) and of the densities ``rho`` at t^n. Along an axis it is not applied where the
     kernel reaches the last plane (the wall's clipped weights), as in 1-D; momentum, mass and the
     particles' A are untouched."""
     last = -1
     p0 = p1 = p2 = p3 = r0 = r1 = r2 = r3 = gz0 = gz1 = gz2 = gz3 = gr0 = gr1 = gr2 = gr3 = 0.0
     on_z = on_r = False
-    press, dens, grad_z, grad_r = aux[DRIFT_P], aux[DRIFT_RHO], aux[DRIFT_G], aux[DRIFT_G + 1]
+    press, dens, grad_z, grad_r = aux[DRIFT_P], rho, aux[DRIFT_G], aux[DRIFT_G + 1]
     c = drift * tau
     inv_h = 1.0 / h
     for b in range(hi - lo):
@@ -561,7 +563,7 @@ SEGMENT_MIN_PPC_RZ = 8
 
 @njit(**_FAST)
 def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, cells, fracs, aux,
-              drift):  # fmt: skip
+              drift, rho):  # fmt: skip
     """:func:`stage_two_rz` for particles lo to hi - 1, deposited into ``a`` (one thread's totals,
     zeroed first), each particle's new kernel's first cell into ``keys``; returns their count of
     escapes. (The body of a parallel loop in a function of its own: numba's parallel analysis of the
@@ -596,7 +598,7 @@ def _rz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
         f1s = fracs[1, blo:bhi]
         _take_rz(us, qp, take, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, es, alpha, entropy, n)
         if drift > 0.0:
-            _drift_rz(aux, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift)
+            _drift_rz(aux, rho, blo, bhi, k0s, f0s, k1s, f1s, pz, pr, n, h, tau, drift)
         escaped += _move(xs[0], pz, blo, bhi, tau, length)
         escaped += _move(xs[1], pr, blo, bhi, tau, length)
         _weigh(xs[0], blo, bhi, h, length, n, False, k0s, f0s)
@@ -819,14 +821,14 @@ def _corners3(x, y, z, h, inv_h, length, n):
 
 
 @njit(**_FAST, inline="always")
-def _drift_xyz(aux, x, y, z, c, w, h, inv_h, length, n, ct):
+def _drift_xyz(aux, rho, x, y, z, c, w, h, inv_h, length, n, ct):
     """The drift correction's change of a particle's moving velocity in the octant (as
     :func:`_drift_rz`, axis by axis): ct (G_p - I[G]) / I[rho] along x, y and z, G_p the gradient of
     the trilinear interpolant of the cells' pressure at t^n (the difference across the kernel's two
     planes along the axis over h, averaged with the other two axes' weights), 0 along an axis where
     the kernel reaches its last plane. ``c``, ``w``: the kernel's eight cells and weights, corner
     bits (x, y, z) = (4, 2, 1) (:func:`_corners3`)."""
-    rp = _interpolate8(aux, DRIFT_RHO, c, w)
+    rp = _interpolate8(rho, c, w)
     if rp <= 0.0:
         return 0.0, 0.0, 0.0
     kx, fx = axis_weight(x, h, inv_h, length, n, False)
@@ -838,28 +840,27 @@ def _drift_xyz(aux, x, y, z, c, w, h, inv_h, length, n, ct):
     if kx + 1 < n:  # left corners 0-3, right corners 4-7
         gp = (fy * fz * (p[c[4]] - p[c[0]]) + fy * gz * (p[c[5]] - p[c[1]]) + gy * fz * (p[c[6]] - p[c[2]])
               + gy * gz * (p[c[7]] - p[c[3]])) * inv_h  # fmt: skip
-        dx = ct * (gp - _interpolate8(aux, DRIFT_G, c, w)) / rp
+        dx = ct * (gp - _interpolate8(aux[DRIFT_G], c, w)) / rp
     if ky + 1 < n:  # left corners 0, 1, 4, 5; right 2, 3, 6, 7
         gp = (fx * fz * (p[c[2]] - p[c[0]]) + fx * gz * (p[c[3]] - p[c[1]]) + gx * fz * (p[c[6]] - p[c[4]])
               + gx * gz * (p[c[7]] - p[c[5]])) * inv_h  # fmt: skip
-        dy = ct * (gp - _interpolate8(aux, DRIFT_G + 1, c, w)) / rp
+        dy = ct * (gp - _interpolate8(aux[DRIFT_G + 1], c, w)) / rp
     if kz + 1 < n:  # left corners 0, 2, 4, 6; right 1, 3, 5, 7
         gp = (fx * fy * (p[c[1]] - p[c[0]]) + fx * gy * (p[c[3]] - p[c[2]]) + gx * fy * (p[c[5]] - p[c[4]])
               + gx * gy * (p[c[7]] - p[c[6]])) * inv_h  # fmt: skip
-        dz = ct * (gp - _interpolate8(aux, DRIFT_G + 2, c, w)) / rp
+        dz = ct * (gp - _interpolate8(aux[DRIFT_G + 2], c, w)) / rp
     return dx, dy, dz
 
 
 @njit(**_FAST, inline="always")
-def _interpolate8(aux, row, c, w):
-    """The weighted sum of row ``row`` of ``aux`` over the eight cells ``c`` with weights ``w``."""
-    a = aux[row]
+def _interpolate8(a, c, w):
+    """The weighted sum of the cell values ``a`` over the eight cells ``c`` with weights ``w``."""
     return (w[0] * a[c[0]] + w[1] * a[c[1]] + w[2] * a[c[2]] + w[3] * a[c[3]] + w[4] * a[c[4]] + w[5] * a[c[5]]
             + w[6] * a[c[6]] + w[7] * a[c[7]])  # fmt: skip
 
 
 @njit(**_PAR)
-def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift):
+def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift, rho):
     """:func:`stage_two_rz` in the octant (axes (x, y, z), trilinear kernel over eight cells; ``cyl``
     unused, the signature kept alike)."""
     threads = acc.shape[0]
@@ -867,12 +868,12 @@ def stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, 
     escaped = 0
     for t in prange(threads):
         escaped += _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, acc[t],
-                              count * t // threads, count * (t + 1) // threads, aux, drift)  # fmt: skip
+                              count * t // threads, count * (t + 1) // threads, aux, drift, rho)  # fmt: skip
     return escaped
 
 
 @njit(**_FAST)
-def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi, aux, drift):
+def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, lo, hi, aux, drift, rho):
     """:func:`stage_two_xyz` for particles lo to hi - 1, deposited into ``a`` and their new kernels'
     first cells into ``keys`` (as :func:`_rz_chunk`, but gathering and depositing each particle's
     eight cells directly: no run cache)."""
@@ -900,7 +901,7 @@ def _xyz_chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, a, 
         us[0, p], us[1, p], us[2, p], qp[p] = v0, v1, v2, q
         tx, ty, tz = _gather8(take, THETA, c, w), _gather8(take, THETA + 1, c, w), _gather8(take, THETA + 2, c, w)
         if drift > 0.0:
-            dx, dy, dz = _drift_xyz(aux, x, y, z, c, w, h, inv_h, length, n, drift * tau)
+            dx, dy, dz = _drift_xyz(aux, rho, x, y, z, c, w, h, inv_h, length, n, drift * tau)
             tx, ty, tz = tx - dx, ty - dy, tz - dz
         x, e0 = _reflect(x, tx, tau, length)
         y, e1 = _reflect(y, ty, tau, length)
@@ -1013,9 +1014,10 @@ def max_signal_speed(rho, u, eps, gamma):
 
 # Rows of the entropy carrier's (AUX_ROWS, N) grid work array ``aux``: the grid's A before and after
 # the shock increment (carried from one step to the next), the pressure, and the detector's flags;
-# then the drift correction's (:func:`drift_fields`): the pressure and density at t^n and the
-# central pressure gradient along each axis (rows DRIFT_G + d).
-A_OLD, A_NEW, PRESS, RAW, FLAGS, DRIFT_P, DRIFT_RHO, DRIFT_G = range(8)
+# then the drift correction's (:func:`drift_fields`): the pressure at t^n and the central pressure
+# gradient along each axis (rows DRIFT_G + d). (Its density is the grid's own ``rho``, which stage
+# one leaves at t^n until stage two has deposited.)
+A_OLD, A_NEW, PRESS, RAW, FLAGS, DRIFT_P, DRIFT_G = range(7)
 AUX_ROWS = DRIFT_G + 3
 
 
@@ -1023,7 +1025,7 @@ AUX_ROWS = DRIFT_G + 3
 def drift_fields(rho, eps, gamma, strides, n, h, aux):
     """The grid fields of the entropy carrier's drift correction (as in 1-D,
     :func:`pictune.kernels.entropy.entropy_stage_two`) into ``aux``: the pressure P = (gamma - 1) rho
-    eps and the density at t^n (stage one's state), and along each axis d the central difference
+    eps at t^n (stage one's state), and along each axis d the central difference
     (P_{i+1} - P_{i-1}) / 2h, 0 on the first and last plane of the axis (the 1-D grid's centre and
     wall, here the axis, the mirror planes and the walls). Serial, as the adiabat carrier's grid
     (a pass over the cells, against stage two's over the particles)."""
@@ -1032,7 +1034,6 @@ def drift_fields(rho, eps, gamma, strides, n, h, aux):
     press = aux[DRIFT_P]
     for c in range(cells):
         press[c] = (gamma - 1.0) * rho[c] * eps[c]
-        aux[DRIFT_RHO, c] = rho[c]
     inv_2h = 1.0 / (2.0 * h)
     for c in range(cells):
         for d in range(dims):
@@ -1183,9 +1184,10 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
         _entropy_take(take, aux, xs.shape[0])
     if xs.shape[0] == 2:
         escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs,
-                               aux, drift)  # fmt: skip
+                               aux, drift, rho)  # fmt: skip
     else:
-        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift)
+        escaped = stage_two_xyz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, aux, drift,
+                                rho)  # fmt: skip
     if escaped:
         return ESCAPED, False
     down = descents_parallel(keys) if acc.shape[0] > 1 else descents(keys)
