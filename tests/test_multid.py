@@ -271,7 +271,7 @@ def test_a_multid_run_file_reads_back(tmp_path):
 @pytest.mark.parametrize(
     "params, key",
     [
-        ({"kernel": "quadratic"}, "kernel"),
+        ({"kernel": "ngp"}, "kernel"),
         ({"transfer": "apic"}, "transfer"),
         ({"resampling": "split_merge"}, "resampling"),
         ({"ppc": 8}, "ppc"),

@@ -72,9 +72,9 @@ def test_threads_is_refused_in_a_variant_and_a_sweep_each_run_of_a_sweep_takes_o
 
 def test_what_the_multid_solver_does_not_extend_is_refused_naming_the_variant_and_option():
     cfg = config(grid="rz")
-    cfg["variants"] = {"quadratic": {"kernel": "quadratic"}}
+    cfg["variants"] = {"nearest": {"kernel": "ngp"}}
     valid = ", ".join(repr(v) for v in MULTID["kernel"])
-    refused(cfg, "scenes.s.sweep", "'quadratic'", "kernel", f"valid there: {valid}")
+    refused(cfg, "scenes.s.sweep", "'ngp'", "kernel", f"valid there: {valid}")
 
 
 def test_a_scene_without_a_point_wise_state_and_paper_figures_are_refused_on_a_multid_grid():

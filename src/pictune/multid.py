@@ -17,8 +17,9 @@ along the first stored axis: z on the (r, z) grid, x in the octant.
 The scheme is the 1-D one, axis by axis (:mod:`pictune.kernels.multid`): stage one's explicit
 Eulerian scheme with the divergence consistent with the cells' volumes and face areas (and the
 compatible gradient, with which it keeps energy to round-off), particles that carry mass, momentum
-and energy, and the tensor product of the 1-D top-hat kernels. The members that extend are the
-paper's PIC, FLIP and their blends with the top-hat kernel and the total or internal energy carrier,
+and energy, and the tensor product of the 1-D kernels: the top-hat (bilinear, trilinear) or the
+quadratic B-spline (:mod:`pictune.kernels.multid_quadratic`). The members that extend are the
+paper's PIC, FLIP and their blends with either kernel and the total or internal energy carrier,
 and the adiabat carrier (``energy_carrier: entropy``, :mod:`pictune.kernels.entropy`'s scheme on
 the grid: each particle keeps its A = P^(1/gamma) / rho but for the shock increment of its cells, the
 grid's pressure is built from the particles' A, and the particles move with the new velocity); the
@@ -42,6 +43,7 @@ from . import status as st
 from .gas import pressure, temperature
 from .grid import AXES, CYLINDRICAL, cell_count, dims
 from .kernels import multid as k
+from .kernels import multid_quadratic as kq
 from .marching import march
 from .params import ParameterError
 from .scenes import Scene
@@ -104,27 +106,31 @@ def _measure(edges, cyl):
     return np.pi * (edges[1:] - edges[:-1]) * (edges[1:] + edges[:-1]) if cyl else np.diff(edges)
 
 
-def effective_measures(edges, s: int, cyl: bool) -> np.ndarray:
+def effective_measures(edges, s: int, cyl: bool, quadratic: bool = False) -> np.ndarray:
     """The measure of each cell along one axis as the deposit of the even layout (s particles a cell)
-    of a uniform unit density: Verboncoeur's correction (J. Comput. Phys. 174 (2001) 421), as in 1-D
-    (:func:`pictune.pic.effective_volumes`). On the r axis the top-hat's area weighting makes the
-    geometric measure wrong by O(h^2 / r^2) near the axis; with these measures a uniform gas reads
-    uniform in every cell, and their sum is the axis's total measure."""
+    of a uniform unit density with the axis's kernel (the top-hat, or with ``quadratic`` the
+    quadratic B-spline): Verboncoeur's correction (J. Comput. Phys. 174 (2001) 421), as in 1-D
+    (:func:`pictune.pic.effective_volumes`). On the r axis the kernel's area weighting makes the
+    geometric measure wrong by O(h^2 / r^2) near the axis (and the clipped kernels at the walls
+    differ from it too); with these measures a uniform gas reads uniform in every cell, and their
+    sum is the axis's total measure."""
     n, h, length = len(edges) - 1, edges[1] - edges[0], edges[-1]
     sub = _sub_edges(edges, s)
     out = np.empty(n)
-    k.axis_deposit(0.5 * (sub[1:] + sub[:-1]), _measure(sub, cyl), h, length, n, cyl, out)
+    (kq if quadratic else k).axis_deposit(0.5 * (sub[1:] + sub[:-1]), _measure(sub, cyl), h, length, n, cyl, out)
     return out
 
 
-def mesh(scene: Scene, h: float, grid: str, ppc: int) -> Mesh:
-    """The grid of spacing h for ``grid`` on the scene's [0, L]^D (h must divide L: :func:`pictune.grid.cell_count`)."""
+def mesh(scene: Scene, h: float, grid: str, ppc: int, kernel: str = "tophat") -> Mesh:
+    """The grid of spacing h for ``grid`` on the scene's [0, L]^D (h must divide L: :func:`pictune.grid.cell_count`),
+    its effective measures those of ``kernel`` ('tophat' or 'quadratic')."""
     n = cell_count(scene.length, h)
     edges = np.linspace(0.0, scene.length, n + 1)
     axes = AXES[grid]
     cyl = axes.index(CYLINDRICAL[grid]) if CYLINDRICAL[grid] else -1
     s = per_axis(ppc, grid)
-    mu = np.array([effective_measures(edges, s, d == cyl) for d in range(len(axes))])
+    quadratic = kernel == "quadratic"
+    mu = np.array([effective_measures(edges, s, d == cyl, quadratic) for d in range(len(axes))])
     phi = np.array([2.0 * np.pi * edges if d == cyl else np.ones(n + 1) for d in range(len(axes))])
     vol = mu[0]
     for d in range(1, len(axes)):
@@ -214,12 +220,13 @@ class State:
     keys: np.ndarray  # (np,) int64 each particle's kernel's first cell (kernels.multid.sort_particles)
     spare: np.ndarray  # (2 + 2D, np) the sort's copy of the particles
     counts: np.ndarray  # (threads, N + 1) int64 the sort's counts, a row a thread
-    cells: np.ndarray  # (2, np) int32 on the (r, z) grid: each particle's kernel's left cells (z, r); (D, 0) else
-    fracs: np.ndarray  # (2, np) their fractions (kernels.multid.weigh_rz); (D, 0) in the octant
+    cells: np.ndarray  # (2, np) int32 on the (r, z) grid: each particle's top-hat's left cells (z, r); (D, 0) else
+    fracs: np.ndarray  # (2, np) their fractions (kernels.multid.weigh_rz); (D, 0) in the octant and when quadratic
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
     acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
     aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
     stats: np.ndarray  # (2,) the entropy carrier's shock heat and flagged cell-steps, accumulated
+    kernel: str = "tophat"  # 'tophat' or 'quadratic'
 
     def advance_args(self):
         """The particle and grid arguments of :func:`pictune.kernels.multid.advance`, in order."""
@@ -227,24 +234,32 @@ class State:
         return (self.xs, self.m, self.us, self.qp, self.rho, self.u, self.eps, g.mu, g.phi, g.vol, g.strides, g.n,
                 g.h, g.length)  # fmt: skip
 
+    @property
+    def quadratic(self) -> bool:
+        """The kernel is the quadratic B-spline's (no kept top-hat weights: ``cells`` has no columns)."""
+        return self.kernel == "quadratic"
+
     def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0, drift: float = 0.0):
         """The work arguments of :func:`pictune.kernels.multid.advance` after ``energy_tol``: the sort's
         arrays, the kept kernel weights, take, acc, the entropy carrier's switch (``entropy``, the
         detector's ``threshold`` and ``width``, the drift correction's coefficient ``drift``; off by
-        default), aux and stats."""
+        default), the kernel (:attr:`quadratic`), aux and stats."""
         return (self.keys, self.spare, self.counts, self.cells, self.fracs, self.take, self.acc, entropy, threshold,
-                width, float(drift), self.aux, self.stats)  # fmt: skip
+                width, float(drift), self.quadratic, self.aux, self.stats)  # fmt: skip
 
 
-def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1):
+def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1,
+                  kernel: str = "tophat"):  # fmt: skip
     """Particles laid out on the scene's initial state and the grid as their projection (so grid and
-    particles agree from t = 0), with every work array allocated once."""
-    g = mesh(scene, h, grid, ppc)
+    particles agree from t = 0) by ``kernel`` ('tophat' or 'quadratic'), with every work array
+    allocated once."""
+    g = mesh(scene, h, grid, ppc, kernel)
+    quadratic = kernel == "quadratic"
     d, cells = g.dims, g.n**g.dims
     rho_c, u_c, eps_c = cell_state(scene, g)
     xs, m, start = particles(g, ppc, rho_c)
     # ordered by their kernel's first cell, the order the kernels keep (kernels.multid.sort_particles)
-    first = np.minimum((np.maximum(xs - 0.5 * g.h, 0.0) / g.h).astype(np.int64), g.n - 1)
+    first = np.minimum((np.maximum(xs - (g.h if quadratic else 0.5 * g.h), 0.0) / g.h).astype(np.int64), g.n - 1)
     order = np.argsort((first * g.strides[:, None]).sum(axis=0), kind="stable")
     xs, m, start = np.ascontiguousarray(xs[:, order]), m[order], start[order]
     us = u_c.reshape(d, -1)[:, start].copy()
@@ -256,7 +271,7 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     else:
         qp = eps_c.ravel()[start] + (0.0 if internal else 0.5 * (us * us).sum(axis=0))
     acc = np.zeros((threads, cells, 3 + d))
-    k.deposit(xs, m, us, qp, g.n, g.h, g.length, g.cyl_axis >= 0, acc)
+    (kq if quadratic else k).deposit(xs, m, us, qp, g.n, g.h, g.length, g.cyl_axis >= 0, acc)
     rho, u, eps = np.empty(cells), np.empty((d, cells)), np.empty(cells)
     aux = np.zeros((k.AUX_ROWS, cells))
     if entropy:  # no shock at t = 0: an infinite threshold flags no cell
@@ -266,11 +281,11 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     take = np.empty((cells, k.columns(d)[-1]))
     keys = (first[:, order] * g.strides[:, None]).sum(axis=0)
     spare, counts = np.empty((2 + 2 * d, m.size)), np.empty((threads, cells + 1), np.int64)
-    rz = g.cyl_axis >= 0
+    rz = g.cyl_axis >= 0 and not quadratic  # the (r, z) top-hat keeps each particle's weights
     kept, fracs = np.empty((d, m.size if rz else 0), np.int32), np.empty((d, m.size if rz else 0))
     if rz:
         k.weigh_rz(xs, g.h, g.length, g.n, True, kept, fracs)
-    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, kept, fracs, take, acc, aux, np.zeros(2))
+    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, kept, fracs, take, acc, aux, np.zeros(2), kernel)
 
 
 def _particle_state(scene: Scene, g: Mesh, ppc: int, xs):
@@ -315,7 +330,7 @@ def solve(scene: Scene, p: dict) -> dict:
     grid = p["grid"]
     threads = _threads(p["threads"])
     internal = p["energy_carrier"] == "internal"
-    s = initial_state(scene, p["h"], p["ppc"], grid, p["energy_carrier"], threads)
+    s = initial_state(scene, p["h"], p["ppc"], grid, p["energy_carrier"], threads, p["kernel"])
     g = s.g
     d = g.dims
     args = s.advance_args()

@@ -341,7 +341,7 @@ def _only_with(given: dict, out: dict, names, key: str, values, what: str) -> No
 
 # What the multi-D grids (pictune.multid) extend: every other value of these keys is refused there.
 MULTID = {
-    "kernel": ("tophat",),
+    "kernel": ("tophat", "quadratic"),
     "transfer": ("pic", "flip", "blend"),
     "energy_carrier": ("total", "internal", "entropy"),
     "resampling": ("none",),

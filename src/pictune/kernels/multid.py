@@ -40,7 +40,21 @@ the step calls copies of stage one, the order check and the sort compiled withou
 import numpy as np
 from numba import njit, prange, uint64
 
+from . import multid_quadratic
 from .codes import ENERGY_GROWTH, ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
+from .multid_common import (  # the shared layout, reflection and blend
+    A_NEW,
+    A_OLD,
+    AUX_ROWS,  # noqa: F401 (re-exported: the driver allocates ``aux`` by it)
+    DRIFT_G,
+    DRIFT_P,
+    FLAGS,
+    PRESS,
+    RAW,
+    _blend,
+    _reflect,
+    columns,
+)
 from .timestep import adaptive_tau, time_after
 
 _PAR = {"cache": True, "error_model": "numpy", "parallel": True}
@@ -64,18 +78,6 @@ def axis_weight(x, h, inv_h, length, n, cyl):
     else:
         wl = (face - a) / (b - a)
     return left, 1.0 if (left == n - 1) | (b <= face) else wl
-
-
-# Columns of the (N, TAKE_COLUMNS) array ``take`` that stage one fills for stage two, one row per
-# cell so that a particle's gather reads each of its cells' values from one cache line: the new
-# velocity (D columns from U_NEW), the time-centred velocity theta (D from THETA(D)), the new carried
-# energy, then the old velocity and carried energy (the FLIP increments).
-@njit(cache=True, inline="always")
-def columns(dims):
-    """(U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, width) of the ``take`` array for ``dims`` axes
-    (SHADOW: the entropy carrier's |u^{n+1}|^2 / 2, whose deposit measures the kinetic energy the
-    velocity transfer removes)."""
-    return 0, dims, 2 * dims, 2 * dims + 1, 3 * dims + 1, 3 * dims + 2, 3 * dims + 3
 
 
 @njit(**_PAR)
@@ -269,24 +271,6 @@ def _row_indices(row, n, dims):
     a row, where a cell's indices from its flat index took two an axis."""
     r = np.int64(row)  # prange's index may be unsigned; mixed with the signed n its quotient is a float
     return (r // n, r % n) if dims == 3 else (r, np.int64(0))
-
-
-@njit(**_FAST, inline="always")
-def _reflect(x0, push, tau, length):
-    """A particle coordinate moved by tau push and reflected at 0 and at L, and 1 if it left the
-    domain even so (a blow-up: then clipped into it, a non-finite move keeping the old position)."""
-    xn = x0 + tau * push
-    xn = -xn if xn < 0.0 else xn
-    xn = 2.0 * length - xn if xn > length else xn
-    inside = (xn >= 0.0) & (xn <= length)
-    clipped = min(max(xn, 0.0), length) if np.isfinite(xn) else x0
-    return (xn if inside else clipped), (0 if inside else 1)
-
-
-@njit(**_FAST, inline="always")
-def _blend(flip, alpha, beta, own, new, old):
-    """PIC's new value, or with ``flip`` alpha (own + new - old) + (1 - alpha) new."""
-    return alpha * (own + new - old) + beta * new if flip else new
 
 
 @njit(**_PAR)
@@ -1012,15 +996,6 @@ def max_signal_speed(rho, u, eps, gamma):
     return s
 
 
-# Rows of the entropy carrier's (AUX_ROWS, N) grid work array ``aux``: the grid's A before and after
-# the shock increment (carried from one step to the next), the pressure, and the detector's flags;
-# then the drift correction's (:func:`drift_fields`): the pressure at t^n and the central pressure
-# gradient along each axis (rows DRIFT_G + d). (Its density is the grid's own ``rho``, which stage
-# one leaves at t^n until stage two has deposited.)
-A_OLD, A_NEW, PRESS, RAW, FLAGS, DRIFT_P, DRIFT_G = range(7)
-AUX_ROWS = DRIFT_G + 3
-
-
 @njit(**_FAST)
 def drift_fields(rho, eps, gamma, strides, n, h, aux):
     """The grid fields of the entropy carrier's drift correction (as in 1-D,
@@ -1166,7 +1141,7 @@ def _entropy_take(take, aux, dims):
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
          cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy, threshold, width, drift,
-         aux, stats):  # fmt: skip
+         quadratic, aux, stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
@@ -1182,7 +1157,10 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
         return code, False
     if entropy:
         _entropy_take(take, aux, xs.shape[0])
-    if xs.shape[0] == 2:
+    if quadratic:
+        escaped = multid_quadratic.stage_two(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc,
+                                             aux, drift, rho)  # fmt: skip
+    elif xs.shape[0] == 2:
         escaped = stage_two_rz(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc, cells, fracs,
                                aux, drift, rho)  # fmt: skip
     else:
@@ -1196,7 +1174,7 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
             sort_particles_parallel(xs, m, us, qp, keys, spare, counts)
         else:
             sort_particles(xs, m, us, qp, keys, spare, counts)
-        if xs.shape[0] == 2:
+        if xs.shape[0] == 2 and not quadratic:
             weigh_rz(xs, h, length, n, cyl, cells, fracs)
     if entropy:
         code, e, heat, flagged = grid_from_entropy(acc, vol, mu, phi, strides, n, gamma, threshold, width, rho, u,
@@ -1217,7 +1195,7 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
             internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy,
-            threshold, width, drift, aux, stats):  # fmt: skip
+            threshold, width, drift, quadratic, aux, stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
     particle, a total energy off ``e_ref`` by more than ``energy_tol`` of it).
@@ -1244,6 +1222,9 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
         I[theta] - c tau (G_p - I[G]) / I[rho] along each axis, G_p the gradient of the bilinear
         (trilinear) interpolant of the cells' pressure at t^n at the particle and G the cells'
         central difference (:func:`drift_fields`, :func:`_drift_rz`, :func:`_drift_xyz`), as in 1-D.
+    quadratic : the kernel is the quadratic B-spline's tensor product (stage two by
+        :func:`pictune.kernels.multid_quadratic.stage_two`; ``cells`` and ``fracs`` then (D, 0),
+        unused), else the top-hat's.
     aux : (AUX_ROWS, N) the entropy carrier's grid arrays (rows A_OLD, A_NEW carried between steps).
     stats : (2,) accumulated: the internal energy the shock switch added, the flagged cell-steps.
 
@@ -1252,7 +1233,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
-                               cells, fracs, take, acc, entropy, threshold, width, drift, aux, stats)  # fmt: skip
+                               cells, fracs, take, acc, entropy, threshold, width, drift, quadratic, aux,
+                               stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -1261,7 +1243,7 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
                paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, cells, fracs,
-               take, acc, entropy, threshold, width, drift, aux, stats):  # fmt: skip
+               take, acc, entropy, threshold, width, drift, quadratic, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -1273,7 +1255,8 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
         tau = adaptive_tau(t, t_target, courant, h, speed)
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
-                               cells, fracs, take, acc, entropy, threshold, width, drift, aux, stats)  # fmt: skip
+                               cells, fracs, take, acc, entropy, threshold, width, drift, quadratic, aux,
+                               stats)  # fmt: skip
         if completed:
             t = time_after(t, tau, t_target)
         if code != OK:
