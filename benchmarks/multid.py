@@ -5,7 +5,7 @@ writes results/bench/multid.json.
     .venv/bin/python -m benchmarks.multid                 # 8 minutes on 2 cores at a load of 3 to 6
     .venv/bin/python -m benchmarks.multid --skip-large    # without the 640,000- and 1,000,000-particle runs
 
-Five measurements, on the paper scene:
+Six measurements, on the paper scene:
 
 1. the (r, z) step's cost per particle-step against the 1-D spherical step's at the same particle
    count and ppc (n^2 cells of 1-D against n x n cells of 2-D), timed in turn round after round,
@@ -19,7 +19,9 @@ Five measurements, on the paper scene:
    a subprocess (target: under 60 s, the run's own wall_seconds);
 4. the octant run at h = 1/50, ppc 8 (1,000,000 particles) to t = 0.35 likewise: its time, and its
    peak memory above the process after its warm-up against the bytes of its arrays (reported);
-5. the (r, z) step's cost exponents in particles (at fixed steps) and in steps (at fixed particles).
+5. the (r, z) step's cost exponents in particles (at fixed steps) and in steps (at fixed particles);
+6. the (r, z) step with the quadratic kernel against the top-hat's, for the paper's PIC and for the
+   agreement member (the adiabat carrier, the half blend and the drift correction), reported.
 
 The runs take the paper's step, tau = 0.2 h / c0 with c0 = 5/3 the ambient sound speed; the step
 timings (1, 2, 5) take the 1-D benchmarks' tau = 0.2 h / max(c + |u|) of the initial state.
@@ -57,6 +59,7 @@ QUICK = {
     "parallel": (6, 4),
     "large_rz": (10, 4),
     "large_xyz": (6, 8),
+    "kernels": (6, 4),
     "t_end": 0.01,
     "rounds": 3,
     "run_rounds": 1,
@@ -72,9 +75,14 @@ def arrays_of(args) -> list:
 # carried (so no entropy carrier: its flags off, its threshold infinite, no drift correction).
 SCHEME = {"paper_gradient": True, "alpha": 0.0, "internal": False, "entropy": False, "threshold": np.inf, "width": 0,
           "drift": 0.0}  # fmt: skip
+# The scheme of config/agreement.yaml's entropy_drift (the adiabat carrier, the half blend, the drift
+# correction; the detector's defaults, pictune.params): the member that agrees in detail in 1-D.
+MEMBER = {"alpha": 0.5, "entropy": True, "threshold": 0.1, "width": 1, "drift": 1.0}
+# (n, ppc) of the (r, z) kernels' comparison: the quadratic kernel's step against the top-hat's
+KERNELS = (200, 4)
 
 
-def advance_arguments(k, s, tau, gamma, grid):
+def advance_arguments(k, s, tau, gamma, grid, scheme=None):
     """pictune.kernels.multid.advance's arguments for the State ``s`` as (those before ``nsteps``,
     those after ``e_ref`` and ``energy_tol``), matched by name to its parameters: the state's
     advance_args() first, then the step and :data:`SCHEME`, and any other parameter the State's
@@ -86,6 +94,7 @@ def advance_arguments(k, s, tau, gamma, grid):
     lead = s.advance_args()
     values = dict(zip(names, lead))
     values.update(SCHEME, tau=tau, gamma=gamma, cyl=grid == "rz")
+    values.update(scheme or {})
     missing = [p for p in names if p not in values and p not in ("nsteps", "e_ref", "energy_tol") and not hasattr(s, p)]
     if missing:
         raise RuntimeError(f"pictune.kernels.multid.advance has parameters the bench cannot fill: {missing}")
@@ -99,18 +108,18 @@ class Case:
     """A multi-D state ready to step: the arguments of pictune.kernels.multid.advance, its starting
     arrays (copied back before every timed call, untimed) and its thread count."""
 
-    def __init__(self, n, ppc, grid="rz", threads=1, warm=0):
+    def __init__(self, n, ppc, grid="rz", threads=1, warm=0, kernel="tophat", member=False):
         from pictune import multid
         from pictune.kernels import multid as k
         from pictune.scenes import get_scene
 
         scene = get_scene("paper")
         h = scene.length / n
-        s = multid.initial_state(scene, h, ppc, grid, "total", threads)
+        s = multid.initial_state(scene, h, ppc, grid, "entropy" if member else "total", threads, kernel)
         tau = 0.2 * h / scene.max_signal_speed()
         self.k, self.threads, self.particles, self.n, self.ppc = k, threads, int(s.m.size), n, ppc
-        self.head, self.work = advance_arguments(k, s, tau, scene.gamma, grid)
-        self.what = f"{grid} at n = {n}, ppc = {ppc}, {threads} thread(s)"
+        self.head, self.work = advance_arguments(k, s, tau, scene.gamma, grid, MEMBER if member else {})
+        self.what = f"{grid} at n = {n}, ppc = {ppc}, {threads} thread(s), kernel {kernel}" + (", member" * member)
         if warm:
             self.advance(warm)  # the kernels loaded (or compiled) and the first steps' transient, untimed
         self.start = [a.copy() for a in arrays_of(self.head + self.work)]
@@ -182,6 +191,31 @@ def bench_compare(cases=COMPARE, target_particle_steps=3e6, rounds=ROUNDS):
             }
         )
     return rows
+
+
+def bench_kernels(case=KERNELS, target_particle_steps=3e6, rounds=ROUNDS):
+    """ns per particle-step of the (r, z) step with the top-hat and the quadratic kernel, for the
+    paper's PIC and for the agreement member (:data:`MEMBER`), each timed in turn round after round
+    as :func:`bench_compare`; the ratios quadratic / top-hat are medians of the per-round ratios."""
+    n, ppc = case
+    cases = {(kernel, member): Case(n, ppc, kernel=kernel, member=member)
+             for member in (False, True) for kernel in ("tophat", "quadratic")}  # fmt: skip
+    steps = {}
+    for key, c in cases.items():
+        steps[key] = max(2, int(target_particle_steps / c.particles))
+        c.advance(steps[key])  # warmed up, and past the first steps' transient
+        c.start = [a.copy() for a in arrays_of(c.head + c.work)]
+    times = {key: [] for key in cases}
+    for _ in range(rounds):
+        for key, c in cases.items():
+            times[key].append(c.timed(steps[key]) / (c.particles * steps[key]))
+    t = {key: np.array(v) for key, v in times.items()}
+    out = {"n": n, "ppc": ppc, "particles": cases["tophat", False].particles, "rounds": rounds}
+    for member, name in ((False, "pic"), (True, "member")):
+        for kernel in ("tophat", "quadratic"):
+            out[f"ns_{name}_{kernel}"] = 1e9 * float(np.median(t[kernel, member]))
+        out[f"ratio_{name}"] = float(np.median(t["quadratic", member] / t["tophat", member]))
+    return out
 
 
 def exponent(x, y) -> float:
@@ -396,6 +430,9 @@ def bench_multid(large=True, quick=False, threads=None) -> dict:
         rounds,
     )
     load["fit"] = os.getloadavg()
+    print("  multi-D: the (r, z) step with the quadratic kernel against the top-hat ...", flush=True)
+    kernels = bench_kernels(q.get("kernels", KERNELS), target, rounds)
+    load["kernels"] = os.getloadavg()
     print("  multi-D: one (r, z) run with 1 and 2 threads (a subprocess with NUMBA_NUM_THREADS=2) ...", flush=True)
     n, ppc = q.get("parallel", PARALLEL)
     parallel = in_subprocess(
@@ -423,6 +460,7 @@ def bench_multid(large=True, quick=False, threads=None) -> dict:
     return {
         "compare": compare,
         "fit": fit,
+        "kernels": kernels,
         "parallel": parallel,
         "runs": runs,
         "quick": quick,
@@ -438,6 +476,8 @@ def bench_multid(large=True, quick=False, threads=None) -> dict:
         "multid_xyz_large_peak_memory_ratio": runs["xyz"]["peak_memory_ratio"] if runs else nan,
         "multid_exponent_particles": fit["exponent_particles"],
         "multid_exponent_steps": fit["exponent_steps"],
+        "multid_quadratic_vs_tophat": kernels["ratio_pic"],
+        "multid_member_quadratic_vs_tophat": kernels["ratio_member"],
     }
 
 
@@ -451,6 +491,8 @@ HEADLINE = (
     "multid_xyz_large_peak_memory_ratio",
     "multid_exponent_particles",
     "multid_exponent_steps",
+    "multid_quadratic_vs_tophat",
+    "multid_member_quadratic_vs_tophat",
 )
 
 

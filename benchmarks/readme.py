@@ -118,6 +118,15 @@ def render(bench: dict) -> str:
     return "\n".join(lines)
 
 
+def _kernels(k) -> str:
+    """The kernels' comparison's size and costs in ns per particle-step (benchmarks.multid.bench_kernels)."""
+    if not k:
+        return "not measured"
+    return (f"{k['particles']:,} particles, ppc {k['ppc']}; PIC {_num(k['ns_pic_tophat'])} / "
+            f"{_num(k['ns_pic_quadratic'])} ns, the member {_num(k['ns_member_tophat'])} / "
+            f"{_num(k['ns_member_quadratic'])} ns")  # fmt: skip
+
+
 def _multid_rows(bench: dict) -> list:
     """The multi-D solver's rows (benchmarks.multid): 'not measured' where make bench skipped them."""
     md = bench.get("multid") or {}
@@ -166,6 +175,10 @@ def _multid_rows(bench: dict) -> list:
         ("its peak memory above the warmed-up process / its arrays", memory, ""),
         (f"(r, z) step's cost exponents in particles ({sizes} at ppc 4) and in steps ({steps})",
          f"{_num(bench.get('multid_exponent_particles', nan))}, {_num(bench.get('multid_exponent_steps', nan))}", ""),
+        (f"(r, z) step with the quadratic kernel / with the top-hat ({_kernels(md.get('kernels'))}): the paper's "
+         "PIC, the agreement member (adiabat carrier, half blend, drift correction)",
+         f"{_num(bench.get('multid_quadratic_vs_tophat', nan))}, "
+         f"{_num(bench.get('multid_member_quadratic_vs_tophat', nan))}", ""),
         ("the machine's 1-minute load average over the multi-D parts (lowest, highest; it is shared)",
          f"{_num(min(loads))}, {_num(max(loads))}" if loads else "not measured", ""),
     ]  # fmt: skip

@@ -90,6 +90,33 @@ def test_the_fits_span_their_sizes(tiny):
     assert tiny["multid_exponent_particles"] == multid.exponent(f["particles"], f["seconds_at_fixed_steps"])
 
 
+def test_the_kernels_comparison_times_both_kernels_for_pic_and_the_member(tiny):
+    k = tiny["kernels"]
+    n, ppc = multid.QUICK["kernels"]
+    assert (k["n"], k["ppc"], k["particles"]) == (n, ppc, n * n * ppc)
+    assert all(k[f"ns_{m}_{kernel}"] > 0 for m in ("pic", "member") for kernel in ("tophat", "quadratic"))
+    assert tiny["multid_quadratic_vs_tophat"] == k["ratio_pic"] > 0
+    assert tiny["multid_member_quadratic_vs_tophat"] == k["ratio_member"] > 0
+
+
+def test_a_member_case_steps_as_the_solver_does():
+    """The agreement member's Case (benchmarks.multid.MEMBER with the quadratic kernel) gives the grid
+    that pictune.run.run gives with config/agreement.yaml's member at the same fixed step, to the last bit."""
+    from pictune.run import run
+    from pictune.scenes import get_scene
+
+    n, ppc = 8, 4
+    case = multid.Case(n, ppc, kernel="quadratic", member=True)
+    tau = case.head[14]
+    case.advance(6)
+    member = {"kernel": "quadratic", "energy_carrier": "entropy", "transfer": "blend", "flip_fraction": 0.5,
+              "drift_correction": 1.0}  # fmt: skip
+    ds = run(get_scene("paper", t_end=6 * tau, snapshots=[6 * tau]), "pic", grid="rz", h=1 / n, tau=tau, ppc=ppc,
+             **member)  # fmt: skip
+    assert ds.attrs["steps"] == 6
+    assert np.array_equal(ds["density"].values[-1].ravel(), case.head[4])
+
+
 def test_the_readme_table_shows_the_multid_rows(tiny):
     bench = {
         "machine": {"cores": 2, "python": "3.11.7"},
@@ -113,6 +140,11 @@ def test_the_readme_table_shows_the_multid_rows(tiny):
     assert "(r, z) run, h = 1/10, ppc 4 (400 particles) to t = 0.01, 1 thread, " in text
     assert "octant run, h = 1/6, ppc 8 (1,728 particles)" in text
     assert "| its peak memory above the warmed-up process / its arrays |" in text
+    quad = (
+        f"{readme._num(tiny['multid_quadratic_vs_tophat'])}, {readme._num(tiny['multid_member_quadratic_vs_tophat'])}"
+    )
+    assert "(r, z) step with the quadratic kernel / with the top-hat (144 particles, ppc 4; PIC " in text
+    assert f"the agreement member (adiabat carrier, half blend, drift correction) | {quad} |" in text
     for key in ("multid_parallel_speedup", "multid_threads_difference", "multid_rz_large_seconds"):
         assert bench["targets"][key]["target"] in text
 
