@@ -5,10 +5,10 @@
 # the same sweep on the 1-D spherical grid (scene paper_1d), whose tuning each multi-D scene's
 # carry-over table runs on its grid (results/<scene>/carry_over.csv, pictune.study.carry_over):
 # does the 1-D tuning carry over?
-# Planned: 591 PIC runs (paper_rz 180 = 3 variants x 4 h x 5 sigma x 3 ppc, paper_3d 36 = 3 x 2 x 3
-# x 2, paper_1d 375 = 3 x 5 x 5 x 5) in 24 batch jobs, 123 bisections of tau_max (36 + 12 + 75
-# (variant, h, ppc)) in 30 bisection jobs, 3 Lagrangian reference runs (one per scene) and two
-# carry-over tables; 79 jobs in all.
+# Planned: 788 PIC runs (paper_rz 240 = 4 variants x 4 h x 5 sigma x 3 ppc, paper_3d 48 = 4 x 2 x 3
+# x 2, paper_1d 500 = 4 x 5 x 5 x 5) in 32 batch jobs, 164 bisections of tau_max (48 + 16 + 100
+# (variant, h, ppc)) in 40 bisection jobs, 3 Lagrangian reference runs (one per scene) and two
+# carry-over tables; 97 jobs in all.
 # Counted with `.venv/bin/snakemake -n --quiet rules -d /tmp/x --configfile config/multid.yaml`
 # (jobs) and the points of pictune.study.plan.plan per scene; recount after changing a sweep.
 # A multi-D particle-step costs 12 (rz) and 18 (xyz) 1-D ones in the plan
@@ -29,6 +29,11 @@ variants:
   # and keeps the cavity's central values within 0.42% (docs/findings.md, "Does the 1-D tuning
   # carry over?").
   entropy_drift_fixed: {energy_carrier: entropy, drift_correction: 1.0}
+  # The member that agrees in detail in 1-D (config/agreement.yaml's entropy_drift: the adiabat
+  # carrier, the half blend, the quadratic kernel, the drift correction) with the sweep's fixed step
+  # instead of its adaptive one, so that sigma means the same for every variant.
+  agreement_fixed: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic,
+    drift_correction: 1.0}
 limits:
   max_wall_seconds: 1200
 scenes:
@@ -44,7 +49,7 @@ scenes:
     tuning: {enabled: true, reference_point: {h: 0.01, ppc: 4}}
     carry_over: {from: paper_1d}
     sweep:
-      variants: [pic, entropy, entropy_drift_fixed]
+      variants: [pic, entropy, entropy_drift_fixed, agreement_fixed]
       # From 25 to 200 cells along each axis (h = 0.005: 640,000 particles at ppc 16, seconds a run
       # since the multi-D step was made faster: docs/performance.md).
       h: [0.04, 0.02, 0.01, 0.005]
@@ -63,7 +68,7 @@ scenes:
     tuning: {enabled: true, reference_point: {h: 0.04, ppc: 8}}
     carry_over: {from: paper_1d}
     sweep:
-      variants: [pic, entropy, entropy_drift_fixed]
+      variants: [pic, entropy, entropy_drift_fixed, agreement_fixed]
       # 20 and 25 cells along each axis.
       h: [0.05, 0.04]
       sigma: [0.1, 0.3, 0.6]
@@ -79,7 +84,7 @@ scenes:
     boundary: {enabled: true, tolerance: 0.05}
     tuning: {enabled: true, reference_point: {h: 0.01, ppc: 4}}
     sweep:
-      variants: [pic, entropy, entropy_drift_fixed]
+      variants: [pic, entropy, entropy_drift_fixed, agreement_fixed]
       h: [0.05, 0.04, 0.02, 0.01, 0.005]
       sigma: [0.1, 0.2, 0.3, 0.4, 0.6]
       ppc: [4, 8, 9, 16, 27]
