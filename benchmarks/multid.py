@@ -48,6 +48,10 @@ COMPARE = [(200, 4), (100, 16)]
 # the cost fits: particles (n cells a side, ppc 4) at FIT_STEPS steps; steps at FIT_N
 FIT_PARTICLES, FIT_STEPS, FIT_N, FIT_STEP_COUNTS = [50, 100, 200, 400], 10, 100, [5, 20, 80]
 PARALLEL = (100, 16)  # (n, ppc) of the run timed with 1 and 2 threads: 160,000 particles
+# Rounds of that run with 1 and 2 threads in turn: the run takes 0.3 to 0.6 s, and with 3 rounds its
+# speed-up measured 1.61 to 1.84 in three runs of child_parallel in a row on an idle machine
+# (25 December); the median of 7 is steadier.
+RUN_ROUNDS = 7
 LARGE_RZ = (200, 16)  # 640,000 particles
 LARGE_XYZ = (50, 8)  # 1,000,000 particles
 QUICK = {
@@ -442,7 +446,7 @@ def bench_multid(large=True, quick=False, threads=None) -> dict:
         ppc=ppc,
         t_end=t_end,
         step_rounds=rounds,
-        run_rounds=q.get("run_rounds", 3),
+        run_rounds=q.get("run_rounds", RUN_ROUNDS),
         target_particle_steps=target,
     )
     load["parallel"] = os.getloadavg()
