@@ -309,6 +309,54 @@ def test_the_drift_correction_keeps_mass_and_every_adiabat_of_a_shock_free_run()
     assert np.max(np.abs(runs[1.0] - runs[0.0])) > 0.0
 
 
+@pytest.mark.parametrize(
+    "kernel, alpha, drift", [("tophat", 0.0, 0.0), ("tophat", 0.5, 0.0), ("tophat", 0.0, 1.0), ("tophat", 0.5, 1.0),
+                             ("ngp", 0.0, 0.0)],
+)  # fmt: skip
+def test_the_two_cell_carrier_s_stage_two_by_segments_is_the_one_block_by_block(kernel, alpha, drift):
+    """From 20 particles a cell the two-cell kernels' stage two runs by segments (as PIC's), below it
+    block by block with the deposit fused in. Both ways, on a disturbed explosion (spherical,
+    jittered, ppc 24, a moving grid, shock increments dA in a band of cells, particles' own velocities
+    unlike the grid's) stepped three times through the same grid values: the take is the same
+    arithmetic, so positions, velocities and every A are the same bit for bit; the deposit differs
+    only in where a segment's sums are split (at block boundaries) and reassociated, so the totals
+    agree to round-off (within 1e-14 relative; measured: 1.0e-15 relative at most, for a momentum
+    near zero, and 1.6e-16 of an array's largest value). A outside the band is untouched in both."""
+    scene = get_scene("paper")
+    out = []
+    for segment_min_ppc in (0, 10**9):  # always by segments, never
+        s = pic.initial_state(scene, 0.02, 24, jitter=0.4, seed=3, energy_carrier="entropy", kernel=kernel)
+        n, count = s.rho.size, s.x.size
+        rng = np.random.default_rng(1)
+        v_old, v_new = rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n)
+        a_old = 1.0 + rng.random(n)
+        a_new = a_old.copy()
+        a_new[20:26] += 0.1 * rng.random(6)  # the shocked band
+        e_new = 1.0 + rng.random(n)
+        s.up[:] = rng.normal(0.0, 0.3, count)
+        a0 = s.qp.copy()
+        mass, mom, atot, etot = (np.empty(n) for _ in range(4))
+        press, pgrad = np.empty(n), np.empty(n)
+        k.all_weights(s.x, s.h, s.length, n, s.sph, pic.KERNELS[kernel], s.cell, s.frac, s.frac2)
+        tau = 0.02 * s.h / 0.3
+        touched = np.zeros(count, bool)
+        for _ in range(3):
+            touched |= (s.cell >= 19) & (s.cell <= 25)
+            code, _ = ke.entropy_stage_two(
+                s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.push, s.es, s.grad, v_old, v_new,
+                0.5 * (v_old + v_new), a_old, a_new, e_new, alpha, s.h, s.length, tau, s.sph, pic.KERNELS[kernel],
+                mass, mom, atot, etot, s.rho, s.eps, scene.gamma, drift, press, pgrad, segment_min_ppc,
+            )  # fmt: skip
+            assert code == k.OK
+        assert np.array_equal(s.qp[~touched], a0[~touched]) and not np.array_equal(s.qp, a0)
+        out.append(((s.x.copy(), s.up.copy(), s.qp.copy()), (mass, mom, atot, etot)))
+    (own, grid), (own_b, grid_b) = out
+    for a, b in zip(own, own_b):
+        assert np.array_equal(a, b)
+    for a, b in zip(grid, grid_b):
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-15 * np.abs(b).max())
+
+
 def test_the_drift_correction_keeps_the_fine_grid_cavity_and_agrees_in_detail():
     """The finding of docs/findings.md ("The drift correction"): the entropy carrier with the half
     blend at h = 0.0005 (2000 cells), courant 0.6, ppc 8, t = 0.2. Without the correction the hot

@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
-from .transfer import BLOCK, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
+from .transfer import BLOCK, SEGMENT_MIN_PPC, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
 
 _FAST = {"cache": True, "error_model": "numpy"}
 # Segment sums may be reassociated (vectorised): their round-off differs from a sequential sum's,
@@ -155,11 +155,92 @@ def _add2(k, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot):
 
 
 @njit(**_FAST)
+def _take2_segment(up, ap, es, push, frac, lo, hi, flip, alpha, beta, vn0, vn1, vo0, vo1, da0, da1, en0, en1, t0, t1,
+                   on, gc, g0, g1, r0, r1, drift, tau):  # fmt: skip
+    """:func:`_block2`'s take for the particles of one segment (lo to hi - 1, sharing a cell pair
+    whose values are the scalars), as vector loops: the velocity, the shadow energy (to es[p]) and
+    the moving velocity (to push[p - lo]); then the adiabat's increment where the cells have one, and
+    the drift correction where it applies. The same operations in the same order as :func:`_block2`,
+    so the two give the same take bit for bit."""
+    o = uint64(lo)
+    for p in range(o, uint64(hi)):
+        wl = frac[p]
+        wr = 1.0 - wl
+        vp = wl * vn0 + wr * vn1
+        if flip:
+            vp = alpha * (up[p] + vp - (wl * vo0 + wr * vo1)) + beta * vp
+        up[p] = vp
+        es[p] = wl * en0 + wr * en1
+        push[p - o] = wl * t0 + wr * t1
+    if (da0 != 0.0) | (da1 != 0.0):  # exactly 0 outside the flagged cells: A kept bit for bit
+        for p in range(o, uint64(hi)):
+            wl = frac[p]
+            ap[p] += wl * da0 + (1.0 - wl) * da1
+    if on:
+        for p in range(o, uint64(hi)):
+            wl = frac[p]
+            wr = 1.0 - wl
+            rp = wl * r0 + wr * r1
+            if rp > 0.0:
+                push[p - o] -= drift * tau * (gc - (wl * g0 + wr * g1)) / rp
+
+
+@njit(**_FAST, inline="always")
+def _segments2(x, up, ap, cell, frac, es, push, v_old, v_new, theta, a_old, a_new, e_new, alpha, flip, press, pgrad,
+               rho, drift, h, tau, length, sph, ngp):  # fmt: skip
+    """Take, move and weigh of the two-cell kernels segment by segment (each segment's particles
+    share a cell pair: its cells' values are read once, its loops vectorise, and it is moved and
+    weighed while in cache), as PIC's :func:`pictune.kernels.transfer.lagrangian_stage` at its
+    segment_min_ppc; the shadow energies to the full-length ``es``. Returns (escaped, descents)."""
+    n = v_new.shape[0]
+    count = x.shape[0]
+    beta = 1.0 - alpha
+    escaped = 0
+    down = 0
+    gc = g0 = g1 = r0 = r1 = 0.0
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        k = cell[p]
+        k2 = min(k + 1, n - 1)
+        on = drift > 0.0 and k + 1 < n
+        if on:
+            gc = (press[k + 1] - press[k]) / h
+            g0, g1, r0, r1 = pgrad[k], pgrad[k + 1], rho[k], rho[k + 1]
+        _take2_segment(up, ap, es, push, frac, p, q, flip, alpha, beta, v_new[k], v_new[k2], v_old[k], v_old[k2],
+                       a_new[k] - a_old[k], a_new[k2] - a_old[k2], e_new[k], e_new[k2], theta[k], theta[k2], on, gc,
+                       g0, g1, r0, r1, drift, tau)  # fmt: skip
+        escaped += _move(x, push, p, q, tau, length)
+        if ngp:
+            _weigh_ngp(x, cell, frac, p, q, h, n)
+        else:
+            _weigh2(x, cell, frac, p, q, h, length, n, sph)
+        down += _descents(x, p, q)
+        p = q
+    return escaped, down
+
+
+@njit(**_FAST)
+def _deposit2(m, up, ap, cell, frac, es, mass, mom, atot, etot):
+    """The deposit of all particles with two-cell weights, segment by segment (:func:`_sums2`; the
+    shadow energy of particle p at es[p])."""
+    n = mass.shape[0]
+    count = m.shape[0]
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, 0)
+        _add2(cell[p], n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+        p = q
+
+
+@njit(**_FAST)
 def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
             flip, press, pgrad, rho, drift, h, tau):  # fmt: skip
     """:func:`_block2`'s take with the three-cell weights (w0, w1, 1 - w0 - w1) at cells k, k + 1,
-    k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k. The
-    drift correction uses the planar quadratic B-spline's slopes -(1/2 - xi), -2 xi, 1/2 + xi (over
+    k + 2 (clipped to the last cell), the cells' values read once per run of particles sharing k;
+    the shadow energy of particle p to es[p] (a full-length array: the deposit is a pass of its own).
+    The drift correction uses the planar quadratic B-spline's slopes -(1/2 - xi), -2 xi, 1/2 + xi (over
     h) at the particle's offset xi = w2 - w0 from the middle cell's centre (exact for the planar
     weights; where the spherical weights differ, near r = 0, the same form of them: it acts on the
     grid-scale mode, where both agree in sign)."""
@@ -199,7 +280,7 @@ def _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, the
         up[p] = vp
         if shocked:
             ap[p] += w0 * da[0] + w1 * da[1] + w2 * da[2]
-        es[p - o] = w0 * en[0] + w1 * en[1] + w2 * en[2]
+        es[p] = w0 * en[0] + w1 * en[1] + w2 * en[2]
         push[p - o] = w0 * th[0] + w1 * th[1] + w2 * th[2]
         if on:
             rp = w0 * ro[0] + w1 * ro[1] + w2 * ro[2]
@@ -221,10 +302,9 @@ def _add3(k, n, s, mass, mom, atot, etot):
 
 
 @njit(**_SUMS)
-def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
+def _sums3(m, up, ap, frac, frac2, es, lo, hi):
     """:func:`_sums2` with three-cell weights: twelve scalar sums (the cell triple's mass,
-    momentum, m A and shadow energy)."""
-    o = uint64(off)  # unsigned, as in _sums2
+    momentum, m A and shadow energy; es of particle p at es[p])."""
     m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
     for p in range(uint64(lo), uint64(hi)):
         w0 = m[p] * frac[p]
@@ -232,7 +312,7 @@ def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
         w2 = m[p] - w0 - w1
         u = up[p]
         a = ap[p]
-        e = es[p - o]
+        e = es[p]
         m0 += w0
         m1 += w1
         m2 += w2
@@ -249,21 +329,22 @@ def _sums3(m, up, ap, frac, frac2, es, lo, hi, off):
 
 
 @njit(**_FAST)
-def _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot):
-    """The deposit of particles lo to hi - 1 with three-cell weights, segment by segment (as
-    :func:`_deposit_block2`)."""
+def _deposit3(m, up, ap, cell, frac, frac2, es, mass, mom, atot, etot):
+    """The deposit of all particles with three-cell weights, segment by segment (:func:`_sums3`; the
+    shadow energy of particle p at es[p])."""
     n = mass.shape[0]
-    p = lo
-    while p < hi:
-        q = _segment_end(cell, p, hi)
-        _add3(cell[p], n, _sums3(m, up, ap, frac, frac2, es, p, q, lo), mass, mom, atot, etot)
+    count = m.shape[0]
+    p = 0
+    while p < count:
+        q = _segment_end(cell, p, count)
+        _add3(cell[p], n, _sums3(m, up, ap, frac, frac2, es, p, q), mass, mom, atot, etot)
         p = q
 
 
 @njit(**_FAST)
 def entropy_stage_two(
-    x, m, up, ap, cell, frac, frac2, push, es, v_old, v_new, theta, a_old, a_new, e_new, alpha, h, length, tau, sph,
-    kernel, mass, mom, atot, etot, rho, eps, gamma, drift, press, pgrad,
+    x, m, up, ap, cell, frac, frac2, push, es, es_all, v_old, v_new, theta, a_old, a_new, e_new, alpha, h, length,
+    tau, sph, kernel, mass, mom, atot, etot, rho, eps, gamma, drift, press, pgrad, segment_min_ppc=SEGMENT_MIN_PPC,
 ):  # fmt: skip
     """Stage two of the entropy carrier, block by block (:data:`pictune.kernels.transfer.BLOCK`
     particles: take, move, weigh and deposit while the block is in cache).
@@ -273,7 +354,9 @@ def entropy_stage_two(
     x, m, up : (np,) positions (in place), masses and velocities (set to the deposited ones).
     ap : (np,) the particles' entropic functions A = P^(1/gamma) / rho (in place: + I[a_new - a_old]).
     cell, frac, frac2 : (np,) kernel weights at the positions (updated for the new positions).
-    push, es : (BLOCK,) work: a block's moving velocities and shadow energies.
+    push, es : work: the moving velocities of a block or segment (np,), and a block's shadow energies
+        (BLOCK,).
+    es_all : (np,) work: every particle's shadow energy (the two-cell kernels by segments).
     v_old, v_new, theta : (n,) grid velocity at t^n, the velocity the particles take (t^{n+1}, or
         XPIC's), and the time-centred velocity that moves them.
     a_old, a_new : (n,) the grid's A before and after the shock increment (equal where no shock).
@@ -291,6 +374,9 @@ def entropy_stage_two(
         restoring force). Only positions change: momentum, mass and the particles' A are
         untouched. Not applied where the kernel reaches the last cell (the wall's clipped weights).
     press, pgrad : (n,) work: P and G (filled when drift > 0).
+    segment_min_ppc : mean particles per cell from which the two-cell kernels take and deposit by
+        segments (as PIC's, :data:`pictune.kernels.transfer.SEGMENT_MIN_PPC`; a parameter so that the
+        tests can compare the two ways), below it block by block.
 
     Returns
     -------
@@ -312,15 +398,47 @@ def entropy_stage_two(
         pgrad[n - 1] = 0.0
         for i in range(1, n - 1):
             pgrad[i] = (press[i + 1] - press[i - 1]) / (2.0 * h)
-    for lo in range(0, count, BLOCK):
-        hi = min(lo + BLOCK, count)
-        if kernel == 2:
-            _block3(x, m, up, ap, cell, frac, frac2, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new,
+    if kernel != 2 and count >= segment_min_ppc * n:
+        # by segments, as PIC's: the take's loops vectorise, the deposit is a pass of its own
+        # (the flags as constants in the common case, so its compiled loops carry no test of them)
+        if flip or drift > 0.0:
+            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
+                                       e_new, alpha, flip, press, pgrad, rho, drift, h, tau, length, sph,
+                                       kernel == 1)  # fmt: skip
+        else:
+            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
+                                       e_new, 0.0, False, press, pgrad, rho, 0.0, h, tau, length, sph,
+                                       kernel == 1)  # fmt: skip
+        _deposit2(m, up, ap, cell, frac, es_all, mass, mom, atot, etot)
+        return (ESCAPED if escaped else OK), down == 0
+    if kernel == 2:
+        # take, move and weigh block by block, then the deposit segment by segment in a pass of its
+        # own, as PIC's three-cell stage (the deposit fused into the block loop instead took 1.03
+        # times as long at ppc 4, 1.02 to 1.07 at 16 and 1.04 to 1.05 at 32: docs/performance.md)
+        for lo in range(0, count, BLOCK):
+            hi = min(lo + BLOCK, count)
+            _block3(x, m, up, ap, cell, frac, frac2, push, es_all, lo, hi, v_old, v_new, theta, a_old, a_new, e_new,
                     alpha, flip, press, pgrad, rho, drift, h, tau)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
             _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
-            _deposit_block3(m, up, ap, cell, frac, frac2, es, lo, hi, mass, mom, atot, etot)
+            down += _descents(x, lo, hi)
+        _deposit3(m, up, ap, cell, frac, frac2, es_all, mass, mom, atot, etot)
+    elif count >= segment_min_ppc * n:
+        # by segments, as PIC's: the take's loops vectorise, and the deposit is a pass of its own
+        # (the flags as constants in the common case, so that its compiled loops carry no test of them)
+        if flip or drift > 0.0:
+            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
+                                       e_new, alpha, flip, press, pgrad, rho, drift, h, tau, length, sph,
+                                       kernel == 1)  # fmt: skip
         else:
+            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
+                                       e_new, 0.0, False, press, pgrad, rho, 0.0, h, tau, length, sph,
+                                       kernel == 1)  # fmt: skip
+        _deposit2(m, up, ap, cell, frac, es_all, mass, mom, atot, etot)
+    else:
+        # fewer particles a cell: block by block, the deposit while the block is in cache
+        for lo in range(0, count, BLOCK):
+            hi = min(lo + BLOCK, count)
             _block2(x, m, up, ap, cell, frac, push, es, lo, hi, v_old, v_new, theta, a_old, a_new, e_new, alpha,
                     flip, press, pgrad, rho, drift, h, tau)  # fmt: skip
             escaped += _move(x, push, lo, hi, tau, length)
@@ -329,7 +447,7 @@ def entropy_stage_two(
             else:
                 _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
             _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot)
-        down += _descents(x, lo, hi)  # from the block's first against the one before it
+            down += _descents(x, lo, hi)  # from the block's first against the one before it
     return (ESCAPED if escaped else OK), down == 0
 
 

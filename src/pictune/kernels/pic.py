@@ -332,7 +332,7 @@ def step(
         for i in range(n):
             shadow[i] = 0.5 * v_new[i] * v_new[i]
         code, ordered = entropy_stage_two(
-            x, m, up, qp, cell, frac, frac2, push, es, v, v_take, v_new, aux[A_OLD], aux[A_NEW], shadow, alpha, h,
+            x, m, up, qp, cell, frac, frac2, push, es, grad, v, v_take, v_new, aux[A_OLD], aux[A_NEW], shadow, alpha, h,
             length, tau, sph, kernel, mass, mom, etot, aux[SHADOW], rho, eps, gamma, drift, aux[DRIFT_P],
             aux[DRIFT_G],
         )  # fmt: skip
