@@ -314,7 +314,7 @@ def test_the_drift_correction_keeps_mass_and_every_adiabat_of_a_shock_free_run()
                              ("ngp", 0.0, 0.0)],
 )  # fmt: skip
 def test_the_two_cell_carrier_s_stage_two_by_segments_is_the_one_block_by_block(kernel, alpha, drift):
-    """From 20 particles a cell the two-cell kernels' stage two runs by segments (as PIC's), below it
+    """From 16 particles a cell the two-cell kernels' stage two runs by segments (as PIC's), below it
     block by block with the deposit fused in. Both ways, on a disturbed explosion (spherical,
     jittered, ppc 24, a moving grid, shock increments dA in a band of cells, particles' own velocities
     unlike the grid's) stepped three times through the same grid values: the take is the same

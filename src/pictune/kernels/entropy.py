@@ -42,9 +42,16 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
-from .transfer import BLOCK, SEGMENT_MIN_PPC, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
+from .transfer import BLOCK, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
 
 _FAST = {"cache": True, "error_model": "numpy"}
+# Mean particles per cell from which the two-cell kernels' stage two runs by segments (below it,
+# block by block with the deposit fused in). The stage at 640,000 particles, both ways called in
+# turn 9 times from one state in one process (a /tmp script; median of the per-call ratios), time
+# by segments over time by blocks, for the carrier with PIC's transfer and with the half blend and
+# the drift correction: 1.24 at ppc 4, 1.33 and 1.41 at 8, 1.23 and 1.25 at 12, 0.87 and 0.92 at 16,
+# 0.81 and 0.80 at 24, 0.73 at 32 (PIC's own crossover, SEGMENT_MIN_PPC of transfer, is higher).
+SEGMENT_MIN_PPC = 16
 # Segment sums may be reassociated (vectorised): their round-off differs from a sequential sum's,
 # the deposit's conservation does not (as pictune.kernels.transfer._SUMS).
 _SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
@@ -375,8 +382,8 @@ def entropy_stage_two(
         untouched. Not applied where the kernel reaches the last cell (the wall's clipped weights).
     press, pgrad : (n,) work: P and G (filled when drift > 0).
     segment_min_ppc : mean particles per cell from which the two-cell kernels take and deposit by
-        segments (as PIC's, :data:`pictune.kernels.transfer.SEGMENT_MIN_PPC`; a parameter so that the
-        tests can compare the two ways), below it block by block.
+        segments (:data:`SEGMENT_MIN_PPC`; a parameter so that the tests can compare the two ways),
+        below it block by block.
 
     Returns
     -------
