@@ -418,6 +418,11 @@ VARIANTS = {
 }
 
 
+# The paper's PIC with each kernel (by its code, VARIANTS' third flag), against which a variant's
+# cost beyond its kernel's is read.
+KERNEL_PIC = {0: "pic", 1: "pic_ngp", 2: "pic_quadratic"}
+
+
 # The members of issue 21, timed beside the variants (flags as VARIANTS', then the energy carrier and
 # XPIC's order; pictune.kernels.entropy, pictune.kernels.xpic). Target: each within 1.3 times PIC.
 MEMBERS = {
@@ -504,6 +509,9 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
             "bound_ns": bound,
             "vs_bound": float(np.median(ns)) / bound,
             "vs_pic": float(np.median(ns / pic)),
+            # against the paper's PIC with the same kernel: what the transfer and carrier cost beyond
+            # the kernel's own (the quadratic kernel alone is about 1.3 times the top-hat's)
+            "vs_pic_same_kernel": float(np.median(ns / np.array(times[KERNEL_PIC[flags[2]]]))),
         }
     return {
         "cells": cells,
@@ -513,6 +521,7 @@ def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * RE
         "variants": out,
         "max_variant_vs_pic": max(out[name]["vs_pic"] for name in VARIANTS),
         "max_member_vs_pic": max(out[name]["vs_pic"] for name in MEMBERS),
+        "max_member_vs_pic_same_kernel": max(out[name]["vs_pic_same_kernel"] for name in MEMBERS),
     }
 
 
@@ -675,6 +684,7 @@ def main(argv=None):
             "pic_particle_steps_per_second": largest["pic_particle_steps_per_second"],
             "max_variant_vs_pic": variants["max_variant_vs_pic"],
             "max_member_vs_pic": variants["max_member_vs_pic"],
+            "max_member_vs_pic_same_kernel": variants["max_member_vs_pic_same_kernel"],
             "variants": variants,
             "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
             "pic": pic,

@@ -59,6 +59,8 @@ def render(bench: dict) -> str:
         ("slowest variant / PIC", _num(bench["max_variant_vs_pic"]), _target(bench, "max_variant_vs_pic")),
         ("slowest of the adiabat carrier and XPIC members / PIC", _num(bench.get("max_member_vs_pic", float("nan"))),
          _target(bench, "max_member_vs_pic")),
+        ("the same, each against the paper's PIC with its own kernel",
+         _num(bench.get("max_member_vs_pic_same_kernel", float("nan"))), ""),
         ("cost exponents in particles and steps, over every variant (min, max)",
          f"{_num(bench['scaling_exponent_min'])}, {_num(bench['scaling_exponent_max'])}",
          _target(bench, "scaling_exponent_min", "scaling_exponent_max")),
@@ -105,13 +107,14 @@ def render(bench: dict) -> str:
         "|---|---|---|",
         *(f"| {a} | {b} | {c} |" for a, b, c in rows),
         "",
-        f"ns per particle-step of each variant ({v['cells']} cells, {v['ppc']} ppc), against PIC and against "
-        "its bytes at the streaming bandwidth:",
+        f"ns per particle-step of each variant ({v['cells']} cells, {v['ppc']} ppc), against PIC, against the "
+        "paper's PIC with the variant's kernel, and against its bytes at the streaming bandwidth:",
         "",
-        "| variant | ns | / PIC | bytes | / bound |",
-        "|---|---|---|---|---|",
+        "| variant | ns | / PIC | / PIC, its kernel | bytes | / bound |",
+        "|---|---|---|---|---|---|",
         *(
-            f"| {name} | {r['ns_per_particle_step']:.2f} | {r['vs_pic']:.2f} | {r['bytes']} | {r['vs_bound']:.1f} |"
+            f"| {name} | {r['ns_per_particle_step']:.2f} | {r['vs_pic']:.2f} | "
+            f"{_num(r.get('vs_pic_same_kernel', float('nan')))} | {r['bytes']} | {r['vs_bound']:.1f} |"
             for name, r in v["variants"].items()
         ),
     ]

@@ -29,7 +29,20 @@ def _bench():
             "bandwidth_bytes_per_second": 4.2e10,
             "variants": {
                 "pic": {"ns_per_particle_step": 5.75, "vs_pic": 1.0, "bytes": 56, "vs_bound": 4.31},
-                "flip": {"ns_per_particle_step": 7.125, "vs_pic": 1.24, "bytes": 88, "vs_bound": 3.4},
+                "flip": {
+                    "ns_per_particle_step": 7.125,
+                    "vs_pic": 1.24,
+                    "vs_pic_same_kernel": 1.24,
+                    "bytes": 88,
+                    "vs_bound": 3.4,
+                },
+                "entropy_quadratic": {
+                    "ns_per_particle_step": 8.0,
+                    "vs_pic": 1.39,
+                    "vs_pic_same_kernel": 1.125,
+                    "bytes": 96,
+                    "vs_bound": 3.6,
+                },
             },
         },
         "pic_ns_per_particle_step": 5.75,
@@ -37,7 +50,8 @@ def _bench():
         "pic_vs_numpy_speedup": 23.5,
         "pic_vs_numpy_speedup_min": 11.25,
         "max_variant_vs_pic": 1.24,
-        "max_member_vs_pic": 1.28,
+        "max_member_vs_pic": 1.39,
+        "max_member_vs_pic_same_kernel": 1.125,
         "scaling_exponent_min": 0.97,
         "scaling_exponent_max": 1.04,
         "peak_memory_ratio": 1.15,
@@ -78,7 +92,10 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     )
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
-    assert "| flip | 7.12 | 1.24 | 88 | 3.4 |" in text
+    assert "| flip | 7.12 | 1.24 | 1.24 | 88 | 3.4 |" in text
+    assert "| entropy_quadratic | 8.00 | 1.39 | 1.12 | 96 | 3.6 |" in text  # against pic_quadratic
+    assert "| slowest of the adiabat carrier and XPIC members / PIC | 1.39 | <= 1.3: **missed** |" in text
+    assert "| the same, each against the paper's PIC with its own kernel | 1.12 |  |" in text
     assert "(min, max) | 0.97, 1.04 | in [0.9, 1.1]: met |" in text
     assert "| snakemake -n of a 100,000-point study (s) | 41.5 | < 60.0: met |" in text
     assert "| the plan's cost exponent in points (fit over 4,000, 100,000) | 1.02 | <= 1.1: met |" in text

@@ -185,7 +185,12 @@ def test_make_bench_writes_the_multid_figures_and_their_verdicts(tiny, tmp_path,
     row = {"cells": 20000, "ppc": 32, "steps": 31, "rounds": 11, "pic_vs_numpy_speedup": 23.5}
     row.update(pic_ns_per_particle_step=5.75, pic_vs_streaming_ratio=3.0, pic_particle_steps_per_second=1.7e8,
                streaming_particle_steps_per_second=5e8, numpy_particle_steps_per_second=7e6)  # fmt: skip
-    variants = {"variants": {"pic": {"vs_bound": 4.3}}, "max_variant_vs_pic": 1.2, "max_member_vs_pic": 1.25}
+    variants = {
+        "variants": {"pic": {"vs_bound": 4.3}},
+        "max_variant_vs_pic": 1.2,
+        "max_member_vs_pic": 1.25,
+        "max_member_vs_pic_same_kernel": 1.1,
+    }
     scaling = {"scaling_exponent_particles": 1.0, "scaling_exponent_min": 0.95, "scaling_exponent_max": 1.05}
     monkeypatch.setattr(bench, "bench_pic", lambda cases: [row])
     monkeypatch.setattr(bench, "bench_variants", lambda: variants)
