@@ -420,8 +420,8 @@ def entropy_stage_two(
         return (ESCAPED if escaped else OK), down == 0
     if kernel == 2:
         # take, move and weigh block by block, then the deposit segment by segment in a pass of its
-        # own, as PIC's three-cell stage (the deposit fused into the block loop instead took 1.03
-        # times as long at ppc 4, 1.02 to 1.07 at 16 and 1.04 to 1.05 at 32: docs/performance.md)
+        # own, as PIC's three-cell stage (the deposit fused into the block loop instead took 0.96 to
+        # 0.97 times as long at ppc 4, 1.02 to 1.07 at 16 and 1.04 to 1.05 at 32: docs/performance.md)
         for lo in range(0, count, BLOCK):
             hi = min(lo + BLOCK, count)
             _block3(x, m, up, ap, cell, frac, frac2, push, es_all, lo, hi, v_old, v_new, theta, a_old, a_new, e_new,
