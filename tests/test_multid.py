@@ -102,8 +102,9 @@ def test_stage_one_is_the_scheme_written_out_in_numpy(grid, paper_gradient, inte
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, _, width = k.columns(g.dims)
     for stage in (k.stage_one_serial, k.stage_one):
         take = np.full((cells, width), np.nan)
+        planes = np.full((2 + 2 * g.dims, cells), np.nan)  # work: what it held before must not matter
         code = stage(rho, u, eps, g.mu, g.phi, g.strides, g.n, g.h, tau, scene.gamma, paper_gradient, internal, take,
-                     kick)  # fmt: skip
+                     planes, kick)  # fmt: skip
         assert code == k.OK
         got = (take[:, U_NEW : U_NEW + g.dims].T, take[:, THETA : THETA + g.dims].T, take[:, Q_NEW], take[:, Q_OLD])
         for a, b in zip(got, want):

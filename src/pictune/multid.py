@@ -223,6 +223,7 @@ class State:
     cells: np.ndarray  # (2, np) int32 on the (r, z) grid: each particle's top-hat's left cells (z, r); (D, 0) else
     fracs: np.ndarray  # (2, np) their fractions (kernels.multid.weigh_rz); (D, 0) in the octant and when quadratic
     take: np.ndarray  # (N, columns) stage one's values for stage two (kernels.multid.columns)
+    planes: np.ndarray  # (2 + 2D, N) stage one's work: pressure, divergence, new and time-centred velocities
     acc: np.ndarray  # (threads, N, 3 + D) the threads' deposits
     aux: np.ndarray  # (AUX_ROWS, N) the entropy carrier's grid arrays (kernels.multid.A_OLD, ...)
     stats: np.ndarray  # (2,) the entropy carrier's shock heat and flagged cell-steps, accumulated
@@ -241,11 +242,11 @@ class State:
 
     def work(self, entropy: bool = False, threshold: float = np.inf, width: int = 0, drift: float = 0.0):
         """The work arguments of :func:`pictune.kernels.multid.advance` after ``energy_tol``: the sort's
-        arrays, the kept kernel weights, take, acc, the entropy carrier's switch (``entropy``, the
+        arrays, the kept kernel weights, take, stage one's planes, acc, the entropy carrier's switch (``entropy``, the
         detector's ``threshold`` and ``width``, the drift correction's coefficient ``drift``; off by
         default), the kernel (:attr:`quadratic`), aux and stats."""
-        return (self.keys, self.spare, self.counts, self.cells, self.fracs, self.take, self.acc, entropy, threshold,
-                width, float(drift), self.quadratic, self.aux, self.stats)  # fmt: skip
+        return (self.keys, self.spare, self.counts, self.cells, self.fracs, self.take, self.planes, self.acc, entropy,
+                threshold, width, float(drift), self.quadratic, self.aux, self.stats)  # fmt: skip
 
 
 def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: str = "total", threads: int = 1,
@@ -285,7 +286,9 @@ def initial_state(scene: Scene, h: float, ppc: int, grid: str, energy_carrier: s
     kept, fracs = np.empty((d, m.size if rz else 0), np.int32), np.empty((d, m.size if rz else 0))
     if rz:
         k.weigh_rz(xs, g.h, g.length, g.n, True, kept, fracs)
-    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, kept, fracs, take, acc, aux, np.zeros(2), kernel)
+    planes = np.empty((2 + 2 * d, cells))
+    return State(g, xs, m, us, qp, rho, u, eps, keys, spare, counts, kept, fracs, take, planes, acc, aux, np.zeros(2),
+                 kernel)  # fmt: skip
 
 
 def _particle_state(scene: Scene, g: Mesh, ppc: int, xs):

@@ -81,21 +81,22 @@ def axis_weight(x, h, inv_h, length, n, cyl):
 
 
 @njit(**_PAR)
-def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick=False):
+def stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes, kick=False):
     """:func:`_stage_one` with its cell loops in parallel (a run with more than one thread)."""
-    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick)
+    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes, kick)
 
 
 @njit(**_FAST)
-def stage_one_serial(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick=False):
+def stage_one_serial(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes,
+                     kick=False):  # fmt: skip
     """:func:`_stage_one` compiled without parallel loops, for a run with one thread (the sweeps):
     numba's parallel loops run on one thread took 1.3 times as long (24 against 19 ns a cell on the
     (r, z) grid at n = 200, a /tmp script)."""
-    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick)
+    return _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes, kick)
 
 
 @njit(**_FAST, inline="always")
-def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, kick):
+def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes, kick):
     """Stage one on the grid: the explicit Eulerian scheme for the pressure forces and their work,
     axis by axis as in 1-D (:func:`pictune.kernels.pic.eulerian_stage`):
 
@@ -111,7 +112,9 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
 
     Row by row (the cells that differ in the last, fastest axis only), and in a row axis by axis,
     on contiguous planes of the pressure, the new and the time-centred velocity and the divergence
-    (allocated per call), so that the loops over a row vectorise: along the last axis the first
+    (the rows of ``planes``, (2 + 2 D, N) work allocated once a run: allocated per call, planes
+    above glibc's 32 MB mmap threshold were mapped and their pages faulted in at every step, about
+    47,000 faults a step at 4 million cells), so that the loops over a row vectorise: along the last axis the first
     and last cells are peeled off, across it the row's index on the axis is one number and the
     mirror ghost is an offset of 0. The take's rows are written at the end, a cell's columns
     together. Before, the same sums read the pressure and theta from the take's columns (a stride
@@ -131,10 +134,10 @@ def _stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, 
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
     g1 = gamma - 1.0
     inv_2h = 1.0 / (2.0 * h)
-    press = np.empty(cells)
-    un = np.empty((dims, cells))
-    th = np.empty((dims, cells))
-    div = np.empty(cells)
+    press = planes[0]
+    div = planes[1]
+    un = planes[2 : 2 + dims]
+    th = planes[2 + dims : 2 + 2 * dims]
     for c in prange(cells):
         press[c] = g1 * rho[c] * eps[c]
     for row in prange(rows):
@@ -1140,8 +1143,8 @@ def _entropy_take(take, aux, dims):
 
 @njit(**_FAST)
 def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha, internal,
-         cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy, threshold, width, drift,
-         quadratic, aux, stats):  # fmt: skip
+         cyl, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, planes, acc, entropy, threshold, width,
+         drift, quadratic, aux, stats):  # fmt: skip
     """One step of the two-stage PIC scheme on the grid (arguments as for :func:`advance`).
 
     Returns (code, completed): an energy-bound failure completes its step, the others stop in it.
@@ -1149,10 +1152,11 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
     if entropy and drift > 0.0:  # P, rho and the central gradients at t^n, before stage one
         drift_fields(rho, eps, gamma, strides, n, h, aux)
     if acc.shape[0] > 1:  # the run's threads: one copy of the deposit's totals each
-        code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, entropy)
+        code = stage_one(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take, planes,
+                         entropy)  # fmt: skip
     else:
         code = stage_one_serial(rho, u, eps, mu, phi, strides, n, h, tau, gamma, paper_gradient, internal, take,
-                                entropy)  # fmt: skip
+                                planes, entropy)  # fmt: skip
     if code != OK:
         return code, False
     if entropy:
@@ -1194,7 +1198,7 @@ def step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, g
 
 @njit(**_FAST)
 def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma, paper_gradient, alpha,
-            internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, acc, entropy,
+            internal, cyl, nsteps, e_ref, energy_tol, keys, spare, counts, cells, fracs, take, planes, acc, entropy,
             threshold, width, drift, quadratic, aux, stats):  # fmt: skip
     """Advance by ``nsteps`` steps of fixed size ``tau``, stopping at the first failure (as
     :func:`pictune.kernels.pic.advance`: a non-finite value, a negative internal energy, an escaped
@@ -1214,7 +1218,7 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     cells, fracs : (2, np) int32 and float: on the (r, z) grid each particle's kernel's left cell and
         fraction along z and r at its position (kept from step to step; :func:`weigh_rz`); (D, 0)
         in the octant, unused.
-    take : (N, :func:`columns` width) and acc : (threads, N, 3 + D) work.
+    take : (N, :func:`columns` width), planes : (2 + 2 D, N) and acc : (threads, N, 3 + D) work.
     entropy : the particles carry their entropic function A (``qp``; then ``internal`` is false):
         stage two takes A + I[a_new - a_old], the particles move with the new velocity, and the grid
         comes from :func:`grid_from_entropy` with the detector's ``threshold`` and ``width``.
@@ -1233,8 +1237,8 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
     for k in range(nsteps):
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
-                               cells, fracs, take, acc, entropy, threshold, width, drift, quadratic, aux,
-                               stats)  # fmt: skip
+                               cells, fracs, take, planes, acc, entropy, threshold, width, drift, quadratic,
+                               aux, stats)  # fmt: skip
         if code != OK:
             return code, k + completed
     return OK, nsteps
@@ -1243,7 +1247,7 @@ def advance(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau
 @njit(**_FAST)
 def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, t, t_target, courant, gamma,
                paper_gradient, alpha, internal, cyl, max_steps, e_ref, energy_tol, keys, spare, counts, cells, fracs,
-               take, acc, entropy, threshold, width, drift, quadratic, aux, stats):  # fmt: skip
+               take, planes, acc, entropy, threshold, width, drift, quadratic, aux, stats):  # fmt: skip
     """Advance from ``t`` to ``t_target`` with adaptive steps tau = courant h / max(c + |u|) (the
     last step shortened to land on ``t_target``), at most ``max_steps``; as
     :func:`pictune.kernels.pic.advance_to`. Returns (code, steps, t, the last step tried)."""
@@ -1255,8 +1259,8 @@ def advance_to(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, 
         tau = adaptive_tau(t, t_target, courant, h, speed)
         code, completed = step(xs, m, us, qp, rho, u, eps, mu, phi, vol, strides, n, h, length, tau, gamma,
                                paper_gradient, alpha, internal, cyl, e_ref, energy_tol, keys, spare, counts,
-                               cells, fracs, take, acc, entropy, threshold, width, drift, quadratic, aux,
-                               stats)  # fmt: skip
+                               cells, fracs, take, planes, acc, entropy, threshold, width, drift, quadratic,
+                               aux, stats)  # fmt: skip
         if completed:
             t = time_after(t, tau, t_target)
         if code != OK:
