@@ -23,6 +23,11 @@ def _num(value, digits=3) -> str:
     return f"{value:.{digits}g}"
 
 
+def _ratio(value) -> str:
+    """A ratio of the variants table, two decimals as its other ratios ("not measured" if absent)."""
+    return _num(value) if value is None or not math.isfinite(value) else f"{value:.2f}"
+
+
 def _target(bench: dict, key: str, *more: str) -> str:
     """The target of ``key`` and whether it was met: by every one of ``key`` and ``more`` (a row
     showing several figures against one target, e.g. the smallest and largest exponent)."""
@@ -114,7 +119,7 @@ def render(bench: dict) -> str:
         "|---|---|---|---|---|---|",
         *(
             f"| {name} | {r['ns_per_particle_step']:.2f} | {r['vs_pic']:.2f} | "
-            f"{_num(r.get('vs_pic_same_kernel', float('nan')))} | {r['bytes']} | {r['vs_bound']:.1f} |"
+            f"{_ratio(r.get('vs_pic_same_kernel'))} | {r['bytes']} | {r['vs_bound']:.1f} |"
             for name, r in v["variants"].items()
         ),
     ]

@@ -94,6 +94,9 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
     assert "| flip | 7.12 | 1.24 | 1.24 | 88 | 3.4 |" in text
     assert "| entropy_quadratic | 8.00 | 1.39 | 1.12 | 96 | 3.6 |" in text  # against pic_quadratic
+    bench = _bench()
+    del bench["variants"]["variants"]["flip"]["vs_pic_same_kernel"]  # a bench.json from before the column
+    assert "| flip | 7.12 | 1.24 | not measured | 88 | 3.4 |" in readme.render(bench)
     assert "| slowest of the adiabat carrier and XPIC members / PIC | 1.39 | <= 1.3: **missed** |" in text
     assert "| the same, each against the paper's PIC with its own kernel | 1.12 |  |" in text
     assert "(min, max) | 0.97, 1.04 | in [0.9, 1.1]: met |" in text
