@@ -405,19 +405,6 @@ def entropy_stage_two(
         pgrad[n - 1] = 0.0
         for i in range(1, n - 1):
             pgrad[i] = (press[i + 1] - press[i - 1]) / (2.0 * h)
-    if kernel != 2 and count >= segment_min_ppc * n:
-        # by segments, as PIC's: the take's loops vectorise, the deposit is a pass of its own
-        # (the flags as constants in the common case, so its compiled loops carry no test of them)
-        if flip or drift > 0.0:
-            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
-                                       e_new, alpha, flip, press, pgrad, rho, drift, h, tau, length, sph,
-                                       kernel == 1)  # fmt: skip
-        else:
-            escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
-                                       e_new, 0.0, False, press, pgrad, rho, 0.0, h, tau, length, sph,
-                                       kernel == 1)  # fmt: skip
-        _deposit2(m, up, ap, cell, frac, es_all, mass, mom, atot, etot)
-        return (ESCAPED if escaped else OK), down == 0
     if kernel == 2:
         # take, move and weigh block by block, then the deposit segment by segment in a pass of its
         # own, as PIC's three-cell stage (the deposit fused into the block loop instead took 0.96 to
