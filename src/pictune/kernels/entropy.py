@@ -134,31 +134,30 @@ def _sums2(m, up, ap, frac, es, lo, hi, off):
 
 
 @njit(**_FAST)
-def _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot):
+def _deposit2(m, up, ap, cell, frac, es, lo, hi, off, mass, mom, atot, etot):
     """The deposit of particles lo to hi - 1 with two-cell weights: mass, momentum, m A and the
-    shadow energy, segment by segment of particles that share a cell (:func:`_sums2`). Summed in
-    registers particle by particle instead, the deposit at 20,000 cells and ppc 32 took about twice
-    as long (a /tmp script: 4.6 against 2.1 ns a particle with the three-cell weights)."""
+    shadow energy (of particle p at es[p - off]), segment by segment of particles that share a cell
+    (:func:`_sums2`). Summed in registers particle by particle instead, the deposit at 20,000 cells
+    and ppc 32 took about twice as long (a /tmp script: 4.6 against 2.1 ns a particle with the
+    three-cell weights). The sums are added to the grid here, not by a helper: arrays passed to an
+    inlined helper cost two reference counts each per call, which were 14% of the step's time
+    (perf, the variants' case at ppc 32)."""
     n = mass.shape[0]
     p = lo
     while p < hi:
         q = _segment_end(cell, p, hi)
-        ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, lo)
-        _add2(cell[p], n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
+        ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, off)
+        k = cell[p]
+        mass[k] += ml
+        mom[k] += pl
+        atot[k] += al
+        etot[k] += el
+        if k + 1 < n:
+            mass[k + 1] += mr
+            mom[k + 1] += pr
+            atot[k + 1] += ar
+            etot[k + 1] += er
         p = q
-
-
-@njit(cache=True, inline="always")
-def _add2(k, n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot):
-    mass[k] += ml
-    mom[k] += pl
-    atot[k] += al
-    etot[k] += el
-    if k + 1 < n:
-        mass[k + 1] += mr
-        mom[k + 1] += pr
-        atot[k + 1] += ar
-        etot[k + 1] += er
 
 
 @njit(**_FAST)
@@ -225,20 +224,6 @@ def _segments2(x, up, ap, cell, frac, es, push, v_old, v_new, theta, a_old, a_ne
         down += _descents(x, p, q)
         p = q
     return escaped, down
-
-
-@njit(**_FAST)
-def _deposit2(m, up, ap, cell, frac, es, mass, mom, atot, etot):
-    """The deposit of all particles with two-cell weights, segment by segment (:func:`_sums2`; the
-    shadow energy of particle p at es[p])."""
-    n = mass.shape[0]
-    count = m.shape[0]
-    p = 0
-    while p < count:
-        q = _segment_end(cell, p, count)
-        ml, mr, pl, pr, al, ar, el, er = _sums2(m, up, ap, frac, es, p, q, 0)
-        _add2(cell[p], n, ml, mr, pl, pr, al, ar, el, er, mass, mom, atot, etot)
-        p = q
 
 
 @njit(**_FAST)
@@ -428,7 +413,7 @@ def entropy_stage_two(
             escaped, down = _segments2(x, up, ap, cell, frac, es_all, push, v_old, v_new, theta, a_old, a_new,
                                        e_new, 0.0, False, press, pgrad, rho, 0.0, h, tau, length, sph,
                                        kernel == 1)  # fmt: skip
-        _deposit2(m, up, ap, cell, frac, es_all, mass, mom, atot, etot)
+        _deposit2(m, up, ap, cell, frac, es_all, 0, count, 0, mass, mom, atot, etot)
     else:
         # fewer particles a cell: block by block, the deposit while the block is in cache
         for lo in range(0, count, BLOCK):
@@ -440,7 +425,7 @@ def entropy_stage_two(
                 _weigh_ngp(x, cell, frac, lo, hi, h, n)
             else:
                 _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
-            _deposit_block2(m, up, ap, cell, frac, es, lo, hi, mass, mom, atot, etot)
+            _deposit2(m, up, ap, cell, frac, es, lo, hi, lo, mass, mom, atot, etot)
             down += _descents(x, lo, hi)  # from the block's first against the one before it
     return (ESCAPED if escaped else OK), down == 0
 
