@@ -207,14 +207,46 @@ def test_particles_never_cross_the_centre_or_the_wall():
         through_centre += int(below.sum())
         through_wall += int(above.sum())
         if not ordered:
-            k.sort_particles(s.x, s.m, s.up, s.qp, 64 * s.x.size)
-            k.particle_weights(s.x, h, length, n, s.sph, s.cell, s.frac)
+            k.sort_particles(s.x, s.m, s.up, s.qp, 64 * s.x.size, s.cell, s.frac, s.frac2)
         assert k.grid_from_totals(mass, mom, etot, s.vol, s.rho, s.v, s.eps)[0] == k.OK
     assert through_centre >= 100 and through_wall >= 100
     assert disordered >= 100
     ds = run(scene, "pic", h=h, tau=tau, ppc=ppc)
     assert ds.attrs["status"] == "ok"
     np.testing.assert_array_equal(ds["density"].values[-1], s.rho)
+
+
+@pytest.mark.parametrize("kernel", [0, 1, 2])
+def test_the_sort_moves_each_particle_s_kernel_weights_with_it(kernel):
+    """The step does not weigh the particles again after a sort (:func:`k.sort_particles` moves the
+    weights along): after swapping neighbours and particles near r = 0 and the wall (where the
+    quadratic kernel's weights take the exact routine), the sorted weights are those computed at
+    the sorted positions, to the last bit, and every particle keeps its own mass and velocity."""
+    rng = np.random.default_rng(3)
+    n, h, count = 50, 0.02, 400
+    x = np.sort(rng.uniform(0.0, 1.0, count))
+    x[:3] = [1e-12, 3e-3, 5e-3]
+    x[-2:] = [1.0 - 4e-3, 1.0 - 1e-9]
+    x = np.sort(x)
+    m, up, qp = rng.uniform(1, 2, count), rng.normal(size=count), rng.uniform(1, 2, count)
+    order = np.arange(count)
+    for i in [0, 1, 7, 100, 201, count - 2]:  # swapped pairs, as moved particles that crossed
+        order[i], order[i + 1] = order[i + 1], order[i]
+    x, m, up, qp = x[order], m[order], up[order], qp[order]
+    cell, frac, frac2 = np.zeros(count, np.int64), np.zeros(count), np.zeros(count)
+    k.all_weights(x, h, 1.0, n, True, kernel, cell, frac, frac2)
+    tag = m.copy(), up.copy(), qp.copy()
+    assert k.sort_particles(x, m, up, qp, 64 * count, cell, frac, frac2)
+    assert np.all(np.diff(x) >= 0.0)
+    fresh = np.zeros(count, np.int64), np.zeros(count), np.zeros(count)
+    k.all_weights(x, h, 1.0, n, True, kernel, *fresh)
+    np.testing.assert_array_equal(cell, fresh[0])
+    np.testing.assert_array_equal(frac, fresh[1])
+    if kernel == 2:  # the two-cell kernels do not use frac2
+        np.testing.assert_array_equal(frac2, fresh[2])
+    back = np.argsort(order)
+    for a, b in zip((m, up, qp), tag):
+        np.testing.assert_array_equal(a, b[back])
 
 
 def test_jittered_particles_start_inside_the_domain_and_are_reproducible():

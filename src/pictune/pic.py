@@ -223,9 +223,9 @@ class Resampler:
 
     def __call__(self, s: State) -> int:
         """Resample (particles sorted first) and update the grid state of ``s``; returns a code."""
-        x, m, up, qp = self.arrays[:4]
+        x, m, up, qp, cell, frac, frac2 = self.arrays[:7]
         c = self.count
-        if not k.sort_particles(x[:c], m[:c], up[:c], qp[:c], 64 * c):
+        if not k.sort_particles(x[:c], m[:c], up[:c], qp[:c], 64 * c, cell[:c], frac[:c], frac2[:c]):
             return k.OK  # particles scrambled: the run is blowing up, order only matters for speed
         code, self.count, splits, merges = resample_kernels.resample(
             x, m, up, qp, c, s.h, s.length, s.sph, self.kernel, self.lo, self.hi, self.carrier, self.gamma,

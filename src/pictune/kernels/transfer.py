@@ -128,8 +128,9 @@ def _weigh_ngp(x, cell, frac, lo, hi, h, n):
 def _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
     """Quadratic B-spline weights of particles lo to hi - 1 at their positions: a vectorised loop,
     then the exact routine where the interior form does not hold."""
-    if quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph):
-        weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
+    clipped = quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph)
+    if clipped:
+        weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel, clipped)
 
 
 # ---- two-cell (top-hat) transfer and deposit ------------------------------------------------

@@ -127,12 +127,22 @@ def quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph):
 
 
 @njit(cache=True, error_model="numpy")
-def weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel):
-    """The exact three-cell weights of those of particles lo to hi - 1 within h of r = 0 or the wall."""
+def weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel, clipped):
+    """The exact three-cell weights of the particles of lo to hi - 1 within h of r = 0 or the wall,
+    ``clipped`` of them (the count :func:`quadratic_weights` returns): the scan stops at the last.
+    (The early exit also keeps the loop scalar. Vectorised, with masked stores, it computed the
+    exact weights of every particle: 2.7 to 3.1 ns a particle against 0.66, a /tmp script at
+    640,000 particles, and the quadratic kernel's PIC step, which weighs every particle after each
+    sort, went from 4.6 to 8.3 ns a particle-step once its particles near r = 0 swapped every step.)"""
     inv_h = 1.0 / h
+    found = 0
     for p in range(lo, hi):
-        if not (x[p] - h > 0.0 and x[p] + h < length):
-            cell[p], frac[p], frac2[p] = _weights3(x[p], h, inv_h, length, n, sph, kernel)
+        xp = x[p]
+        if not (xp - h > 0.0 and xp + h < length):
+            cell[p], frac[p], frac2[p] = _weights3(xp, h, inv_h, length, n, sph, kernel)
+            found += 1
+            if found >= clipped:
+                break
 
 
 @njit(cache=True, error_model="numpy")
@@ -146,8 +156,10 @@ def particle_weights3(x, h, length, n, sph, kernel, cell, frac, frac2):
             cell[p] = min(int(x[p] * inv_h), n - 1)
             frac[p] = 1.0
             frac2[p] = 0.0
-    elif quadratic_weights(x, cell, frac, frac2, 0, count, h, length, n, sph):
-        weights3_near_walls(x, cell, frac, frac2, 0, count, h, length, n, sph, kernel)
+    else:
+        clipped = quadratic_weights(x, cell, frac, frac2, 0, count, h, length, n, sph)
+        if clipped:
+            weights3_near_walls(x, cell, frac, frac2, 0, count, h, length, n, sph, kernel, clipped)
 
 
 @njit(cache=True, error_model="numpy")
