@@ -173,12 +173,13 @@ def test_xpic_keeps_the_mass_weighted_sums_and_tends_to_flip(kernel):
         assert np.allclose(out[0][mass > 0], 2.0, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("kernel", [0, 1, 2])
-def test_xpic_s_band_matrix_is_the_particles_round_trip(kernel):
+@pytest.mark.parametrize("kernel, segment_min_ppc", [(0, 0), (0, 10**9), (1, 0), (1, 10**9), (2, 0)])
+def test_xpic_s_band_matrix_is_the_particles_round_trip(kernel, segment_min_ppc):
     """kernels.xpic.bands and apply give S+ S g, the round trip particle by particle written out
     here from its definition (each particle interpolates g at its cells, then deposits it back
     mass-weighted), on random particles with the cells near both walls (where the weights clip)
-    and an empty cell; to round-off (the sums are the same products in another order)."""
+    and an empty cell; to round-off (the sums are the same products in another order). The
+    two-cell weights' bands both ways: by segments (``segment_min_ppc`` 0) and in one pass."""
     rng = np.random.default_rng(7)
     n, count, h = 12, 80, 1.0 / 12
     x = np.sort(np.concatenate([rng.random(count - 4), [0.0, 0.01, 0.995, 1.0]]))
@@ -196,7 +197,7 @@ def test_xpic_s_band_matrix_is_the_particles_round_trip(kernel):
         np.add.at(back, cells[j], m * w[j] * at_particles)
     want = np.where(mass > 0, back / np.where(mass > 0, mass, 1.0), 0.0)
     bands = [np.empty(n) for _ in range(4)]
-    xpic.bands(m, cell, frac, frac2, kernel, *bands)
+    xpic.bands(m, cell, frac, frac2, kernel, *bands, segment_min_ppc)
     got = g.copy()
     xpic.apply(got, *bands, kernel == 2)
     assert mass[5] == 0.0 and got[5] == 0.0

@@ -25,7 +25,11 @@ from math import comb
 
 from numba import njit, uint64
 
+from .transfer import SEGMENT_MIN_PPC, _segment_end
+
 _FAST = {"cache": True, "error_model": "numpy"}
+# A segment's sums may be reassociated (vectorised), as the deposit's (pictune.kernels.transfer._SUMS)
+_SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
 
 
 def coefficients(order: int) -> tuple:
@@ -33,19 +37,59 @@ def coefficients(order: int) -> tuple:
     return tuple(float((-1) ** (k + 1) * comb(order, k)) for k in range(1, order + 1))
 
 
+@njit(**_SUMS)
+def _pair_sums(m, frac, lo, hi):
+    """The sums of particles lo to hi - 1 (sharing a cell pair) with two-cell weights: masses, and
+    the products of the weights (left-left, left-right, right-right)."""
+    ml = mr = ll = lr = rr = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        wl = frac[p]
+        a = m[p] * wl
+        b = m[p] - a
+        ml += a
+        mr += b
+        ll += a * wl
+        lr += a * (1.0 - wl)
+        rr += b * (1.0 - wl)
+    return ml, mr, ll, lr, rr
+
+
 @njit(**_FAST)
-def _bands2(m, cell, frac, n, mass, d0, d1):
-    """:func:`bands` with two-cell weights, a run of particles that share a cell pair summed in
-    registers and added when the pair changes (correct in any order)."""
+def _bands2(m, cell, frac, n, mass, d0, d1, segment_min_ppc=SEGMENT_MIN_PPC):
+    """:func:`bands` with two-cell weights (the right cell only inside the grid: at the last cell
+    wl = 1), segment by segment of particles that share a cell pair (:func:`_pair_sums`), or, below
+    ``segment_min_ppc`` particles a cell, a run's sums in registers in one pass (correct in any order,
+    as PIC's deposit, :mod:`pictune.kernels.transfer`). The sums are added to the bands here, not by
+    a helper taking the arrays: an inlined helper's array arguments cost two reference counts each
+    per call, 13% of XPIC(2)'s step (perf, the variants' case at ppc 32)."""
     count = m.shape[0]
     if count == 0:
+        return
+    if count >= segment_min_ppc * n:
+        p = 0
+        while p < count:
+            q = _segment_end(cell, p, count)
+            k = cell[p]
+            ml, mr, ll, lr, rr = _pair_sums(m, frac, p, q)
+            mass[k] += ml
+            d0[k] += ll
+            if k + 1 < n:
+                mass[k + 1] += mr
+                d0[k + 1] += rr
+                d1[k] += lr
+            p = q
         return
     last = cell[0]
     ml = mr = ll = lr = rr = 0.0
     for p in range(uint64(count)):
         k = cell[p]
         if k != last:
-            _add_pair(last, n, ml, mr, ll, lr, rr, mass, d0, d1)
+            mass[last] += ml
+            d0[last] += ll
+            if last + 1 < n:
+                mass[last + 1] += mr
+                d0[last + 1] += rr
+                d1[last] += lr
             ml = mr = ll = lr = rr = 0.0
             last = k
         wl = frac[p]
@@ -56,37 +100,20 @@ def _bands2(m, cell, frac, n, mass, d0, d1):
         ll += a * wl
         lr += a * (1.0 - wl)
         rr += b * (1.0 - wl)
-    _add_pair(last, n, ml, mr, ll, lr, rr, mass, d0, d1)
-
-
-@njit(cache=True, inline="always")
-def _add_pair(k, n, ml, mr, ll, lr, rr, mass, d0, d1):
-    """Add a cell pair's sums (masses, and the products of the weights: left-left, left-right,
-    right-right) to the bands; the right cell only inside the grid (at the last cell wl = 1)."""
-    mass[k] += ml
-    d0[k] += ll
-    if k + 1 < n:
-        mass[k + 1] += mr
-        d0[k + 1] += rr
-        d1[k] += lr
-
-
-@njit(cache=True, inline="always")
-def _add_product(ca, cb, value, d0, d1, d2):
-    """Add value = m w_a w_b of an unordered pair of a particle's weights (cells ca <= cb) to the
-    symmetric band matrix: twice to the diagonal when clipping puts both in one cell."""
-    off = cb - ca
-    if off == 0:
-        d0[ca] += 2.0 * value
-    elif off == 1:
-        d1[ca] += value
-    else:
-        d2[ca] += value
+    mass[last] += ml
+    d0[last] += ll
+    if last + 1 < n:
+        mass[last + 1] += mr
+        d0[last + 1] += rr
+        d1[last] += lr
 
 
 @njit(**_FAST)
 def _bands3(m, cell, frac, frac2, n, mass, d0, d1, d2):
-    """:func:`bands` with three-cell weights (k, k + 1, k + 2 clipped to the last cell)."""
+    """:func:`bands` with three-cell weights (k, k + 1, k + 2 clipped to the last cell). Each
+    unordered pair of a particle's cells (ca <= cb) adds m w_a w_b to the symmetric band matrix:
+    twice to the diagonal when clipping puts both in one cell (written out here, not by a helper
+    taking the arrays, for the reason :func:`_bands2` gives)."""
     for p in range(uint64(m.shape[0])):
         k = cell[p]
         w0 = frac[p]
@@ -101,18 +128,30 @@ def _bands3(m, cell, frac, frac2, n, mass, d0, d1, d2):
         d0[k] += mp * w0 * w0
         d0[k1] += mp * w1 * w1
         d0[k2] += mp * w2 * w2
-        _add_product(k, k1, mp * w0 * w1, d0, d1, d2)
-        _add_product(k1, k2, mp * w1 * w2, d0, d1, d2)
-        _add_product(k, k2, mp * w0 * w2, d0, d1, d2)
+        for j in range(3):
+            if j == 0:
+                ca, cb, value = k, k1, mp * w0 * w1
+            elif j == 1:
+                ca, cb, value = k1, k2, mp * w1 * w2
+            else:
+                ca, cb, value = k, k2, mp * w0 * w2
+            off = cb - ca
+            if off == 0:
+                d0[ca] += 2.0 * value
+            elif off == 1:
+                d1[ca] += value
+            else:
+                d2[ca] += value
 
 
 @njit(**_FAST)
-def bands(m, cell, frac, frac2, kernel, mass, d0, d1, d2):
+def bands(m, cell, frac, frac2, kernel, mass, d0, d1, d2, segment_min_ppc=SEGMENT_MIN_PPC):
     """The round trip S+ S at the particles' current weights as a band matrix, in one pass over the
     particles: M_i = sum_p m_p w_ip (``mass``) and the symmetric B_ij = sum_p m_p w_ip w_jp by its
     bands d0_i = B_ii, d1_i = B_i,i+1, d2_i = B_i,i+2 (the two-cell weights' B is tridiagonal: d2
     stays 0), so that (S+ S g)_i = sum_j B_ij g_j / M_i (:func:`apply`) for any grid field g.
-    (kernel 2 the three-cell quadratic weights; 0 and 1 the two-cell ones, NGP's right weight 0.)"""
+    (kernel 2 the three-cell quadratic weights; 0 and 1 the two-cell ones, NGP's right weight 0;
+    ``segment_min_ppc``: :func:`_bands2`'s, a parameter so that the tests can compare its two ways.)"""
     n = mass.shape[0]
     mass[:] = 0.0
     d0[:] = 0.0
@@ -121,7 +160,7 @@ def bands(m, cell, frac, frac2, kernel, mass, d0, d1, d2):
     if kernel == 2:
         _bands3(m, cell, frac, frac2, n, mass, d0, d1, d2)
     else:
-        _bands2(m, cell, frac, n, mass, d0, d1)
+        _bands2(m, cell, frac, n, mass, d0, d1, segment_min_ppc)
 
 
 @njit(**_FAST)
