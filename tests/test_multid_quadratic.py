@@ -119,7 +119,7 @@ def _drift_push(press, xs, h, n, cyl, tau=0.01, drift=1.0):
     moved = xs.copy()
     acc = np.zeros((cells, 3 + dims))
     kq._chunk(moved, np.ones(count), np.zeros((dims, count)), np.zeros(count), np.zeros(count, np.int64), take, 0.0,
-              False, n, h, n * h, tau, cyl, acc, 0, count, aux, drift, np.ones(cells))  # fmt: skip
+              False, n, h, n * h, tau, cyl, acc, 0, count, aux, drift, np.ones(cells), dims)  # fmt: skip
     return (moved - xs) / tau
 
 

@@ -118,14 +118,23 @@ def stage_two(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl,
     threads = acc.shape[0]
     count = m.shape[0]
     escaped = 0
+    dims = xs.shape[0]
     for t in prange(threads):
-        escaped += _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t],
-                          count * t // threads, count * (t + 1) // threads, aux, drift, rho)  # fmt: skip
+        lo, hi = count * t // threads, count * (t + 1) // threads
+        # the dimension as a constant: the compiled loops carry no test of it, and the innermost loop
+        # over the third axis's cells is unrolled
+        if dims == 3:
+            e = _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t], lo, hi, aux, drift,
+                       rho, 3)  # fmt: skip
+        else:
+            e = _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, acc[t], lo, hi, aux, drift,
+                       rho, 2)  # fmt: skip
+        escaped += e
     return escaped
 
 
 @njit(**_FAST)
-def _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, aux, drift, rho):
+def _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a, lo, hi, aux, drift, rho, dims):
     """:func:`stage_two` for particles lo to hi - 1, deposited into ``a`` (zeroed first), each
     particle's new kernel's first cell into ``keys``; returns their count of escapes.
 
@@ -134,8 +143,8 @@ def _chunk(xs, m, us, qp, keys, take, alpha, entropy, n, h, length, tau, cyl, a,
     energy; with the drift correction, also the pressure's interpolant gradient G_p (the slopes of
     :func:`_slopes` along the axis times the other axes' weights), the interpolated central gradient
     I[G] and density I[rho]; move, reflect, weigh again and deposit mass, momentum, the carried
-    energy and the shadow energy."""
-    dims = xs.shape[0]
+    energy and the shadow energy. ``dims``: the grid's dimension (xs.shape[0]), a constant at the
+    call."""
     U_NEW, THETA, Q_NEW, U_OLD, Q_OLD, SHADOW, _ = columns(dims)
     s0, s1, s2, m2 = _strides(dims, n)
     inv_h = 1.0 / h
