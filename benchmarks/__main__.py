@@ -469,6 +469,11 @@ def streaming_bandwidth(particles, steps):
     return 3 * 8 * particles * steps / t
 
 
+# The variants' second case: the first's 640,000 particles at 4 a cell (the agreement member runs at 4
+# and 8, config/agreement.yaml)
+FEW_PPC_CASE = (160000, 4)
+
+
 def bench_variants(cells=20000, ppc=32, target_particle_steps=2e7, rounds=2 * REPEATS + 1):
     """Cost per particle-step of every variant's step, its ratio to the paper's PIC step, and its
     ratio to the bound of moving the bytes it must move (step_bytes) at the bandwidth that the
@@ -635,6 +640,9 @@ def main(argv=None):
     pic = bench_pic([(200, 4), (200, 32), (2000, 4), (2000, 32), (20000, 4), (20000, 32)])
     print("PIC variants ...", flush=True)
     variants = bench_variants()
+    # the same particles at 4 a cell, where the per-cell work (the adiabat carrier's pow and shock
+    # detector, runs of four particles) weighs eight times as much: reported, no target
+    variants_few = bench_variants(*FEW_PPC_CASE)
     print("Lagrangian step throughput ...", flush=True)
     lag = bench_lagrangian([1000, 10000, 100000])
     print("scaling ...", flush=True)
@@ -686,6 +694,8 @@ def main(argv=None):
             "max_member_vs_pic": variants["max_member_vs_pic"],
             "max_member_vs_pic_same_kernel": variants["max_member_vs_pic_same_kernel"],
             "variants": variants,
+            "variants_few_ppc": variants_few,
+            "max_member_vs_pic_few_ppc": variants_few["max_member_vs_pic"],
             "lagrangian_zone_steps_per_second": lag[-1]["lagrangian_zone_steps_per_second"],
             "pic": pic,
             "lagrangian": lag,

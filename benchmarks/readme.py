@@ -46,6 +46,7 @@ def render(bench: dict) -> str:
     """The performance section's table (markdown) for one bench.json."""
     m = bench["machine"]
     v = bench["variants"]
+    few = bench.get("variants_few_ppc") or {}  # absent from a bench.json before the second case
     study = bench.get("study") or {}
     largest = bench["pic"][-1]
     rows = [
@@ -64,6 +65,8 @@ def render(bench: dict) -> str:
         ("slowest variant / PIC", _num(bench["max_variant_vs_pic"]), _target(bench, "max_variant_vs_pic")),
         ("slowest of the adiabat carrier and XPIC members / PIC", _num(bench.get("max_member_vs_pic", float("nan"))),
          _target(bench, "max_member_vs_pic")),
+        ("the same, the same particles at 4 a cell (the variants table's last columns)",
+         _num(bench.get("max_member_vs_pic_few_ppc", float("nan"))), ""),
         ("the same, each against the paper's PIC with its own kernel",
          _num(bench.get("max_member_vs_pic_same_kernel", float("nan"))), ""),
         ("cost exponents in particles and steps, over every variant (min, max)",
@@ -113,13 +116,16 @@ def render(bench: dict) -> str:
         *(f"| {a} | {b} | {c} |" for a, b, c in rows),
         "",
         f"ns per particle-step of each variant ({v['cells']} cells, {v['ppc']} ppc), against PIC, against the "
-        "paper's PIC with the variant's kernel, and against its bytes at the streaming bandwidth:",
+        "paper's PIC with the variant's kernel, and against its bytes at the streaming bandwidth; and the same "
+        f"particles at {few.get('ppc', '?')} a cell ({few.get('cells', '?')} cells), against PIC there:",
         "",
-        "| variant | ns | / PIC | / PIC, its kernel | bytes | / bound |",
-        "|---|---|---|---|---|---|",
+        f"| variant | ns | / PIC | / PIC, its kernel | bytes | / bound | ns, {few.get('ppc', '?')} ppc | / PIC there |",
+        "|---|---|---|---|---|---|---|---|",
         *(
             f"| {name} | {r['ns_per_particle_step']:.2f} | {r['vs_pic']:.2f} | "
-            f"{_ratio(r.get('vs_pic_same_kernel'))} | {r['bytes']} | {r['vs_bound']:.1f} |"
+            f"{_ratio(r.get('vs_pic_same_kernel'))} | {r['bytes']} | {r['vs_bound']:.1f} | "
+            f"{_ratio(few.get('variants', {}).get(name, {}).get('ns_per_particle_step'))} | "
+            f"{_ratio(few.get('variants', {}).get(name, {}).get('vs_pic'))} |"
             for name, r in v["variants"].items()
         ),
     ]

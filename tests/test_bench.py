@@ -45,6 +45,16 @@ def _bench():
                 },
             },
         },
+        "variants_few_ppc": {
+            "cells": 160000,
+            "ppc": 4,
+            "variants": {
+                "pic": {"ns_per_particle_step": 9.25, "vs_pic": 1.0},
+                "flip": {"ns_per_particle_step": 11.5, "vs_pic": 1.25},
+                "entropy_quadratic": {"ns_per_particle_step": 20.0, "vs_pic": 2.125},
+            },
+        },
+        "max_member_vs_pic_few_ppc": 2.125,
         "pic_ns_per_particle_step": 5.75,
         "pic_vs_bandwidth_bound": 4.31,
         "pic_vs_numpy_speedup": 23.5,
@@ -92,11 +102,14 @@ def test_the_table_shows_every_figure_with_its_target_and_verdict():
     )
     assert "(200, 4): 11.2, (20000, 32): 23.5 | 11.2 | >= 10.0: met |" in text
     assert "| one figure, PNG and PDF (s, median) | not measured |" in text  # NaN: the study was skipped
-    assert "| flip | 7.12 | 1.24 | 1.24 | 88 | 3.4 |" in text
-    assert "| entropy_quadratic | 8.00 | 1.39 | 1.12 | 96 | 3.6 |" in text  # against pic_quadratic
+    assert "| flip | 7.12 | 1.24 | 1.24 | 88 | 3.4 | 11.50 | 1.25 |" in text
+    assert "| entropy_quadratic | 8.00 | 1.39 | 1.12 | 96 | 3.6 | 20.00 | 2.12 |" in text  # against pic_quadratic
+    assert "the same particles at 4 a cell (160000 cells)" in text
+    assert "| the same, the same particles at 4 a cell (the variants table's last columns) | 2.12 |  |" in text
     bench = _bench()
     del bench["variants"]["variants"]["flip"]["vs_pic_same_kernel"]  # a bench.json from before the column
-    assert "| flip | 7.12 | 1.24 | not measured | 88 | 3.4 |" in readme.render(bench)
+    del bench["variants_few_ppc"]  # and from before the second case
+    assert "| flip | 7.12 | 1.24 | not measured | 88 | 3.4 | not measured | not measured |" in readme.render(bench)
     assert "| slowest of the adiabat carrier and XPIC members / PIC | 1.39 | <= 1.3: **missed** |" in text
     assert "| the same, each against the paper's PIC with its own kernel | 1.12 |  |" in text
     assert "(min, max) | 0.97, 1.04 | in [0.9, 1.1]: met |" in text

@@ -161,6 +161,57 @@ def _deposit2(m, up, ap, cell, frac, es, lo, hi, off, mass, mom, atot, etot):
 
 
 @njit(**_FAST)
+def _deposit2_runs(m, up, ap, cell, frac, es, lo, hi, off, mass, mom, atot, etot):
+    """:func:`_deposit2` in one pass, a run of particles that share a cell summed in registers and
+    added to the grid when the cell changes (correct in any order), for few particles a cell, where a
+    call of :func:`_sums2` per segment costs more than its sums: at 20,000 cells and ppc 4 the
+    deposit by segments was 30% of the carrier's step (perf), as in PIC's
+    :func:`pictune.kernels.transfer._deposit2`."""
+    n = mass.shape[0]
+    if hi <= lo:
+        return
+    o = uint64(off)
+    last = cell[lo]
+    ml = mr = pl = pr = al = ar = el = er = 0.0
+    for p in range(uint64(lo), uint64(hi)):
+        k = cell[p]
+        if k != last:
+            mass[last] += ml
+            mom[last] += pl
+            atot[last] += al
+            etot[last] += el
+            if last + 1 < n:
+                mass[last + 1] += mr
+                mom[last + 1] += pr
+                atot[last + 1] += ar
+                etot[last + 1] += er
+            ml = mr = pl = pr = al = ar = el = er = 0.0
+            last = k
+        a = m[p] * frac[p]
+        b = m[p] - a
+        u = up[p]
+        w = ap[p]
+        e = es[p - o]
+        ml += a
+        mr += b
+        pl += a * u
+        pr += b * u
+        al += a * w
+        ar += b * w
+        el += a * e
+        er += b * e
+    mass[last] += ml
+    mom[last] += pl
+    atot[last] += al
+    etot[last] += el
+    if last + 1 < n:
+        mass[last + 1] += mr
+        mom[last + 1] += pr
+        atot[last + 1] += ar
+        etot[last + 1] += er
+
+
+@njit(**_FAST)
 def _take2_segment(up, ap, es, push, frac, lo, hi, flip, alpha, beta, vn0, vn1, vo0, vo1, da0, da1, en0, en1, t0, t1,
                    on, gc, g0, g1, r0, r1, drift, tau):  # fmt: skip
     """:func:`_block2`'s take for the particles of one segment (lo to hi - 1, sharing a cell pair
@@ -425,7 +476,7 @@ def entropy_stage_two(
                 _weigh_ngp(x, cell, frac, lo, hi, h, n)
             else:
                 _weigh2(x, cell, frac, lo, hi, h, length, n, sph)
-            _deposit2(m, up, ap, cell, frac, es, lo, hi, lo, mass, mom, atot, etot)
+            _deposit2_runs(m, up, ap, cell, frac, es, lo, hi, lo, mass, mom, atot, etot)
             down += _descents(x, lo, hi)  # from the block's first against the one before it
     return (ESCAPED if escaped else OK), down == 0
 
