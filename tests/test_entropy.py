@@ -312,11 +312,12 @@ def test_the_drift_correction_keeps_mass_and_every_adiabat_of_a_shock_free_run()
 
 @pytest.mark.parametrize(
     "kernel, alpha, drift", [("tophat", 0.0, 0.0), ("tophat", 0.5, 0.0), ("tophat", 0.0, 1.0), ("tophat", 0.5, 1.0),
-                             ("ngp", 0.0, 0.0)],
+                             ("ngp", 0.0, 0.0), ("quadratic", 0.0, 0.0), ("quadratic", 0.5, 1.0)],
 )  # fmt: skip
-def test_the_two_cell_carrier_s_stage_two_by_segments_is_the_one_block_by_block(kernel, alpha, drift):
+def test_the_carrier_s_stage_two_by_segments_is_the_one_block_by_block(kernel, alpha, drift):
     """From 16 particles a cell the two-cell kernels' stage two runs by segments (as PIC's), below it
-    block by block with the deposit fused in. Both ways, on a disturbed explosion (spherical,
+    block by block with the deposit fused in; the quadratic kernel's deposit by segments from 12, below
+    it in one pass. Both ways, on a disturbed explosion (spherical,
     jittered, ppc 24, a moving grid, shock increments dA in a band of cells, particles' own velocities
     unlike the grid's) stepped three times through the same grid values: the take is the same
     arithmetic, so positions, velocities and every A are the same bit for bit; the deposit differs
@@ -342,11 +343,12 @@ def test_the_two_cell_carrier_s_stage_two_by_segments_is_the_one_block_by_block(
         tau = 0.02 * s.h / 0.3
         touched = np.zeros(count, bool)
         for _ in range(3):
-            touched |= (s.cell >= 19) & (s.cell <= 25)
+            touched |= (s.cell >= (18 if kernel == "quadratic" else 19)) & (s.cell <= 25)  # kernels reaching 20-25
             code, _ = ke.entropy_stage_two(
                 s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.push, s.es, s.grad, v_old, v_new,
                 0.5 * (v_old + v_new), a_old, a_new, e_new, alpha, s.h, s.length, tau, s.sph, pic.KERNELS[kernel],
                 mass, mom, atot, etot, s.rho, s.eps, scene.gamma, drift, press, pgrad, segment_min_ppc,
+                segment_min_ppc,
             )  # fmt: skip
             assert code == k.OK
         assert np.array_equal(s.qp[~touched], a0[~touched]) and not np.array_equal(s.qp, a0)

@@ -352,13 +352,13 @@ STAGE_VARIANTS = {
 def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
     """Stage two takes and deposits by segments (many particles per cell) or particle by particle
     (few): both must give the same particles and the same grid totals, for every transfer and
-    kernel (with the three-cell kernel PIC and APIC run particle by particle at any count, so their
-    two ways coincide), on a disturbed explosion (spherical, jittered particles, a moving grid, FLIP's own
-    values different from the grid's) stepped three times. They differ only in the order of the
-    sums (segment sums are reassociated), so to round-off: within 2e-14 relative, or 1e-15 of the
-    array's largest value for entries near zero (measured: 1.1e-14 relative at most where a value
-    is not near zero; 1.2e-13 relative for a FLIP velocity near zero; the three-cell kernels agree
-    exactly, as both ways sum a cell triple by segments)."""
+    kernel (with the three-cell kernel PIC and APIC take particle by particle at any count, so their
+    two ways differ in the deposit alone), on a disturbed explosion (spherical, jittered particles,
+    a moving grid, FLIP's own values different from the grid's) stepped three times. They differ
+    only in the order of the sums (segment sums are reassociated), so to round-off: within 2e-14
+    relative, or 1e-15 of the array's largest value for entries near zero (measured: 1.1e-14
+    relative at most where a value is not near zero; 1.2e-13 relative for a FLIP velocity near
+    zero). The three-cell deposit's own threshold (``deposit_min_ppc``) is varied with the take's."""
     from pictune.kernels import pic as k
     from pictune.pic import KERNELS, initial_state
 
@@ -381,6 +381,7 @@ def test_stage_two_by_segments_equals_stage_two_particle_by_particle(name, ppc):
             code, _ = k.stage_two(
                 s.x, s.m, s.up, s.qp, s.cell, s.frac, s.frac2, s.grad, s.push, v_old, v_new, 0.5 * (v_old + v_new),
                 q_old, q_new, alpha, s.h, s.length, tau, s.sph, kernel, mass, mom, qtot, affine, segment_min_ppc,
+                segment_min_ppc,
             )  # fmt: skip
             assert code == k.OK
         out.append((s.x.copy(), s.up.copy(), s.qp.copy(), mass, mom, qtot))

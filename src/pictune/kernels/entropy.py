@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit, uint64
 
 from .codes import ESCAPED, NEGATIVE_ENERGY, NONFINITE, OK
-from .transfer import BLOCK, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
+from .transfer import BLOCK, DEPOSIT3_MIN_PPC, _descents, _move, _segment_end, _weigh2, _weigh3, _weigh_ngp
 
 _FAST = {"cache": True, "error_model": "numpy"}
 # Mean particles per cell from which the two-cell kernels' stage two runs by segments (below it,
@@ -385,9 +385,75 @@ def _deposit3(m, up, ap, cell, frac, frac2, es, mass, mom, atot, etot):
 
 
 @njit(**_FAST)
+def _deposit3_runs(m, up, ap, cell, frac, frac2, es, mass, mom, atot, etot):
+    """:func:`_deposit3` in one pass, a run of particles that share a cell triple summed in registers
+    and added to the grid when the triple changes (correct in any order), for few particles a cell
+    (:data:`pictune.kernels.transfer.DEPOSIT3_MIN_PPC`, measured on PIC's three-cell deposit, the
+    same loop with nine sums)."""
+    n = mass.shape[0]
+    count = m.shape[0]
+    if count == 0:
+        return
+    last = cell[0]
+    m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
+    for p in range(uint64(0), uint64(count)):
+        k = cell[p]
+        if k != last:
+            c1 = min(last + 1, n - 1)
+            c2 = min(last + 2, n - 1)
+            mass[last] += m0
+            mom[last] += p0
+            atot[last] += a0
+            etot[last] += e0
+            mass[c1] += m1
+            mom[c1] += p1
+            atot[c1] += a1
+            etot[c1] += e1
+            mass[c2] += m2
+            mom[c2] += p2
+            atot[c2] += a2
+            etot[c2] += e2
+            m0 = m1 = m2 = p0 = p1 = p2 = a0 = a1 = a2 = e0 = e1 = e2 = 0.0
+            last = k
+        w0 = m[p] * frac[p]
+        w1 = m[p] * frac2[p]
+        w2 = m[p] - w0 - w1
+        u = up[p]
+        a = ap[p]
+        e = es[p]
+        m0 += w0
+        m1 += w1
+        m2 += w2
+        p0 += w0 * u
+        p1 += w1 * u
+        p2 += w2 * u
+        a0 += w0 * a
+        a1 += w1 * a
+        a2 += w2 * a
+        e0 += w0 * e
+        e1 += w1 * e
+        e2 += w2 * e
+    c1 = min(last + 1, n - 1)
+    c2 = min(last + 2, n - 1)
+    mass[last] += m0
+    mom[last] += p0
+    atot[last] += a0
+    etot[last] += e0
+    mass[c1] += m1
+    mom[c1] += p1
+    atot[c1] += a1
+    etot[c1] += e1
+    mass[c2] += m2
+    mom[c2] += p2
+    atot[c2] += a2
+    etot[c2] += e2
+
+
+@njit(**_FAST)
 def entropy_stage_two(
     x, m, up, ap, cell, frac, frac2, push, es, es_all, v_old, v_new, theta, a_old, a_new, e_new, alpha, h, length,
     tau, sph, kernel, mass, mom, atot, etot, rho, eps, gamma, drift, press, pgrad, segment_min_ppc=SEGMENT_MIN_PPC,
+    deposit_min_ppc=DEPOSIT3_MIN_PPC,
 ):  # fmt: skip
     """Stage two of the entropy carrier, block by block (:data:`pictune.kernels.transfer.BLOCK`
     particles: take, move, weigh and deposit while the block is in cache).
@@ -420,6 +486,8 @@ def entropy_stage_two(
     segment_min_ppc : mean particles per cell from which the two-cell kernels take and deposit by
         segments (:data:`SEGMENT_MIN_PPC`; a parameter so that the tests can compare the two ways),
         below it block by block.
+    deposit_min_ppc : likewise the three-cell kernel's deposit, by segments from it, below it in one
+        pass (:func:`_deposit3_runs`).
 
     Returns
     -------
@@ -452,7 +520,10 @@ def entropy_stage_two(
             escaped += _move(x, push, lo, hi, tau, length)
             _weigh3(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel)
             down += _descents(x, lo, hi)
-        _deposit3(m, up, ap, cell, frac, frac2, es_all, mass, mom, atot, etot)
+        if count >= deposit_min_ppc * n:
+            _deposit3(m, up, ap, cell, frac, frac2, es_all, mass, mom, atot, etot)
+        else:
+            _deposit3_runs(m, up, ap, cell, frac, frac2, es_all, mass, mom, atot, etot)
     elif count >= segment_min_ppc * n:
         # by segments, as PIC's: the take's loops vectorise, and the deposit is a pass of its own
         # (the flags as constants in the common case, so that its compiled loops carry no test of them)

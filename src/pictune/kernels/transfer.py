@@ -19,8 +19,8 @@ with no gather and no scatter, and are vectorised, and a segment's deposit sums 
 its set-up: take, move and weigh run block by block (:data:`BLOCK`), so that a block stays in
 cache through them, take reading a run's grid values once into registers (no gather), and the
 deposit accumulates a run's sums in registers in one pass over all particles. The three-cell
-deposit sums by segments at any count (its nine sums stay in registers either way), and the
-three-cell kernel's PIC takes by runs at any count (measured faster: :data:`SEGMENT_MIN_PPC`). The
+deposit sums by segments from :data:`DEPOSIT3_MIN_PPC`, and the three-cell kernel's PIC takes by
+runs at any count (measured faster: :data:`SEGMENT_MIN_PPC`). The
 ways give the same results to round-off (``tests/test_variants.py``).
 
 Loops index with unsigned integers (numba then adds no negative-index wraparound, which would stop
@@ -54,6 +54,12 @@ _SUMS = {**_FAST, "fastmath": {"reassoc", "contract"}}
 # (its take by runs reads three cells' values once, where the segment's vector loop pays its set-up
 # for three products a particle); quadratic blend 1.05 at 16, 0.95 at 24, 0.92 at 32, 0.88 at 48.
 SEGMENT_MIN_PPC = 20
+# Mean particles per cell from which the three-cell deposit sums by segments (below it, a run's sums
+# in registers in one pass, :func:`_deposit3_runs`). The quadratic kernel's PIC stage, both ways in
+# turn 11 times from one state in one process (640,000 particles, a /tmp script; median of the
+# per-call ratios), time in one pass over time by segments: 0.80 at ppc 4, 1.00 at 6, 0.87 to 1.03
+# at 8, 1.01 at 12, 1.03 to 1.10 at 16, 0.97 at 32.
+DEPOSIT3_MIN_PPC = 12
 # Particles per block of the particle-by-particle passes: the block's arrays (about 60 bytes a
 # particle) stay in the first-level cache from one pass to the next.
 BLOCK = 512
@@ -313,7 +319,7 @@ def _passes2(x, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_ne
 @njit(**_FAST)
 def stage_two(
     x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
-    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC, deposit_min_ppc=DEPOSIT3_MIN_PPC,
 ):  # fmt: skip
     """Stage two with the kernel in use (0 the top-hat, 1 NGP, 2 the quadratic B-spline), arguments
     as for :func:`lagrangian_stage3`. NGP's weights are a two-cell pair whose right cell takes
@@ -323,7 +329,7 @@ def stage_two(
     if kernel == 2:
         return lagrangian_stage3(
             x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau,
-            sph, kernel, mass, mom, qtot, affine, segment_min_ppc,
+            sph, kernel, mass, mom, qtot, affine, segment_min_ppc, deposit_min_ppc,
         )  # fmt: skip
     return lagrangian_stage(
         x, m, up, qp, cell, frac, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph, mass,
@@ -522,6 +528,69 @@ def _sums3(m, up, qp, frac, frac2, grad, lo, hi, affine, h):
 
 
 @njit(**_FAST)
+def _deposit3_runs(m, up, qp, cell, frac, frac2, grad, affine, h, mass, mom, qtot):
+    """:func:`_sums3` over all particles in one pass, a run of particles that share a cell triple
+    summed in registers and added to the grid when the triple changes (correct in any order), for
+    few particles a cell, where two calls a segment (its sums and :func:`_add3`) cost more than the
+    sums: at ppc 4 the deposit by segments was a fifth of the quadratic kernel's step (perf)."""
+    n = mass.shape[0]
+    count = m.shape[0]
+    if count == 0:
+        return
+    last = cell[0]
+    m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+    for j in range(uint64(0), uint64(count)):
+        k = cell[j]
+        if k != last:
+            c1 = min(last + 1, n - 1)
+            c2 = min(last + 2, n - 1)
+            mass[last] += m0
+            mass[c1] += m1
+            mass[c2] += m2
+            mom[last] += p0
+            mom[c1] += p1
+            mom[c2] += p2
+            qtot[last] += e0
+            qtot[c1] += e1
+            qtot[c2] += e2
+            m0 = m1 = m2 = p0 = p1 = p2 = e0 = e1 = e2 = 0.0
+            last = k
+        w0 = frac[j]
+        w1 = frac2[j]
+        w2 = 1.0 - w0 - w1
+        mp = m[j]
+        mv = mp * up[j]
+        me = mp * qp[j]
+        m0 += mp * w0
+        m1 += mp * w1
+        m2 += mp * w2
+        if affine:
+            d0 = -h * (w1 + 2.0 * w2)
+            mg = mp * grad[j]
+            p0 += (mv + mg * d0) * w0
+            p1 += (mv + mg * (d0 + h)) * w1
+            p2 += (mv + mg * (d0 + 2.0 * h)) * w2
+        else:
+            p0 += mv * w0
+            p1 += mv * w1
+            p2 += mv * w2
+        e0 += me * w0
+        e1 += me * w1
+        e2 += me * w2
+    c1 = min(last + 1, n - 1)
+    c2 = min(last + 2, n - 1)
+    mass[last] += m0
+    mass[c1] += m1
+    mass[c2] += m2
+    mom[last] += p0
+    mom[c1] += p1
+    mom[c2] += p2
+    qtot[last] += e0
+    qtot[c1] += e1
+    qtot[c2] += e2
+
+
+@njit(**_FAST)
 def _add3(k, n, s, mass, mom, qtot):
     """Add a cell triple's sums to the grid totals, indices clipped to the last cell as in the gather
     (the clipped kernel gives cells beyond it nothing but round-off, which stays in the domain so
@@ -576,12 +645,13 @@ def _passes3(x, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_ol
 @njit(**_FAST)
 def lagrangian_stage3(
     x, m, up, qp, cell, frac, frac2, grad, push, v_old, v_new, theta, q_old, q_new, alpha, h, length, tau, sph,
-    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC,
+    kernel, mass, mom, qtot, affine=False, segment_min_ppc=SEGMENT_MIN_PPC, deposit_min_ppc=DEPOSIT3_MIN_PPC,
 ):  # fmt: skip
     """Stage two with the three-cell quadratic B-spline (``kernel`` 2,
     :func:`pictune.kernels.weights._weights3`): the same transfer, push and projection as
     :func:`lagrangian_stage`, whose docstring states them. (NGP runs the two-cell stage:
-    :func:`stage_two`.)"""
+    :func:`stage_two`.) ``deposit_min_ppc``: the mean particles per cell from which the deposit sums
+    by segments (:data:`DEPOSIT3_MIN_PPC`; a parameter so that the tests can compare the two ways)."""
     n = v_new.shape[0]
     count = x.shape[0]
     flip = alpha > 0.0
@@ -598,9 +668,12 @@ def lagrangian_stage3(
     mass[:] = 0.0
     mom[:] = 0.0
     qtot[:] = 0.0
-    p = 0
-    while p < count:  # segment sums in both modes (a triple's nine sums stay in registers either way)
-        q = _segment_end(cell, p, count)
-        _add3(cell[p], n, _sums3(m, up, qp, frac, frac2, grad, p, q, affine, h), mass, mom, qtot)
-        p = q
+    if count >= deposit_min_ppc * n:
+        p = 0
+        while p < count:
+            q = _segment_end(cell, p, count)
+            _add3(cell[p], n, _sums3(m, up, qp, frac, frac2, grad, p, q, affine, h), mass, mom, qtot)
+            p = q
+    else:
+        _deposit3_runs(m, up, qp, cell, frac, frac2, grad, affine, h, mass, mom, qtot)
     return (ESCAPED if escaped else OK), down == 0
