@@ -400,6 +400,39 @@ def test_the_drift_correction_is_refused_where_it_does_not_apply():
     assert resolve("pic", dict(h=0.02, tau=0.002, ppc=4, energy_carrier="entropy"))["drift_correction"] == 0.0
 
 
+def _flags_by_definition(rho, v, p, area, threshold, width, expansions):
+    """The shock detector cell by cell as :func:`ke.shock_flags`' docstring defines it."""
+    n = rho.size
+    raw = np.zeros(n)
+    for i in range(n):
+        vl = 0.5 * (v[i - 1] + v[i]) if i > 0 else 0.0  # face velocities, 0 at r = 0 and at the wall
+        vr = 0.5 * (v[i] + v[i + 1]) if i + 1 < n else 0.0
+        compressing = area[i + 1] * vr - area[i] * vl < 0.0
+        pl, pr = p[max(i - 1, 0)], p[min(i + 1, n - 1)]  # mirror values at the ends
+        jump = abs(pr - pl) > threshold * min(pl, pr)
+        raw[i] = float((compressing or expansions) and jump and rho[i] > 0.0)
+    flags = np.array([raw[max(i - width, 0) : i + width + 1].max() for i in range(n)])
+    return raw, flags
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 40])
+def test_the_shock_detector_is_its_definition(n):
+    """kernels.entropy.shock_flags (its interior in a loop of its own, the widening by passes)
+    against its definition cell by cell: random states with empty cells, the thresholds 0, 0.1 and
+    none, widths 0 to 3 (more than some grids' cells), both detectors; exactly the same flags."""
+    rng = np.random.default_rng(n)
+    for width in range(4):
+        for threshold in (0.0, 0.1, np.inf):
+            for expansions in (False, True):
+                rho = np.where(rng.random(n) < 0.15, 0.0, rng.random(n))
+                v, p, area = rng.normal(size=n), rng.random(n), rng.random(n + 1)
+                raw, flags = np.zeros(n), np.zeros(n)
+                count = ke.shock_flags(rho, v, p, area, np.ones(n), threshold, width, raw, flags, expansions)
+                want_raw, want = _flags_by_definition(rho, v, p, area, threshold, width, expansions)
+                assert np.array_equal(raw, want_raw) and np.array_equal(flags, want)
+                assert count == int(np.count_nonzero(want))
+
+
 def test_the_jump_detector_flags_expanding_cells_too():
     """shock_detector = 'jump' drops the detector's compression condition: an expansion with a
     pressure jump (a blast's core) is flagged, where the default flags only the compressing side."""

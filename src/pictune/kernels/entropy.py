@@ -562,22 +562,42 @@ def shock_flags(rho, v, p, area, vol, threshold, width, raw, flags, expansions=F
     threshold of 0 flags every compressing cell; an infinite one flags none. Returns the number of
     flagged cells."""
     n = rho.shape[0]
-    for i in range(n):
-        vl = 0.5 * (v[i - 1] + v[i]) if i > 0 else 0.0
-        vr = 0.5 * (v[i] + v[i + 1]) if i + 1 < n else 0.0
-        div = area[i + 1] * vr - area[i] * vl
-        pl = p[i - 1] if i > 0 else p[i]
-        pr = p[i + 1] if i + 1 < n else p[i]
+    # the interior cells in a loop without the ends' tests, so that it vectorises (with the ends'
+    # tests in the loop, and the widening as a loop over each cell's neighbours, the detector took
+    # a tenth of the adiabat carrier's step at ppc 4: perf, 160,000 cells)
+    _raw_flag(0, rho, v, p, area, threshold, raw, expansions)
+    for i in range(uint64(1), uint64(max(n - 1, 1))):
+        div = area[i + 1] * (0.5 * (v[i] + v[i + 1])) - area[i] * (0.5 * (v[i - 1] + v[i]))
+        pl = p[i - 1]
+        pr = p[i + 1]
         jump = abs(pr - pl) > threshold * min(pl, pr)
-        raw[i] = 1.0 if (div < 0.0 or expansions) and jump and rho[i] > 0.0 else 0.0
+        raw[i] = 1.0 if ((div < 0.0) | expansions) & jump & (rho[i] > 0.0) else 0.0
+    if n > 1:
+        _raw_flag(n - 1, rho, v, p, area, threshold, raw, expansions)
+    flags[:] = raw
+    for d in range(1, width + 1):  # widened by up to width cells each side
+        for i in range(uint64(d), uint64(max(n, d))):
+            flags[i] = max(flags[i], raw[i - d])
+        for i in range(uint64(max(n - d, 0))):
+            flags[i] = max(flags[i], raw[i + d])
     flagged = 0
-    for i in range(n):
-        f = 0.0
-        for j in range(max(i - width, 0), min(i + width + 1, n)):
-            f = max(f, raw[j])
-        flags[i] = f
-        flagged += 1 if f > 0.0 else 0
+    for i in range(uint64(n)):
+        flagged += 1 if flags[i] > 0.0 else 0
     return flagged
+
+
+@njit(cache=True, inline="always")
+def _raw_flag(i, rho, v, p, area, threshold, raw, expansions):
+    """:func:`shock_flags`' raw flag of cell i with the ends' face velocities (0 at r = 0 and at the
+    wall) and mirror pressures: for the first and the last cell."""
+    n = rho.shape[0]
+    vl = 0.5 * (v[i - 1] + v[i]) if i > 0 else 0.0
+    vr = 0.5 * (v[i] + v[i + 1]) if i + 1 < n else 0.0
+    div = area[i + 1] * vr - area[i] * vl
+    pl = p[i - 1] if i > 0 else p[i]
+    pr = p[i + 1] if i + 1 < n else p[i]
+    jump = abs(pr - pl) > threshold * min(pl, pr)
+    raw[i] = 1.0 if (div < 0.0 or expansions) and jump and rho[i] > 0.0 else 0.0
 
 
 @njit(**_FAST)
