@@ -533,3 +533,48 @@ def test_the_warm_up_loads_the_multid_kernels_before_a_batch_s_runs(grid):
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
+
+
+def _grid_flags_by_definition(rho, u, press, mu, phi, n, threshold, width):
+    """The grid's shock detector as :func:`k.shock_flags`' docstring defines it: cell by cell from
+    its index along each axis, and the widening as the maximum over each cell's box of neighbours."""
+    dims = u.shape[0]
+    shape = (n,) * dims
+    raw = np.zeros(shape)
+    for at in np.ndindex(shape):
+        c = np.ravel_multi_index(at, shape)
+        div, jump = 0.0, False
+        for d, i in enumerate(at):
+            step = np.ravel_multi_index(tuple(1 if e == d else 0 for e in range(dims)), shape) if n > 1 else 0
+            wl = 0.5 * (u[d, c - step] + u[d, c]) if i > 0 else 0.0  # zero on the boundary planes
+            wr = 0.5 * (u[d, c] + u[d, c + step]) if i < n - 1 else 0.0
+            div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
+            pl = press[c - step] if i > 0 else press[c]  # mirror values
+            pr = press[c + step] if i < n - 1 else press[c]
+            jump |= abs(pr - pl) > threshold * min(pl, pr)
+        raw[at] = float(div < 0.0 and jump and rho[c] > 0.0)
+    flags = np.zeros(shape)
+    for at in np.ndindex(shape):
+        flags[at] = raw[tuple(slice(max(i - width, 0), i + width + 1) for i in at)].max()
+    return flags.ravel()
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_the_grid_s_shock_detector_is_its_definition(dims):
+    """kernels.multid.shock_flags (the cells' indices counted, the widening axis by axis) against
+    its definition cell by cell and box by box: random states with empty cells on grids of 1, 2 and
+    5 cells a side, widths 0 to 2, the thresholds 0, 0.1 and none; exactly the same flags."""
+    rng = np.random.default_rng(dims)
+    for n in (1, 2, 5):
+        cells = n**dims
+        strides = np.array([n ** (dims - 1 - d) for d in range(dims)], np.int64)
+        for width in range(3):
+            for threshold in (0.0, 0.1, np.inf):
+                rho = np.where(rng.random(cells) < 0.1, 0.0, rng.random(cells))
+                u, press = rng.normal(size=(dims, cells)), rng.random(cells)
+                mu, phi = 0.5 + rng.random((dims, n)), rng.random((dims, n + 1))
+                raw, flags = np.zeros(cells), np.zeros(cells)
+                count = k.shock_flags(rho, u, press, mu, phi, strides, n, threshold, width, raw, flags)
+                want = _grid_flags_by_definition(rho, u, press, mu, phi, n, threshold, width)
+                assert np.array_equal(flags, want), (n, width, threshold)
+                assert count == int(np.count_nonzero(want))

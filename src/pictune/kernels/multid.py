@@ -1027,15 +1027,22 @@ def shock_flags(rho, u, press, mu, phi, strides, n, threshold, width, raw, flags
     one's divergence of the cell velocity, face velocities the mean of two cells', zero on the
     boundary planes, is negative) and the pressure jumps across its neighbours along some axis by more
     than ``threshold`` of the smaller one (mirror values on the boundary planes); the flags are then
-    widened to every cell within ``width`` cells along every axis. Returns the flagged count."""
+    widened to every cell within ``width`` cells along every axis. Returns the flagged count.
+
+    The cells are in C order (``strides`` n^(D-1), ..., 1); their indices along the axes are kept by
+    counting, and the widening over the box of (2 width + 1)^D cells is done axis by axis (a box's
+    maximum is the maximum along each axis in turn), with ``flags`` and then ``raw`` as each pass's
+    output: ``raw`` is work. (With two integer divisions per axis for each cell and each cell of its
+    box, the detector was 38% of the agreement member's (r, z) step at n = 200, ppc 4: perf.)"""
     cells = rho.shape[0]
     dims = u.shape[0]
+    at = np.zeros(3, np.int64)  # the cell's index along each axis
     for c in range(cells):
         div = 0.0
         jump = False
         for d in range(dims):
             s = strides[d]
-            i = (c // s) % n
+            i = at[d]
             wl = 0.5 * (u[d, c - s] + u[d, c]) if i > 0 else 0.0
             wr = 0.5 * (u[d, c] + u[d, c + s]) if i < n - 1 else 0.0
             div += (phi[d, i + 1] * wr - phi[d, i] * wl) / mu[d, i]
@@ -1043,26 +1050,41 @@ def shock_flags(rho, u, press, mu, phi, strides, n, threshold, width, raw, flags
             pr = press[c + s] if i < n - 1 else press[c]
             jump |= abs(pr - pl) > threshold * min(pl, pr)
         raw[c] = 1.0 if (div < 0.0) and jump and rho[c] > 0.0 else 0.0
+        d = dims - 1
+        at[d] += 1
+        while d > 0 and at[d] == n:
+            at[d] = 0
+            d -= 1
+            at[d] += 1
+    if width > 0:
+        src, dst = raw, flags
+        for d in range(dims):
+            _widen(src, dst, strides[d], n, width)
+            src, dst = dst, src
+        if dims % 2 == 0:  # the last pass wrote raw
+            flags[:] = raw
+    else:
+        flags[:] = raw
     flagged = 0
-    span = 2 * width + 1
-    box = span**dims
     for c in range(cells):
-        f = 0.0
-        for o in range(box):
-            idx = 0
-            inside = True
-            rest = o
-            for d in range(dims):
-                off = rest % span - width
-                rest //= span
-                i = (c // strides[d]) % n + off
-                inside &= (i >= 0) & (i < n)
-                idx += (off * strides[d]) if inside else 0
-            if inside:
-                f = max(f, raw[c + idx])
-        flags[c] = f
-        flagged += 1 if f > 0.0 else 0
+        flagged += 1 if flags[c] > 0.0 else 0
     return flagged
+
+
+@njit(**_FAST)
+def _widen(src, dst, s, n, width):
+    """dst = the maximum of src over the cells within ``width`` along the axis of stride ``s`` (n
+    cells along it, C order)."""
+    cells = src.shape[0]
+    for c in range(cells):
+        i = (c // s) % n
+        f = src[c]
+        for off in range(1, width + 1):
+            if i - off >= 0:
+                f = max(f, src[c - off * s])
+            if i + off < n:
+                f = max(f, src[c + off * s])
+        dst[c] = f
 
 
 @njit(**_FAST)
