@@ -193,7 +193,7 @@ def test_make_bench_writes_the_multid_figures_and_their_verdicts(tiny, tmp_path,
     }
     scaling = {"scaling_exponent_particles": 1.0, "scaling_exponent_min": 0.95, "scaling_exponent_max": 1.05}
     monkeypatch.setattr(bench, "bench_pic", lambda cases: [row])
-    monkeypatch.setattr(bench, "bench_variants", lambda: variants)
+    monkeypatch.setattr(bench, "bench_variants", lambda *case: variants)
     monkeypatch.setattr(
         bench, "bench_lagrangian", lambda sizes: [{"zones": 1000, "lagrangian_zone_steps_per_second": 1e8}]
     )
