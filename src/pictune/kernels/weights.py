@@ -130,10 +130,12 @@ def quadratic_weights(x, cell, frac, frac2, lo, hi, h, length, n, sph):
 def weights3_near_walls(x, cell, frac, frac2, lo, hi, h, length, n, sph, kernel, clipped):
     """The exact three-cell weights of the particles of lo to hi - 1 within h of r = 0 or the wall,
     ``clipped`` of them (the count :func:`quadratic_weights` returns): the scan stops at the last.
-    (The early exit also keeps the loop scalar. Vectorised, with masked stores, it computed the
-    exact weights of every particle: 2.7 to 3.1 ns a particle against 0.66, a /tmp script at
-    640,000 particles, and the quadratic kernel's PIC step, which weighs every particle after each
-    sort, went from 4.6 to 8.3 ns a particle-step once its particles near r = 0 swapped every step.)"""
+    (The early exit also keeps the loop scalar. Compiled with a literal 0 as ``lo``, or written so
+    that it may vectorise, the loop without it took 2.7 to 3.1 ns a particle against 0.66, a /tmp
+    script at 640,000 particles: likely a vectorised loop with masked stores that computes the exact
+    weights of every particle, not checked in the assembly. The quadratic kernel's PIC step, which
+    then weighed every particle after each sort, went from 4.6 to 8.3 ns a particle-step once its
+    particles near r = 0 swapped every step: docs/performance.md.)"""
     inv_h = 1.0 / h
     found = 0
     for p in range(lo, hi):
