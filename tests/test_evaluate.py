@@ -248,3 +248,35 @@ def test_also_at_is_refused_on_a_multid_scene():
     cfg = _cfg("paper", "lagrangian", grid="rz", metric_options={"also_at": [0.1]}, snapshot_dt=0.05)
     with pytest.raises(ConfigError, match=r"scenes\.s\.metric_options\.also_at.*only on a 1-D scene"):
         plan(validate(cfg, root=ROOT))
+
+
+def test_front_level_is_refused_by_name_when_bad_or_with_an_exact_reference():
+    """metric_options.front_level: 'own' or 'reference' (the schema names the key and the choices);
+    'reference' needs the peaks of a Lagrangian reference's snapshots, which no exact one has."""
+    with pytest.raises(ConfigError, match=r"front_level.*'peak'.*own.*reference"):
+        plan(validate(_cfg("paper", "lagrangian", metric_options={"front_level": "peak"}), root=ROOT))
+    with pytest.raises(ConfigError, match=r"scenes\.s\.metric_options\.front_level.*exact reference"):
+        plan(validate(_cfg("sod", "exact", metric_options={"front_level": "reference"}), root=ROOT))
+    sp = plan(validate(_cfg("paper", "lagrangian", metric_options={"front_level": "reference"}), root=ROOT))["s"]
+    assert sp.options["front_level"] == "reference"
+
+
+def test_the_reference_s_front_level_removes_the_shock_overshoot_from_the_early_front_speed():
+    """The agreement member (config/agreement.yaml's entropy_drift) at h = 0.0005, courant 1.0,
+    ppc 4, to t = 0.1 with snapshots 0.0025 apart: its shock's peak of r |P - P_amb| rises to 10%
+    above the reference's (docs/findings.md, "The front speed at t = 0.1"), so its front, placed at
+    10% of its own peak, falls behind and the fitted speed is 1.90% off (measured); at 10% of the
+    reference's peak at each time it is 0.52% off (measured). The reference's own front speed is
+    the same either way (its level is its own peak)."""
+    scene = get_scene("paper", t_end=0.1, snapshot_dt=0.0025)
+    ref_run = run(scene, "lagrangian", cells=4000)
+    member = dict(kernel="quadratic", energy_carrier="entropy", transfer="blend", flip_fraction=0.5,
+                  drift_correction=1.0)  # fmt: skip
+    ds = run(scene, "pic", h=0.0005, ppc=4, timestep="adaptive", courant=1.0, **member)
+    errors = {}
+    for level in ("own", "reference"):
+        options = {"front_level": level}
+        ref = lagrangian_reference(ref_run, scene, options)
+        errors[level] = evaluate(ds, scene, ref, ["front_speed"], options)["front_speed_err"]
+        assert ref["front_speed"] == lagrangian_reference(ref_run, scene, {})["front_speed"]
+    assert errors["own"] > 0.015 and errors["reference"] < 0.008, errors

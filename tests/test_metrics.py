@@ -559,8 +559,11 @@ def test_time_series_applies_the_detectors_to_every_snapshot():
         "central_density",
         "central_temperature",
         "central_entropy",
+        "front_peak",
     }
     # round-off only (every value below is an interpolation or mean of exact data)
+    # the front's peak r |P - P_amb|: 2 at the outermost cell centre behind the step, half a cell inside it
+    np.testing.assert_allclose(ts["front_peak"][:3], 2.0 * (np.array(radii[:3]) - 0.5 * DX), rtol=1e-13)
     np.testing.assert_allclose(ts["shock_radius"][:3], radii[:3], atol=1e-12)
     np.testing.assert_allclose(ts["front_radius"][:3], np.array(radii[:3]) + 0.4 * DX, atol=1e-12)
     np.testing.assert_allclose(ts["central_density"][:3], 0.25, rtol=1e-13)
@@ -610,3 +613,21 @@ def test_defaults_are_the_documented_thresholds():
     documented = schema["$defs"]["metric_options"]["properties"]
     for key, value in metrics.DEFAULTS.items():
         assert documented[key]["default"] == value, key
+    # front_level: no default filled in (absent is 'own'), so that a scene without it keeps its fingerprint
+    assert "default" not in documented["front_level"] and documented["front_level"]["enum"] == ["own", "reference"]
+
+
+def test_the_front_at_a_given_peak_ignores_an_overshoot_of_the_profile_s_own():
+    """front_radius with ``peak``: the level is that fraction of the given peak. A spike at the
+    peak (10% above the smooth profile's) raises the level of the front placed at its own peak,
+    which moves inward, and leaves the one placed at the smooth profile's peak where the smooth
+    profile's is, to round-off. The profile: r |P - P_amb| = exp(-(r - 0.5)^2 / 0.01)."""
+    x = np.linspace(0.0, 1.0, 2001)
+    smooth = 1.0 + np.exp(-((x - 0.5) ** 2) / 0.01) / np.maximum(x, 1e-12)  # P with P_amb = 1
+    spiked = smooth.copy()
+    spiked[1000] = 1.0 + 1.1 * (smooth[1000] - 1.0)  # the peak, 10% higher
+    peak = metrics.front_peak(x, smooth, 1.0, "spherical")
+    assert metrics.front_peak(x, spiked, 1.0, "spherical") == pytest.approx(1.1 * peak)
+    base = metrics.front_radius(x, smooth, 1.0, "spherical", 0.1)
+    assert metrics.front_radius(x, spiked, 1.0, "spherical", 0.1) < base - 1e-3  # the level rose by 10%
+    assert metrics.front_radius(x, spiked, 1.0, "spherical", 0.1, peak) == pytest.approx(base, abs=1e-12)

@@ -13,6 +13,11 @@ front radius
     fixed level of |P - P_amb| would lag behind as the amplitude decays like 1/r. 10% sits well above
     PIC's noise ahead of the front (zero for the even layout, below 1% of the peak with jitter) and
     well below the peak, where the crossing would be sensitive to the pulse's shape.
+    With ``front_level`` 'reference' (default 'own') a run's level is ``front_fraction`` of the
+    reference's peak at the same time instead of its own (:func:`time_series`' ``front_peaks``), so
+    that a run whose shock overshoots the reference's peak is not measured at a higher level: an
+    overshoot growing in time otherwise moves the measured foot back and lowers the fitted speed
+    (measured in docs/findings.md, "The front speed at t = 0.1").
 front speed
     Least-squares slope of the front radius against time over the snapshots whose front lies inside
     [``fit_min_radius``, ``fit_max_radius``] (defaults 0.3 L and 0.85 L): after the pulse has left the
@@ -92,13 +97,30 @@ def _outermost_crossing(x, y, level):
     return float(x[i] + (x[i + 1] - x[i]) * (y0 - level) / (y0 - y1))
 
 
+def _disturbance(x, pressure, p_amb, geometry):
+    return np.abs(np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
+
+
+def front_peak(x: ArrayLike, pressure: ArrayLike, p_amb: float, geometry: str) -> float:
+    """The peak of the disturbance r^k |P - P_amb| over the profile (the front's level is a fraction of it)."""
+    d = _disturbance(np.asarray(x, float), pressure, p_amb, geometry)
+    return float(np.nanmax(d)) if d.size else 0.0
+
+
 def front_radius(
-    x: ArrayLike, pressure: ArrayLike, p_amb: float, geometry: str, fraction: float = DEFAULTS["front_fraction"]
+    x: ArrayLike,
+    pressure: ArrayLike,
+    p_amb: float,
+    geometry: str,
+    fraction: float = DEFAULTS["front_fraction"],
+    peak: float | None = None,
 ) -> float:
-    """Radius of the leading disturbance front (see module docstring)."""
+    """Radius of the leading disturbance front (see module docstring): where the disturbance falls
+    to ``fraction`` of ``peak``, by default the profile's own peak (:func:`front_peak`)."""
     x = np.asarray(x, float)
-    d = np.abs(np.asarray(pressure) - p_amb) * (x if geometry == "spherical" else 1.0)
-    peak = np.nanmax(d) if d.size else 0.0
+    d = _disturbance(x, pressure, p_amb, geometry)
+    if peak is None:
+        peak = np.nanmax(d) if d.size else 0.0
     if not np.isfinite(peak) or peak <= 0:
         return np.nan
     return _outermost_crossing(x, d, fraction * peak)
@@ -260,9 +282,13 @@ def l1_error(
     return float(np.abs(a - b).sum() / norm) if norm > 0 else np.nan
 
 
-def time_series(ds, scene, options=None) -> dict:
-    """Front, shock and cavity radii (and central density, temperature and entropy) at every
-    snapshot of a run.
+def time_series(ds, scene, options=None, front_peaks=None) -> dict:
+    """Front, shock and cavity radii (and central density, temperature and entropy, and the
+    front's peak, :func:`front_peak`) at every snapshot of a run.
+
+    ``front_peaks`` (an array over ``ds.time``): the peaks whose ``front_fraction`` places the
+    front at each snapshot (the reference's, for ``front_level`` 'reference'); by default each
+    snapshot's own.
 
     Returns a dict of arrays over ``ds.time``; snapshots after a failure give NaN.
     """
@@ -275,6 +301,7 @@ def time_series(ds, scene, options=None) -> dict:
         "central_density",
         "central_temperature",
         "central_entropy",
+        "front_peak",
     )
     out = {k: np.full(ds.sizes["time"], np.nan) for k in keys}
     at = snapshots(ds)
@@ -282,7 +309,9 @@ def time_series(ds, scene, options=None) -> dict:
         x, f = at(float(t))
         if not np.all(np.isfinite(f["pressure"])):
             continue
-        out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"])
+        out["front_peak"][j] = front_peak(x, f["pressure"], p_amb, scene.geometry)
+        level = None if front_peaks is None else front_peaks[j]
+        out["front_radius"][j] = front_radius(x, f["pressure"], p_amb, scene.geometry, opt["front_fraction"], level)
         out["shock_radius"][j] = shock_radius(x, f["pressure"], p_amb, scene.geometry)
         core = opt["core_radius"] * scene.length
         cav = cavity(x, f["density"], f["temperature"], rho_amb, scene.geometry, core)

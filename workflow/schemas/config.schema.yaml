@@ -88,6 +88,16 @@ $defs:
         exclusiveMinimum: 0
         exclusiveMaximum: 1
         default: 0.1
+      front_level:
+        description: >
+          Whose peak the front detector's front_fraction is taken of: 'own' (each snapshot's own,
+          the default, and what every measured table used) or 'reference' (the Lagrangian
+          reference's peak at the same time, so that a run whose shock overshoots the reference's
+          peak is measured at the reference's level; docs/findings.md, "The front speed at t = 0.1").
+          Not filled in when absent (absent is 'own'), so that a scene without it keeps its
+          fingerprint.
+        type: string
+        enum: [own, reference]
       fit_min_radius:
         description: Front-speed fit uses snapshots whose front is beyond this fraction of the domain.
         type: number

@@ -87,6 +87,9 @@ def metric_options(key: str, config: dict, sc: dict, t_end: float) -> dict:
     options = {**config.get("metric_options", {}), **sc.get("metric_options", {})}
     if options.get("shock_from", 0.0) > t_end:
         raise invalid(f"{key}.metric_options.shock_from", options["shock_from"], f"a time in [0, t_end = {t_end}]")
+    if options.get("front_level") == "reference" and sc.get("reference", {}).get("method") == "exact":
+        valid = "'own' with an exact reference ('reference' needs the peaks of a Lagrangian reference's snapshots)"
+        raise invalid(f"{key}.metric_options.front_level", "reference", valid)
     return options
 
 

@@ -27,11 +27,20 @@ def _rel(value, ref):
     return float(abs(value - ref) / abs(ref))
 
 
-def _series_values(ds, scene, options):
-    """Time series of the detectors and their times (actual snapshot times for PIC)."""
-    ts = metrics.time_series(ds, scene, options)
-    times = ds["time_actual"].values if "time_actual" in ds else ds["time"].values
-    return ts, np.asarray(times, float)
+def _series_values(ds, scene, options, ref=None):
+    """Time series of the detectors and their times (actual snapshot times for PIC). With
+    ``front_level`` 'reference' the front's level at each snapshot is the reference ``ref``'s peak
+    at that time (interpolated between its snapshots)."""
+    times = np.asarray(ds["time_actual"].values if "time_actual" in ds else ds["time"].values, float)
+    peaks = None
+    # front_level is absent unless a config sets it (its default 'own' is not filled in, so that a
+    # scene without it keeps its fingerprint: pictune.study.model.ScenePlan.fingerprint)
+    if ref is not None and options.get("front_level", "own") == "reference":
+        if "front_peak" not in ref:
+            raise ValueError("front_level 'reference' needs a reference measured on snapshots (a Lagrangian "
+                             "reference: its front_peak); this reference has none")  # fmt: skip
+        peaks = np.interp(times, ref["times"], ref["front_peak"], left=np.nan, right=np.nan)
+    return metrics.time_series(ds, scene, options, peaks), times
 
 
 def lagrangian_reference(ds, scene, options) -> dict:
@@ -46,6 +55,7 @@ def lagrangian_reference(ds, scene, options) -> dict:
         "front_speed": metrics.front_speed(
             times, ts["front_radius"], scene.length, opt["fit_min_radius"], opt["fit_max_radius"]
         ),
+        "front_peak": ts["front_peak"],
         "cavity_radius": cavity_radius,
         "central_density": ts["central_density"][-1],
         "central_temperature": ts["central_temperature"][-1],
@@ -124,7 +134,7 @@ def evaluate(ds, scene, ref: dict, wanted, options) -> dict:
     ok = ds.attrs["status"] == "ok"
     row["mass_err"] = float((m[-1] - m[0]) / m[0]) if ok else np.nan
     row["energy_err"] = float((e[-1] - e[0]) / e[0]) if ok else np.nan
-    ts, times = _series_values(ds, scene, opt) if ok else ({}, None)
+    ts, times = _series_values(ds, scene, opt, ref) if ok else ({}, None)
     for name in wanted:
         if name == "shock_radius":
             val, err = np.nan, np.nan
