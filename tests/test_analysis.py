@@ -142,6 +142,11 @@ def test_paper_figures_read_results_only_and_are_deterministic(tmp_path, monkeyp
     for name in ("f1", "f2", "ts"):
         assert (tmp_path / f"{name}_0.pdf").read_bytes() == (tmp_path / f"{name}_1.pdf").read_bytes()
         assert (tmp_path / f"{name}_0.png").stat().st_size > 10000
+    # metric_options.front_level reaches the time series: the run's front at the reference's level
+    # is another curve (this coarse run's peaks are not the reference's)
+    level = {"front_level": "reference"}
+    paper_figures.time_series(tmp_path / "pic.nc", tmp_path / "ref.nc", scene, tmp_path / "ts_r.png", options=level)
+    assert (tmp_path / "ts_r.pdf").read_bytes() != (tmp_path / "ts_0.pdf").read_bytes()
 
 
 def test_agreement_in_detail_picks_the_cheapest_clean_run_within_tolerance(tmp_path):

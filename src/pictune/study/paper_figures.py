@@ -66,10 +66,13 @@ def fig2_final(run_file, reference_file, scene, out_png, out_pdf=None):
 
 def time_series(run_file, reference_file, scene, out_png, out_pdf=None, options=None):
     run, ref = read(run_file), read(reference_file)
-    ts_run = metrics.time_series(run, scene, options)
     ts_ref = metrics.time_series(ref, scene, options)
     t_run = run["time_actual"].values
     t_ref = ref["time"].values
+    peaks = None  # the run's front at its own level, or at the reference's (metric_options.front_level)
+    if (options or {}).get("front_level", "own") == "reference":
+        peaks = np.interp(t_run, t_ref, ts_ref["front_peak"], left=np.nan, right=np.nan)
+    ts_run = metrics.time_series(run, scene, options, peaks)
     shock_from = (options or {}).get("shock_from", 0.0)
     with plt.rc_context(COLUMN):
         fig, ax = plt.subplots(figsize=(3.4, 2.6))
