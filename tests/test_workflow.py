@@ -490,8 +490,9 @@ def test_the_requests_of_large_jobs_are_the_cost_model_s_worked_by_hand():
 def test_the_schema_says_which_keys_have_a_default():
     """The schema's description (workflow/schemas/config.schema.yaml) claims: a required key has no
     default (it could never apply); every other key has one, but for the solver options of a
-    variant and of a sweep's `pic:` (the solver's own), and a scene's reference, metrics and
-    carry_over. Checked on the completed schema, every object of it walked."""
+    variant and of a sweep's `pic:` (the solver's own), a scene's reference, metrics and
+    carry_over, and metric_options.front_level (absent is 'own'; not filled in, so that a scene
+    without it keeps its fingerprint). Checked on the completed schema, every object of it walked."""
     from pictune.study.schema import complete, load_schema
     from pictune.study.variants import VARIANT_OPTIONS
 
@@ -514,5 +515,5 @@ def test_the_schema_says_which_keys_have_a_default():
     walk(complete(load_schema(ROOT)), "")
     assert [w for w, req in with_default if req] == []
     options = {f"{where}.{k}" for where in ("variants.*", "#scene.sweep.pic") for k in VARIANT_OPTIONS}
-    named = {"#scene.reference", "#scene.metrics", "#scene.carry_over"}
+    named = {"#scene.reference", "#scene.metrics", "#scene.carry_over", "#metric_options.front_level"}
     assert {w for w, req in without if not req} == options | named

@@ -5,8 +5,9 @@ description: >
   no default. Every other key has its default here, but for those whose default depends on
   something else: a variant's and a sweep's `pic:` solver options (the solver's own,
   pictune.params.PIC, for the options a variant does not name), a scene's `reference` and
-  `metrics` (the problem's, as their descriptions say) and `carry_over` (none: no carry-over table).
-  tests/test_workflow.py checks this. Unknown keys are refused.
+  `metrics` (the problem's, as their descriptions say), `carry_over` (none: no carry-over table)
+  and `metric_options.front_level` ('own', not filled in, so that a scene without it keeps its
+  fingerprint). tests/test_workflow.py checks this. Unknown keys are refused.
   Checks a schema cannot express (h divides the domain, a metric makes sense for its
   scene and reference) are made by pictune.study.plan.plan before any job runs.
 type: object
