@@ -282,6 +282,17 @@ def l1_error(
     return float(np.abs(a - b).sum() / norm) if norm > 0 else np.nan
 
 
+def front_levels(options, times, ref_times, ref_peaks):
+    """The peaks :func:`time_series` places a run's front by at its snapshot ``times``: None (each
+    snapshot's own) unless ``options`` say ``front_level: reference``, then the reference's peaks
+    ``ref_peaks`` at its times ``ref_times``, interpolated (NaN outside them). ``front_level`` is
+    absent unless a config sets it: its default 'own' is not filled in, so that a scene without it
+    keeps its fingerprint (pictune.study.model.ScenePlan.fingerprint)."""
+    if (options or {}).get("front_level", "own") != "reference":
+        return None
+    return np.interp(times, ref_times, ref_peaks, left=np.nan, right=np.nan)
+
+
 def time_series(ds, scene, options=None, front_peaks=None) -> dict:
     """Front, shock and cavity radii (and central density, temperature and entropy, and the
     front's peak, :func:`front_peak`) at every snapshot of a run.

@@ -33,13 +33,11 @@ def _series_values(ds, scene, options, ref=None):
     at that time (interpolated between its snapshots)."""
     times = np.asarray(ds["time_actual"].values if "time_actual" in ds else ds["time"].values, float)
     peaks = None
-    # front_level is absent unless a config sets it (its default 'own' is not filled in, so that a
-    # scene without it keeps its fingerprint: pictune.study.model.ScenePlan.fingerprint)
     if ref is not None and options.get("front_level", "own") == "reference":
         if "front_peak" not in ref:
             raise ValueError("front_level 'reference' needs a reference measured on snapshots (a Lagrangian "
                              "reference: its front_peak); this reference has none")  # fmt: skip
-        peaks = np.interp(times, ref["times"], ref["front_peak"], left=np.nan, right=np.nan)
+        peaks = metrics.front_levels(options, times, ref["times"], ref["front_peak"])
     return metrics.time_series(ds, scene, options, peaks), times
 
 

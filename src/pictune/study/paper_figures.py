@@ -69,9 +69,7 @@ def time_series(run_file, reference_file, scene, out_png, out_pdf=None, options=
     ts_ref = metrics.time_series(ref, scene, options)
     t_run = run["time_actual"].values
     t_ref = ref["time"].values
-    peaks = None  # the run's front at its own level, or at the reference's (metric_options.front_level)
-    if (options or {}).get("front_level", "own") == "reference":
-        peaks = np.interp(t_run, t_ref, ts_ref["front_peak"], left=np.nan, right=np.nan)
+    peaks = metrics.front_levels(options, t_run, t_ref, ts_ref["front_peak"])  # metric_options.front_level
     ts_run = metrics.time_series(run, scene, options, peaks)
     shock_from = (options or {}).get("shock_from", 0.0)
     with plt.rc_context(COLUMN):
