@@ -11,9 +11,13 @@ if ! reason=$(bash tests/cluster/slurm.sh check); then
     exit 0
 fi
 export PICTUNE_SLURM_DIR=${PICTUNE_SLURM_DIR:-/tmp/pictune-slurm}
-trap 'bash tests/cluster/slurm.sh stop' EXIT
 start=$(date +%s%N)
-bash tests/cluster/slurm.sh start
+rc=0
+bash tests/cluster/slurm.sh start || rc=$?
+# 5: another run's cluster is up here (slurm.sh says which); leave it running
+[ "$rc" = 5 ] && exit 1
+trap 'bash tests/cluster/slurm.sh stop' EXIT
+[ "$rc" = 0 ] || exit "$rc"
 echo "test-cluster: SLURM started in $(( ($(date +%s%N) - start) / 1000000 )) ms"
 export PATH="$PWD/.venv/bin:$PATH"  # cluster jobs inherit it (sbatch --export=ALL)
 export PICTUNE_TEST_CLUSTER=1

@@ -3,6 +3,8 @@
 #
 #   bash tests/cluster/slurm.sh install   # Debian's packages (root; about 7 s)
 #   bash tests/cluster/slurm.sh start     # munged, slurmctld, slurmd as plain daemons; waits until the node is idle
+#                                         # (with no jobs: a killed run's saved state is removed; refused, exit 5,
+#                                         # while this script's cluster runs here)
 #   bash tests/cluster/slurm.sh stop      # stops the three daemons by the PIDs in their pid files
 #   bash tests/cluster/slurm.sh check     # exit 0 when this machine can run it (root, packages installable)
 #
@@ -19,6 +21,11 @@ DIR=${PICTUNE_SLURM_DIR:-/tmp/pictune-slurm}
 CONF=/etc/slurm/slurm.conf
 MARK="# pictune test cluster (tests/cluster/slurm.sh)"
 PACKAGES=(munge slurm-wlm slurmctld slurmd slurm-client)
+
+# a process that runs (kill -0 also succeeds for a killed one its parent has not reaped yet)
+alive() {
+    kill -0 "$1" 2>/dev/null && [ "$(ps -o stat= -p "$1" 2>/dev/null | cut -c1)" != Z ]
+}
 
 need_root() {
     if [ "$(id -u)" != 0 ]; then
@@ -99,6 +106,20 @@ EOF
 start() {
     need_root
     install
+    # A cluster of this script's still running here (another make test-cluster) would share this
+    # state: refuse rather than take it over.
+    local name pid
+    for name in slurmctld slurmd; do
+        if [ -f "$DIR/$name.pid" ] && pid=$(cat "$DIR/$name.pid") && alive "$pid"; then
+            echo "slurm.sh: a test cluster is already running ($name, pid $pid, state in $DIR);" \
+                "'bash tests/cluster/slurm.sh stop' stops it" >&2
+            exit 5
+        fi
+    done
+    # Start from no jobs: a run killed before its stop left its jobs in the saved state and the
+    # spool, and slurmctld recovered them as running, so the node stayed allocated ("mix") and
+    # never became idle (CI failed so on 25 December after a killed run on the same machine).
+    rm -rf "$DIR/state" "$DIR/spool" "$DIR"/*.pid
     write_conf
     # munge: its key from the package; the daemon as the munge user
     mkdir -p /run/munge && chown munge:munge /run/munge && chmod 0755 /run/munge
@@ -129,10 +150,10 @@ stop() {
     for pidfile in "$DIR/slurmd.pid" "$DIR/slurmctld.pid" /run/munge/munged.pid; do
         [ -f "$pidfile" ] || continue
         pid=$(cat "$pidfile")
-        if kill -0 "$pid" 2>/dev/null; then
+        if alive "$pid"; then
             kill "$pid"
-            for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-            kill -0 "$pid" 2>/dev/null && kill -9 "$pid"
+            for _ in $(seq 1 50); do alive "$pid" || break; sleep 0.1; done
+            alive "$pid" && kill -9 "$pid"
         fi
         rm -f "$pidfile"
     done

@@ -3,7 +3,8 @@ profile profiles/slurm: config/test.yaml gives the same results as a local run; 
 fails the study with its reason; a study killed mid-run resumes without solving finished points
 again; a batch keeps within its job's time and memory limits (the points that would not fit are
 recorded not_run, and a rerun with more solves them); a job killed by the scheduler for its
-memory anyway fails the study with SLURM's reason, and a rerun with more memory finishes it.
+memory anyway fails the study with SLURM's reason, and a rerun with more memory finishes it; a
+cluster killed with a job running starts again idle with no jobs.
 
 Needs a running SLURM and PICTUNE_TEST_CLUSTER=1 (``make test-cluster`` starts one on this machine
 and sets it: tests/cluster/run.sh); skipped otherwise, so ``make test`` collects and skips these.
@@ -323,3 +324,49 @@ def test_a_batch_at_its_memory_limit_records_what_it_left_and_a_rerun_with_more_
     df = pd.read_csv(tmp_path / "results" / "paper" / "metrics.csv").set_index("ppc")
     assert (df["status"] != "not_run").all(), df["status"]
     assert (tmp_path / df.loc[2, "run_file"]).stat().st_ino == ino  # from the cache, not solved again
+
+
+def _slurm(*args, check=True):
+    out = subprocess.run(["bash", str(ROOT / "tests" / "cluster" / "slurm.sh"), *args], capture_output=True,
+                         text=True, env=_env())  # fmt: skip
+    if check:
+        assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def _queue():
+    return subprocess.run(["squeue", "-h", "-o", "%i %T"], capture_output=True, text=True).stdout.split()
+
+
+def test_a_cluster_killed_with_a_job_running_starts_again_with_no_jobs():
+    """Last in this file: it kills the cluster. A run killed before its stop (the machine stopped,
+    SIGKILL) left its jobs in the saved state, and the next start recovered them as running: the node
+    stayed allocated and never became idle, and make test-cluster failed at its start (CI, 25
+    December). Killed here with a job running, daemons, job step and job alike, the cluster starts
+    again idle with an empty queue; a second start while it runs is refused (exit 5) and leaves it
+    running."""
+    job = subprocess.run(["sbatch", "--parsable", "--wrap", "sleep 600", "-o", "/dev/null"], capture_output=True,
+                         text=True, check=True).stdout.strip()  # fmt: skip
+    for _ in range(100):
+        if f"{job} RUNNING".split() == _queue()[:2]:
+            break
+        time.sleep(0.2)
+    else:
+        pytest.fail(f"job {job} did not start: {_queue()}")
+    directory = Path(os.environ.get("PICTUNE_SLURM_DIR", "/tmp/pictune-slurm"))
+    pids = [int((directory / f"{name}.pid").read_text()) for name in ("slurmctld", "slurmd")]
+    for pid in pids:
+        os.kill(pid, signal.SIGKILL)
+    subprocess.run(["pkill", "-9", "-f", "slurmstepd|sleep 600"], check=False)
+    for _ in range(50):  # gone, or a zombie (slurm.sh counts those as stopped)
+        if all(not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text().split()[2]
+               for pid in pids):  # fmt: skip
+            break
+        time.sleep(0.1)
+    assert (directory / "state" / "job_state").exists()  # the killed run's jobs, as a restart finds them
+    out = _slurm("start")
+    assert "idle" in out.stdout, out.stdout + out.stderr
+    assert _queue() == []
+    again = _slurm("start", check=False)
+    assert again.returncode == 5 and "already running" in again.stderr, again.stdout + again.stderr
+    assert "idle" in subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True).stdout
