@@ -14,7 +14,7 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: study test test-cluster lint bench install clean report docs-figures
+.PHONY: study test test-cluster lint bench install clean report docs-figures kernels
 
 install: $(STAMP)
 
@@ -40,10 +40,20 @@ report: reports/report.html
 reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/*.md) $(CONFIG)
 	$(SNAKEMAKE) --report $@
 
+# numba compiles a kernel the first time a process calls it unless its cache holds it: this compiles
+# the 1-D and the multi-D kernels side by side (`pictune compile`; on a cold cache 80 s and 154 s on a
+# slow day of this machine, a second call loads them in a second), e.g. before submitting a study's
+# jobs to a cluster, each of which would otherwise compile them. `make test` does not call it: on a
+# cold cache `make test` took 9:13 with it first and 9:20 without (25 December, a slow day).
+kernels: $(STAMP)
+	$(BIN)/pictune compile --part multid & multid=$$!; $(BIN)/pictune compile --part 1d && wait $$multid
+
 # The test files run side by side on the machine's cores (pytest-xdist; a file's tests stay in one
-# worker, so a module's fixtures are made once): a test suite of mostly one-core work.
+# worker, so a module's fixtures are made once): a test suite of mostly one-core work. The files are
+# handed out in the order tests/conftest.py gives (--no-loadscope-reorder: xdist would otherwise
+# sort them by their number of tests).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(CORES) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(CORES) --dist loadfile --no-loadscope-reorder
 
 # A real single-node SLURM on this machine (root, Debian's packages), the test study through the
 # executor plugin against a local run, then the daemons stopped (tests/cluster/run.sh).

@@ -29,12 +29,16 @@ def scene():
     return get_scene
 
 
-# The files whose tests take minutes of a core (their studies and fixtures: measured 75 to 200 s each
-# in a serial run of a fresh clone, `pytest --durations=80`, at a load of 2), first in the order the
-# tests run, heaviest first: `make test` runs the files side by side (pytest-xdist, --dist loadfile,
-# which hands files to the workers in this order), so the long ones start at once and the two workers
-# end together instead of one finishing the alphabetically last file alone.
-FIRST = ("test_workflow.py", "test_integrity.py", "test_analysis.py", "test_robustness.py", "test_limits.py")
+# The files whose tests take the longest, heaviest first, first in the order the tests run: `make
+# test` runs the files side by side (pytest-xdist, --dist loadfile --no-loadscope-reorder, which hands
+# files to the workers in this order; without the second option xdist orders them by their number
+# of tests), so the long ones start at once and the two workers end together instead of one
+# finishing the last file alone. With numba's cache warm, a fresh clone's files took (s of a worker,
+# --durations=0, 25 December, a slow day; 5:39 in all): test_workflow 184, test_integrity 181,
+# test_robustness 57, test_limits 26, test_atomic_outputs 25, and no other above 24. On a cold cache
+# the first multi-D test of a worker compiles the multi-D kernels (186 s that day; `make kernels`
+# compiles them ahead).
+FIRST = ("test_workflow.py", "test_integrity.py", "test_robustness.py", "test_limits.py", "test_atomic_outputs.py")
 
 
 def pytest_collection_modifyitems(session, config, items):

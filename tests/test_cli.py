@@ -279,3 +279,31 @@ def test_info_and_plot_refuse_bad_input_in_one_line(runs, tmp_path, capsys, argv
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1
     assert not list(tmp_path.glob("*.png"))
+
+
+@pytest.mark.parametrize(
+    "part, kernels",
+    [
+        ("1d", ["pic.advance", "pic.advance_to", "lagrangian.advance_to"]),
+        ("multid", ["multid.advance", "multid.advance_to"]),
+    ],
+)
+def test_compile_loads_each_part_s_kernels(part, kernels, capsys):
+    """`pictune compile --part P` (make kernels) leaves the part's solver entry points compiled in this
+    process, which means compiled into numba's cache or loaded from it (a tiny run of each, with a fixed
+    and an adaptive step)."""
+    import importlib
+
+    assert main(["compile", "--part", part]) == 0
+    assert f"{part} kernels ready in" in capsys.readouterr().out
+    for name in kernels:
+        module, function = name.split(".")
+        assert getattr(importlib.import_module(f"pictune.kernels.{module}"), function).signatures, name
+
+
+def test_compile_refuses_an_unknown_part(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["compile", "--part", "2d"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--part" in err and "'2d'" in err and "'multid'" in err

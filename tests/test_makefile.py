@@ -67,7 +67,14 @@ def _in_order(lines, wanted):
 @pytest.mark.parametrize(
     "target, commands",
     [
-        ("test", [".venv/bin/python -m pytest -q -n 2 --dist loadfile"]),
+        ("test", [".venv/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder"]),
+        (
+            "kernels",
+            [
+                ".venv/bin/pictune compile --part multid & multid=$!; .venv/bin/pictune compile --part 1d "
+                "&& wait $multid"
+            ],
+        ),
         (
             "study",
             [
@@ -141,5 +148,5 @@ def test_make_test_runs_pytest_with_one_numba_cache_and_one_thread(copy):
     out = _make(copy, "test")
     assert out.returncode == 0, out.stderr
     ((call,),) = [_calls(copy)]
-    assert call == (f"python -m pytest -q -n 2 --dist loadfile | NUMBA_CACHE_DIR={copy}/.numba_cache "
-                    "NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1")  # fmt: skip
+    assert call == (f"python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder | "
+                    f"NUMBA_CACHE_DIR={copy}/.numba_cache NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1")  # fmt: skip

@@ -1,4 +1,5 @@
-"""Command line: ``pictune run``, ``pictune info``, ``pictune plot``, ``pictune budget``, ``pictune scenes``.
+"""Command line: ``pictune run``, ``pictune info``, ``pictune plot``, ``pictune budget``, ``pictune scenes``,
+``pictune compile``.
 
     pictune run --scene paper --method pic --h 0.005 --tau 0.0005 --ppc 8 --out run.nc
     pictune run --scene paper --method lagrangian --cells 2000 --out ref.nc
@@ -7,6 +8,7 @@
     pictune run --scene paper --method pic --geometry rz --h 0.01 --tau 0.0012 --ppc 4 --out rz.nc
     pictune plot rz.nc ref.nc --field density --out rz.png
     pictune scenes
+    pictune compile --part multid
     pictune budget --scene paper --set t_end=0.35 --metric-option shock_from=0.1 --h 0.0025 \
         --tau 0.000525 --ppc 16 --cache budget-refs --out budget.csv
 
@@ -73,6 +75,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, help="figure file (.png; a .pdf is written beside it)")
     sub.add_parser("scenes", help="list the scenes and their parameters")
+    c = sub.add_parser(
+        "compile",
+        help="compile the solvers' numba kernels into numba's cache (NUMBA_CACHE_DIR), or load them when there: "
+        "a tiny run of each (pictune.run.warm_up)",
+    )
+    c.add_argument(
+        "--part",
+        choices=COMPILE_PARTS,
+        default="all",
+        help="'1d' (the 1-D PIC and Lagrangian kernels), 'multid' (the (r, z) and 3-D kernels) or 'all' (default); "
+        "two parts compile side by side in two processes (make test does)",
+    )
     b = sub.add_parser(
         "budget",
         help="the error budget of one PIC run against a Lagrangian reference: one controlled run per source "
@@ -323,9 +337,39 @@ def _plot(args) -> int:
     return 0
 
 
+# The kernels by part: numba compiles a dispatcher with everything it calls, so one tiny run of each
+# compiles them all (the multi-D step holds both grids, both kernels and every carrier).
+COMPILE_PARTS = ("1d", "multid", "all")
+# both time-step policies: a fixed step runs the solvers' advance, an adaptive one their advance_to
+_STEPS = ((), (("timestep", "adaptive"),))
+
+
+def _compile(args) -> int:
+    import time
+
+    from .run import warm_up
+
+    cache = os.environ.get("NUMBA_CACHE_DIR", "numba's default cache")
+    for part in ("1d", "multid") if args.part == "all" else (args.part,):
+        t0 = time.perf_counter()
+        if part == "1d":
+            warm_up(("pic", "lagrangian"), variants=_STEPS)
+        else:
+            warm_up(("pic",), grid="rz", variants=_STEPS)
+        print(f"pictune: {part} kernels ready in {time.perf_counter() - t0:.1f} s ({cache})")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    commands = {"run": _run, "info": _info, "plot": _plot, "budget": _budget, "scenes": lambda _: _scenes()}
+    commands = {
+        "run": _run,
+        "info": _info,
+        "plot": _plot,
+        "budget": _budget,
+        "scenes": lambda _: _scenes(),
+        "compile": _compile,
+    }
     try:
         return commands[args.command](args)
     except CLIError as exc:
