@@ -23,7 +23,8 @@ variants:
   # their adiabat, the half blend's velocity and the quadratic kernel.
   entropy_blend: {energy_carrier: entropy, transfer: blend, flip_fraction: 0.5, kernel: quadratic}
   # Particles that keep their adiabat with the paper's top-hat kernel and PIC velocities: what the
-  # (r, z) grid runs (the quadratic kernel does not extend to it yet).
+  # (r, z) scene runs (the quadratic kernel's (r, z) step is 2.3 to 5.3 times the top-hat's:
+  # docs/performance.md).
   entropy: {energy_carrier: entropy}
   # The member that agrees in detail at t = 0.1, 0.2 and 0.35 (docs/findings.md, "Agreement in
   # detail at three times"): the same with an adaptive step and the drift correction.

@@ -85,7 +85,7 @@ def _parser() -> argparse.ArgumentParser:
         choices=COMPILE_PARTS,
         default="all",
         help="'1d' (the 1-D PIC and Lagrangian kernels), 'multid' (the (r, z) and 3-D kernels) or 'all' (default); "
-        "two parts compile side by side in two processes (make test does)",
+        "`make kernels` compiles the two parts side by side in two processes",
     )
     b = sub.add_parser(
         "budget",
