@@ -16,8 +16,12 @@ being nondimensional, and ``scene_units`` gives the quantity's dimension in the 
 commit and ``code_hash`` (of the solver sources, :func:`pictune.provenance.solver_hash`),
 ``wall_seconds``, ``steps``, ``particles``, ``status``, ``failure_time`` and ``failure_reason``;
 PIC runs also ``cells``, ``particles_final`` (after resampling), ``particles_per_cell_min`` (fewest
-particles in a cell that holds mass at the end: the rarefied cavity's count) and ``splits`` and
-``merges`` (by resampling).
+particles in a cell that holds mass at the end: the rarefied cavity's count), ``splits`` and
+``merges`` (by resampling) and ``energy_drift`` (the largest change of the total energy, relative);
+with the entropy carrier ``shock_heat`` and ``shock_cell_steps`` (the internal energy its shock
+switch added, and the flagged cells summed over the steps). Multi-D runs (:mod:`pictune.multid`)
+hold their fields on (time, z, r) or (time, x, y, z) and also ``geometry`` (the grid, ``rz`` or
+``xyz``) and ``symmetry`` (the scene's own 1-D geometry, of which its initial state is a function).
 """
 
 from __future__ import annotations

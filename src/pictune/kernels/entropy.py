@@ -10,26 +10,28 @@ particle's A.
 
 The step (:func:`pictune.kernels.pic.step` with the entropy carrier):
 
-1. stage one as for the total-energy carrier (the grid's pressure is the particles', below); it
-   gives the grid's specific total energy E^{n+1} = eps^{n+1} + v^{n+1}^2 / 2 of the full scheme;
+1. stage one as for the total-energy carrier (the grid's pressure is the particles', below): the
+   grid's new velocity v^{n+1};
 2. stage two (:func:`entropy_stage_two`): each particle takes its velocity as the transfer says
    (PIC, a blend, XPIC's filtered PIC), keeps its A but for the shock increment dA of its cells
-   (A_p += I[dA], exactly 0 where dA = 0), moves, and deposits its mass, momentum and m_p A_p; it
-   also deposits m_p I[E^{n+1}]_p, the total energy of the paper's conservative scheme (the
-   *shadow* energy, which no particle keeps);
+   (A_p += I[dA], exactly 0 where dA = 0), moves (with I[v^{n+1}]: kick, then drift), and deposits
+   its mass, momentum and m_p A_p; it also deposits m_p I[v^{n+1}^2 / 2]_p, the grid's kinetic
+   energy at the particle (the *shadow* energy, which no particle keeps: what of it the deposited
+   momentum does not carry, >= 0 for PIC by Jensen's inequality, is the kinetic energy the velocity
+   transfer removed);
 3. the grid (:func:`grid_from_entropy`): rho = mass / V, v = mom / mass, and the pressure from the
    particles' adiabats and masses, P_i = (sum_p m_p A_p w_ip / V_i)^gamma (Hopkins 2013's
    pressure-entropy form: a cell that holds several adiabats at one pressure reads that pressure).
-   Where the shock detector (:func:`shock_flags`) flags a cell and the shadow energy's internal
-   part e_E = E_shadow / mass - v^2 / 2 exceeds the adiabats' e_K = P_i / ((gamma - 1) rho_i), the
-   cell takes e_E (its total energy is then the conservative scheme's) and the particles in it
-   receive, at the next step's take, the entropy increment dA_i = A(rho_i, e_E) - A_i >= 0: the
-   energy equation of the full scheme decides how much entropy the shock makes, and it is never
-   taken away (dA < 0 is never applied).
+   Where the shock detector (:func:`shock_flags`) flags a cell and the transfer removed kinetic
+   energy there (e_E = e_K + E_shadow / mass - v^2 / 2 exceeds the adiabats' e_K = P_i / ((gamma - 1)
+   rho_i)), the cell takes e_E (the removed kinetic energy becomes heat, so the cell's total energy is
+   conserved through the transfer) and the particles in it receive, at the next step's take, the
+   entropy increment dA_i = A(rho_i, e_E) - A_i >= 0: the kinetic energy the transfer removed
+   decides how much entropy the shock makes, and it is never taken away (dA < 0 is never applied).
 
 What it conserves: mass to round-off (the deposit); the sum of m_p A_p through the transfer where
-no cell is flagged; total energy in the flagged cells where the shock heats (there the cell's
-energy is the conservative scheme's). Elsewhere it is not conservative: the kinetic energy that the
+no cell is flagged; total energy in the flagged cells where the shock heats (there the removed
+kinetic energy becomes heat). Elsewhere it is not conservative: the kinetic energy that the
 velocity transfer smooths away is lost (no heat where the flow is adiabatic), and stage one's
 pressure work and the particles' compression differ by truncation error. The driver records the
 drift of the total energy and the energy the shock switch added in every run file.
