@@ -42,9 +42,11 @@ reports/report.html: $(wildcard results/*/metrics.csv reports/*/*.png reports/*/
 
 # numba compiles a kernel the first time a process calls it unless its cache holds it: this compiles
 # the 1-D and the multi-D kernels side by side (`pictune compile`; on a cold cache 80 s and 154 s on a
-# slow day of this machine, a second call loads them in a second), e.g. before submitting a study's
-# jobs to a cluster, each of which would otherwise compile them. `make test` does not call it: on a
-# cold cache `make test` took 9:13 with it first and 9:20 without (25 December, a slow day).
+# slow day of this machine, a second call loads them in a second). A job's planned runtime
+# (pictune.study.resources) counts on loading them: compiling in a small batch job made it take
+# 205 s against its 3 minutes (the test study's resource test, a cold cache, a slow day). So `make
+# test` compiles them first (on a cold cache 9:13 in all against 9:20 without, the same day), and a
+# study on a cluster from a fresh checkout wants `make kernels` before it.
 kernels: $(STAMP)
 	$(BIN)/pictune compile --part multid & multid=$$!; $(BIN)/pictune compile --part 1d && wait $$multid
 
@@ -52,7 +54,7 @@ kernels: $(STAMP)
 # worker, so a module's fixtures are made once): a test suite of mostly one-core work. The files are
 # handed out in the order tests/conftest.py gives (--no-loadscope-reorder: xdist would otherwise
 # sort them by their number of tests).
-test: $(STAMP)
+test: kernels
 	$(BIN)/python -m pytest -q -n $(CORES) --dist loadfile --no-loadscope-reorder
 
 # A real single-node SLURM on this machine (root, Debian's packages), the test study through the

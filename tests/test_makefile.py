@@ -23,8 +23,8 @@ OMP_NUM_THREADS=$OMP_NUM_THREADS" >> "$CALLS"
 
 @pytest.fixture
 def copy(tmp_path):
-    """The Makefile and what its rules depend on, with .venv's python, snakemake and ruff replaced
-    by stand-ins that append their arguments (and the exported thread settings) to calls.log."""
+    """The Makefile and what its rules depend on, with .venv's python, snakemake, ruff, snakefmt and
+    pictune replaced by stand-ins that append their arguments (and the exported thread settings) to calls.log."""
     for name in ("Makefile", "pyproject.toml", "requirements.lock"):
         shutil.copy(ROOT / name, tmp_path / name)
     (tmp_path / "config").mkdir()
@@ -32,7 +32,7 @@ def copy(tmp_path):
         shutil.copy(ROOT / "config" / name, tmp_path / "config" / name)
     bin_ = tmp_path / ".venv" / "bin"
     bin_.mkdir(parents=True)
-    for prog in ("python", "snakemake", "ruff", "snakefmt"):
+    for prog in ("python", "snakemake", "ruff", "snakefmt", "pictune"):
         (bin_ / prog).write_text(STANDIN)
         (bin_ / prog).chmod((bin_ / prog).stat().st_mode | stat.S_IXUSR)
     return tmp_path
@@ -142,11 +142,14 @@ def test_install_runs_once_and_then_is_a_no_op_until_its_inputs_change(copy):
 
 
 def test_make_test_runs_pytest_with_one_numba_cache_and_one_thread(copy):
-    """`make test` runs the suite (the stand-in records the call) with the exported settings: the
-    checkout's numba cache and one thread per run; no installation when the stamp is current."""
+    """`make test` compiles the kernels (both parts, side by side: their order in the log is the
+    processes') and then runs the suite (the stand-ins record the calls), each with the exported
+    settings: the checkout's numba cache and one thread per run; no installation when the stamp is
+    current."""
     _installed(copy)
     out = _make(copy, "test")
     assert out.returncode == 0, out.stderr
-    ((call,),) = [_calls(copy)]
-    assert call == (f"python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder | "
-                    f"NUMBA_CACHE_DIR={copy}/.numba_cache NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1")  # fmt: skip
+    settings = f" | NUMBA_CACHE_DIR={copy}/.numba_cache NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1"
+    *compile_calls, call = _calls(copy)
+    assert sorted(compile_calls) == [f"pictune compile --part {part}{settings}" for part in ("1d", "multid")]
+    assert call == f"python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder{settings}"
