@@ -281,24 +281,28 @@ def test_info_and_plot_refuse_bad_input_in_one_line(runs, tmp_path, capsys, argv
     assert not list(tmp_path.glob("*.png"))
 
 
+_ENTRY_POINTS = ["pic.advance", "pic.advance_to", "lagrangian.advance_to", "multid.advance", "multid.advance_to"]
+
+
 @pytest.mark.parametrize(
     "part, kernels",
-    [
-        ("1d", ["pic.advance", "pic.advance_to", "lagrangian.advance_to"]),
-        ("multid", ["multid.advance", "multid.advance_to"]),
-    ],
+    [("1d", _ENTRY_POINTS[:3]), ("multid", _ENTRY_POINTS[3:]), ("all", _ENTRY_POINTS)],
 )
-def test_compile_loads_each_part_s_kernels(part, kernels, capsys):
-    """`pictune compile --part P` (make kernels) leaves the part's solver entry points compiled in this
-    process, which means compiled into numba's cache or loaded from it (a tiny run of each, with a fixed
-    and an adaptive step)."""
-    import importlib
-
-    assert main(["compile", "--part", part]) == 0
-    assert f"{part} kernels ready in" in capsys.readouterr().out
-    for name in kernels:
-        module, function = name.split(".")
-        assert getattr(importlib.import_module(f"pictune.kernels.{module}"), function).signatures, name
+def test_compile_loads_each_part_s_kernels_and_no_other(part, kernels):
+    """`pictune compile --part P` (make kernels) leaves the part's solver entry points compiled in a
+    fresh process, which means compiled into numba's cache or loaded from it (a tiny run of each,
+    with a fixed and an adaptive step), and the other part's not: a fresh process, so nothing else
+    compiled them."""
+    code = (
+        "import importlib, sys; from pictune.cli import main; assert main(['compile', '--part', sys.argv[1]]) == 0; "
+        "print([n for n in sys.argv[2:] if getattr(importlib.import_module('pictune.kernels.' + n.split('.')[0]), "
+        "n.split('.')[1]).signatures])"
+    )
+    out = subprocess.run([sys.executable, "-c", code, part, *_ENTRY_POINTS], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    first, *_, last = out.stdout.strip().splitlines()
+    assert f"{part if part != 'all' else '1d'} kernels ready in" in first
+    assert last == repr(kernels)
 
 
 def test_compile_refuses_an_unknown_part(capsys):

@@ -29,6 +29,12 @@ from .grid import AXES
 from .params import METHODS, REQUIRED, ParameterError, resolve
 from .scenes import SceneError, get_scene, scene_names, valid_overrides
 
+# The kernels by part: numba compiles a dispatcher with everything it calls, so one tiny run of each
+# compiles them all (the multi-D step holds both grids, both kernels and every carrier).
+COMPILE_PARTS = ("1d", "multid", "all")
+# both time-step policies: a fixed step runs the solvers' advance, an adaptive one their advance_to
+_STEPS = ((), (("timestep", "adaptive"),))
+
 
 class CLIError(Exception):
     """A one-line user error."""
@@ -335,13 +341,6 @@ def _plot(args) -> int:
     save(profiles(datasets, t), out)
     print(f"{out} (and {out.with_suffix('.pdf')}): {len(datasets)} run(s) at t = {t:g}")
     return 0
-
-
-# The kernels by part: numba compiles a dispatcher with everything it calls, so one tiny run of each
-# compiles them all (the multi-D step holds both grids, both kernels and every carrier).
-COMPILE_PARTS = ("1d", "multid", "all")
-# both time-step policies: a fixed step runs the solvers' advance, an adaptive one their advance_to
-_STEPS = ((), (("timestep", "adaptive"),))
 
 
 def _compile(args) -> int:
